@@ -1,0 +1,62 @@
+"""Small validators shared by the parameter dataclasses (public boundary only)."""
+
+from __future__ import annotations
+
+import math
+from numbers import Real
+
+import numpy as np
+
+from .errors import ParameterError, ParameterTypeError
+
+
+def real(field: str, value: object) -> float:
+    """Return ``value`` as a finite float or raise naming ``field``."""
+    if isinstance(value, bool) or not isinstance(value, (Real, np.floating, np.integer)):
+        raise ParameterTypeError(field, value, "a real number")
+    v = float(value)
+    if not math.isfinite(v):
+        raise ParameterError(field, value, "a finite number")
+    return v
+
+
+def positive(field: str, value: object) -> float:
+    v = real(field, value)
+    if v <= 0.0:
+        raise ParameterError(field, value, "a number > 0")
+    return v
+
+
+def nonnegative(field: str, value: object) -> float:
+    v = real(field, value)
+    if v < 0.0:
+        raise ParameterError(field, value, "a number >= 0")
+    return v
+
+
+def vector(field: str, value: object, n: int) -> tuple[float, ...]:
+    """Return ``value`` as a tuple of ``n`` finite floats."""
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ParameterTypeError(field, value, f"a sequence of {n} real numbers") from None
+    if arr.shape != (n,):
+        raise ParameterError(field, value, f"a sequence of exactly {n} real numbers")
+    if not np.all(np.isfinite(arr)):
+        raise ParameterError(field, value, "finite numbers only")
+    return tuple(float(a) for a in arr)
+
+
+def positive_vector(field: str, value: object, n: int) -> tuple[float, ...]:
+    vec = vector(field, value, n)
+    if any(v <= 0.0 for v in vec):
+        raise ParameterError(field, value, f"{n} numbers, each > 0")
+    return vec
+
+
+def integer(field: str, value: object, minimum: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+        raise ParameterTypeError(field, value, "an integer")
+    if int(value) < minimum:
+        raise ParameterError(field, value, f"an integer >= {minimum}")
+    return int(value)

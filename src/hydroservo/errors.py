@@ -1,0 +1,47 @@
+"""Exceptions raised at the public boundary of hydroservo.
+
+Every error a user can cause is a subclass of :class:`ValueError` or :class:`TypeError`
+and names the offending field, the value given and what is allowed.
+"""
+
+from __future__ import annotations
+
+__all__ = ["HydroservoError", "ParameterError", "ParameterTypeError", "ConfigError"]
+
+
+class HydroservoError(Exception):
+    """Base class of every exception raised by hydroservo."""
+
+
+class ParameterError(HydroservoError, ValueError):
+    """A parameter has a value outside its allowed range.
+
+    Parameters
+    ----------
+    field : str
+        Name of the offending field, e.g. ``"PlantParams.m"``.
+    value : object
+        The value that was given.
+    allowed : str
+        Human-readable description of what is allowed.
+    """
+
+    def __init__(self, field: str, value: object, allowed: str):
+        self.field = field
+        self.value = value
+        self.allowed = allowed
+        super().__init__(f"{field} = {value!r} is not allowed: {allowed}")
+
+
+class ParameterTypeError(HydroservoError, TypeError):
+    """A parameter has the wrong type."""
+
+    def __init__(self, field: str, value: object, allowed: str):
+        self.field = field
+        self.value = value
+        self.allowed = allowed
+        super().__init__(f"{field} = {value!r} has the wrong type: expected {allowed}")
+
+
+class ConfigError(HydroservoError, ValueError):
+    """A configuration file has an unknown key or a bad value."""

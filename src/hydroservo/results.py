@@ -1,0 +1,183 @@
+"""Result objects of the simulations, with export to CSV and NPZ."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["SimulationResult", "OpenLoopResult", "STATUS_NAMES"]
+
+#: Status names by kernel code.
+STATUS_NAMES = {0: "ok", 1: "pressure_limit", 2: "theta1_nonpositive", 3: "nonfinite", 4: "position_limit"}
+
+_STATUS_TEXT = {
+    "ok": "completed",
+    "pressure_limit": "|P_L| reached the supply pressure Ps: the valve law of eq. (5) has no real root "
+                      "(Assumption 4 violated); stopped",
+    "theta1_nonpositive": "θ̂1 reached 0: the control law divides by θ̂1·R; stopped instead of dividing by it",
+    "nonfinite": "a state or the control became non-finite; stopped",
+    "position_limit": "|y| exceeded the position limit (diverged); stopped",
+}
+
+
+def _describe(status: str, t_stop: float) -> str:
+    if status == "ok":
+        return "completed"
+    return f"{_STATUS_TEXT[status]} at t = {t_stop:.4f} s"
+
+
+@dataclass(frozen=True, eq=False)
+class SimulationResult:
+    """One closed-loop run. Row k of every array is sample k, at time ``t[k]``.
+
+    Attributes
+    ----------
+    t : (n,) sample times [s]
+    x_ref : (n, 4) reference (x1d, ẋ1d, ẍ1d, x⃛1d)
+    x : (n, 3) plant state (y [m], ẏ [m/s], P_L [Pa])
+    x_ob : (n, 4) true states of eq. (8): (y, ẏ, ÿ, d)
+    y_meas : (n,) measured position (with noise) [m]
+    u : (n,) applied valve voltage [V], held until the next sample
+    x_hat : (n, 4) or None
+        Observer estimates (x̂1..x̂4) before the update with sample k; None for PID.
+    theta_hat : (n, 3) or None
+        Parameter estimates; None for PID.
+    aux : (n,)
+        FOFA: sliding variable s (eq. 20); LOFC: e3; PID: filtered error derivative.
+    status : str
+        ``"ok"`` or why the run stopped early (``"pressure_limit"``, ``"theta1_nonpositive"``,
+        ``"nonfinite"``, ``"position_limit"``); the arrays keep every sample computed.
+    t_stop : float
+        End time, or the sample time at which the run was stopped.
+    """
+
+    t: np.ndarray
+    x_ref: np.ndarray
+    x: np.ndarray
+    x_ob: np.ndarray
+    y_meas: np.ndarray
+    u: np.ndarray
+    x_hat: np.ndarray | None
+    theta_hat: np.ndarray | None
+    aux: np.ndarray
+    status: str
+    t_stop: float
+    plant: object
+    controller: object
+    reference: object
+    dt: float
+    duration: float
+    seed: int | None
+    noise_std: float
+    pressure_noise_std: float
+    substeps: int
+    disturbance: object = field(repr=False, default=None)
+
+    @property
+    def ok(self) -> bool:
+        """True if the run reached its full duration."""
+        return self.status == "ok"
+
+    @property
+    def message(self) -> str:
+        """A sentence saying how the run ended, and when."""
+        return _describe(self.status, self.t_stop)
+
+    @property
+    def error(self) -> np.ndarray:
+        """Tracking error ``y − x1d`` [m]."""
+        return self.x[:, 0] - self.x_ref[:, 0]
+
+    @property
+    def disturbance_true(self) -> np.ndarray:
+        """The lumped disturbance d(t) = x4 of eq. (8) [m/s³]."""
+        return self.x_ob[:, 3]
+
+    @property
+    def disturbance_hat(self) -> np.ndarray | None:
+        """Its estimate x̂4, or None for PID."""
+        return None if self.x_hat is None else self.x_hat[:, 3]
+
+    @property
+    def theta_true(self) -> tuple[float, float, float]:
+        return self.plant.theta
+
+    def columns(self) -> dict[str, np.ndarray]:
+        """The time series as named 1-D columns."""
+        cols = {
+            "t": self.t, "x1d": self.x_ref[:, 0], "x1d_dot": self.x_ref[:, 1], "x1d_ddot": self.x_ref[:, 2],
+            "x1d_dddot": self.x_ref[:, 3], "y": self.x[:, 0], "y_dot": self.x[:, 1], "P_L": self.x[:, 2],
+            "y_ddot": self.x_ob[:, 2], "d": self.x_ob[:, 3], "y_meas": self.y_meas, "error": self.error,
+            "u": self.u, "aux": self.aux,
+        }
+        if self.x_hat is not None:
+            for i in range(4):
+                cols[f"x{i + 1}_hat"] = self.x_hat[:, i]
+        if self.theta_hat is not None:
+            for i in range(3):
+                cols[f"theta{i + 1}_hat"] = self.theta_hat[:, i]
+        return cols
+
+    def info(self) -> dict:
+        """Provenance: what was run, how, and how it ended (JSON-friendly)."""
+        from dataclasses import asdict, is_dataclass
+
+        def plain(obj):
+            if is_dataclass(obj):
+                return {k: v for k, v in asdict(obj).items() if not callable(v) and not isinstance(v, np.ndarray)}
+            return repr(obj)
+
+        return {
+            "controller": getattr(self.controller, "name", type(self.controller).__name__),
+            "controller_params": plain(self.controller),
+            "plant_params": plain(self.plant),
+            "theta_true": list(self.plant.theta),
+            "reference": getattr(self.reference, "name", repr(self.reference)),
+            "dt": self.dt, "duration": self.duration, "substeps": self.substeps, "seed": self.seed,
+            "noise_std": self.noise_std, "pressure_noise_std": self.pressure_noise_std,
+            "status": self.status, "t_stop": self.t_stop, "message": self.message,
+        }
+
+    def to_csv(self, path) -> Path:
+        """Write the time series as CSV with a header row; returns the path."""
+        path = Path(path)
+        cols = self.columns()
+        data = np.column_stack(list(cols.values()))
+        np.savetxt(path, data, delimiter=",", header=",".join(cols), comments="", fmt="%.10g")
+        return path
+
+    def to_npz(self, path) -> Path:
+        """Write the time series and the run's provenance (as JSON) to a compressed NPZ."""
+        path = Path(path)
+        np.savez_compressed(path, info=np.array(json.dumps(self.info())), **self.columns())
+        return path
+
+    def metrics(self, **kwargs) -> dict:
+        """Shorthand for :func:`hydroservo.metrics`."""
+        from .metrics import metrics
+
+        return metrics(self, **kwargs)
+
+
+@dataclass(frozen=True, eq=False)
+class OpenLoopResult:
+    """An open-loop run: ``x[k]`` is the plant state (y, ẏ, P_L) at ``t[k]``; ``u[k]`` the
+    (saturated) voltage held on [t_k, t_{k+1})."""
+
+    t: np.ndarray
+    x: np.ndarray
+    u: np.ndarray
+    status: str
+    t_stop: float
+    plant: object
+
+    @property
+    def ok(self) -> bool:
+        return self.status == "ok"
+
+    @property
+    def message(self) -> str:
+        return _describe(self.status, self.t_stop)
