@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from numbers import Real
 
@@ -60,3 +61,23 @@ def integer(field: str, value: object, minimum: int) -> int:
     if int(value) < minimum:
         raise ParameterError(field, value, f"an integer >= {minimum}")
     return int(value)
+
+
+def check_fields(owner: str, cls, names) -> None:
+    """Raise naming ``owner.name`` if a name is not a field of the dataclass ``cls``."""
+    allowed = [f.name for f in dataclasses.fields(cls)]
+    for name in names:
+        if name not in allowed:
+            raise ParameterError(f"{owner}.{name}", name, f"a field of {owner}: {', '.join(allowed)}")
+
+
+def replace(obj, **changes):
+    """``dataclasses.replace`` that names an unknown field in a ParameterError."""
+    check_fields(type(obj).__name__, type(obj), changes)
+    return dataclasses.replace(obj, **changes)
+
+
+def boolean(field: str, value: object) -> bool:
+    if not isinstance(value, (bool, np.bool_)):
+        raise ParameterTypeError(field, value, "True or False")
+    return bool(value)

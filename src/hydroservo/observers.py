@@ -5,8 +5,8 @@ Both estimate ``x̂ = (x̂1, x̂2, x̂3, x̂4)`` = position, velocity, accelerat
 disturbance d of eq. (8) from the measured position. Their model term ``θ̂ᵀΦ`` with
 ``Φ = (R·u, −x̂2, −x̂3)`` is computed by the controller that owns them.
 
-Both are discretised by explicit Euler at the controller's sampling period
-(docs/interpretation.md, "Observer discretisation").
+Both are advanced once per controller sample by :func:`observer_update`: explicit Euler, or
+Euler plus Taylor terms (the project default; docs/interpretation.md, "Observer discretisation").
 """
 
 from __future__ import annotations
@@ -66,62 +66,6 @@ def eso_lower(x4h, x1h, y, model, omega0):
     return model + x4h + 4.0 * omega0**3 * err, omega0**4 * err
 
 
-@njit(cache=True)
-def levant_run(y, dt, lip, gains, xh0):
-    """Run the observer of eq. (16) with θ̂ᵀΦ = 0 over samples ``y``: a pure differentiator.
-
-    Row k of the result is the estimate at t_k (before the update that uses y[k]).
-    """
-    n = y.shape[0]
-    out = np.empty((n, 4))
-    x1h, x2h, x3h, x4h = xh0[0], xh0[1], xh0[2], xh0[3]
-    for k in range(n):
-        out[k, 0], out[k, 1], out[k, 2], out[k, 3] = x1h, x2h, x3h, x4h
-        r1, r2 = levant_upper(x1h, x2h, x3h, y[k], lip, gains[0], gains[1])
-        r3, r4 = levant_lower(x3h, x4h, r2, 0.0, lip, gains[2], gains[3])
-        x1h += dt * r1
-        x2h += dt * r2
-        x3h += dt * r3
-        x4h += dt * r4
-    return out
-
-
-def levant_differentiator(y, dt: float, L: float = 5000.0, gains=LEVANT_GAINS, x0=None) -> np.ndarray:
-    """Estimate a signal and its first three derivatives with the observer of eq. (16).
-
-    With no model term (θ̂ᵀΦ = 0) eq. (16) is Levant's third-order robust exact
-    differentiator: for a signal whose fourth derivative is bounded by ``L`` the errors
-    vanish in finite time without noise and stay of order ``ε^((n−i+1)/(n+1))`` with noise of
-    size ε (Remark 1).
-
-    Parameters
-    ----------
-    y : array_like, shape (n,)
-        Samples of the signal at spacing ``dt``.
-    dt : float
-        Sampling period [s].
-    L : float
-        Lipschitz constant (bound of the fourth derivative).
-    gains : sequence of 4 floats
-        v1..v4 of eq. (16).
-    x0 : sequence of 4 floats, optional
-        Initial estimate; defaults to ``(y[0], 0, 0, 0)``.
-
-    Returns
-    -------
-    numpy.ndarray, shape (n, 4)
-        Row k: estimates of (f, f', f'', f''') at sample k.
-    """
-    ys = np.asarray(y, dtype=float)
-    if ys.ndim != 1 or ys.size < 2:
-        raise ParameterError("y", ys.shape, "a 1-D array of at least 2 samples")
-    if not np.all(np.isfinite(ys)):
-        raise ParameterError("y", "contains NaN/inf", "finite samples only")
-    g = np.array(val.positive_vector("gains", gains, 4))
-    xh0 = np.array([ys[0], 0.0, 0.0, 0.0] if x0 is None else val.vector("x0", x0, 4))
-    return levant_run(ys, val.positive("dt", dt), val.positive("L", L), g, xh0)
-
-
 # Observer discretisations (docs/interpretation.md, "Observer discretisation").
 DISC_EULER, DISC_TAYLOR = 0, 1
 DISCRETISATIONS = {"euler": DISC_EULER, "taylor": DISC_TAYLOR}
@@ -145,3 +89,65 @@ def observer_update(st, i0, r1, r2, r3, r4, model, dt, method):
         jerk = model + x4h
         st[i0] += 0.5 * dt * dt * x3h + dt * dt * dt / 6.0 * jerk
         st[i0 + 1] += 0.5 * dt * dt * jerk
+
+
+@njit(cache=True)
+def levant_run(y, dt, lip, gains, xh0, method):
+    """Run the observer of eq. (16) with θ̂ᵀΦ = 0 over samples ``y``: a pure differentiator.
+
+    Row k of the result is the estimate at t_k (before the update that uses y[k]).
+    """
+    n = y.shape[0]
+    out = np.empty((n, 4))
+    st = xh0.copy()
+    for k in range(n):
+        for i in range(4):
+            out[k, i] = st[i]
+        r1, r2 = levant_upper(st[0], st[1], st[2], y[k], lip, gains[0], gains[1])
+        r3, r4 = levant_lower(st[2], st[3], r2, 0.0, lip, gains[2], gains[3])
+        observer_update(st, 0, r1, r2, r3, r4, 0.0, dt, method)
+    return out
+
+
+def levant_differentiator(
+    y, dt: float, L: float = 5000.0, gains=LEVANT_GAINS, x0=None, discretisation: str = "taylor"
+) -> np.ndarray:
+    """Estimate a signal and its first three derivatives with the observer of eq. (16).
+
+    With no model term (θ̂ᵀΦ = 0) eq. (16) is Levant's third-order robust exact
+    differentiator: for a signal whose fourth derivative is bounded by ``L`` the errors fall
+    in finite time to a set set by the sampling, and stay of order ``ε^((n−i+1)/(n+1))`` with
+    noise of size ε (Remark 1). With ``discretisation="euler"`` the derivative estimates carry
+    first-order errors (x̂2 settles on the secant slope, an offset dt/2·f''); ``"taylor"``
+    removes that lag (see :func:`observer_update`).
+
+    Parameters
+    ----------
+    y : array_like, shape (n,)
+        Samples of the signal at spacing ``dt``.
+    dt : float
+        Sampling period [s].
+    L : float
+        Lipschitz constant (bound of the fourth derivative).
+    gains : sequence of 4 floats
+        v1..v4 of eq. (16).
+    x0 : sequence of 4 floats, optional
+        Initial estimate; defaults to ``(y[0], 0, 0, 0)``.
+    discretisation : {"taylor", "euler"}
+        How the estimates are advanced between samples.
+
+    Returns
+    -------
+    numpy.ndarray, shape (n, 4)
+        Row k: estimates of (f, f', f'', f''') at sample k.
+    """
+    ys = np.asarray(y, dtype=float)
+    if ys.ndim != 1 or ys.size < 2:
+        raise ParameterError("y", ys.shape, "a 1-D array of at least 2 samples")
+    if not np.all(np.isfinite(ys)):
+        raise ParameterError("y", "contains NaN/inf", "finite samples only")
+    g = np.array(val.positive_vector("gains", gains, 4))
+    xh0 = np.array([ys[0], 0.0, 0.0, 0.0] if x0 is None else val.vector("x0", x0, 4))
+    if not isinstance(discretisation, str) or discretisation not in DISCRETISATIONS:
+        raise ParameterError("discretisation", discretisation, f"one of {sorted(DISCRETISATIONS)}")
+    return levant_run(ys, val.positive("dt", dt), val.positive("L", L), g, xh0, DISCRETISATIONS[discretisation])

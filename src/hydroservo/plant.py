@@ -99,14 +99,7 @@ class PlantParams:
 
     def replace(self, **changes: float) -> "PlantParams":
         """Return a copy with some fields changed (validated again)."""
-        values = {f.name: getattr(self, f.name) for f in fields(self)}
-        unknown = set(changes) - set(values)
-        if unknown:
-            from .errors import ParameterError
-
-            raise ParameterError("PlantParams", sorted(unknown), f"fields among {sorted(values)}")
-        values.update(changes)
-        return PlantParams(**values)
+        return v.replace(self, **changes)
 
     def to_array(self) -> np.ndarray:
         """Pack into the float array read by the kernels (layout ``P_*``)."""

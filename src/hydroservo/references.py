@@ -220,10 +220,12 @@ class SampledReference:
 
     @classmethod
     def from_csv(cls, path, smoothing: float | None = None) -> "SampledReference":
-        """Read two columns (t, x) from a CSV file; a non-numeric first row is a header."""
+        """Read two columns (t, x) from a CSV file; lines starting with ``#`` are comments and a
+        non-numeric first (non-comment) row is a header."""
         import csv
 
         rows = []
+        header_seen = False
         with open(path, newline="") as fh:
             for i, row in enumerate(csv.reader(fh)):
                 if not row or row[0].strip().startswith("#"):
@@ -231,8 +233,9 @@ class SampledReference:
                 try:
                     rows.append((float(row[0]), float(row[1])))
                 except (ValueError, IndexError):
-                    if i == 0:
-                        continue  # header
+                    if not rows and not header_seen:
+                        header_seen = True
+                        continue  # header: the first row that is not blank or a comment
                     raise ParameterError(f"{path}: line {i + 1}", row, "two numeric columns t, x") from None
         if not rows:
             raise ParameterError(str(path), "no data rows", "a CSV with two numeric columns t, x")
@@ -247,6 +250,10 @@ REFERENCE_NAMES = ("sine1", "sine2", "p2p")
 def reference(name: str, **kwargs):
     """A named reference of Section 4: ``"sine1"`` (π rad/s), ``"sine2"`` (0.5π rad/s) or
     ``"p2p"`` (point-to-point). Keyword arguments override the reference's fields."""
+    if name in ("sine1", "sine2"):
+        v.check_fields("Sine", Sine, kwargs)
+    elif name == "p2p":
+        v.check_fields("PointToPoint", PointToPoint, kwargs)
     if name == "sine1":
         return Sine(**{"omega": math.pi, "name": "sine1", **kwargs})
     if name == "sine2":

@@ -130,9 +130,12 @@ class SimulationResult:
                 return {k: v for k, v in asdict(obj).items() if not callable(v) and not isinstance(v, np.ndarray)}
             return repr(obj)
 
+        ctrl_params = plain(self.controller)
+        if hasattr(self.controller, "beta2_effective"):
+            ctrl_params["beta2_effective"] = self.controller.beta2_effective
         return {
             "controller": getattr(self.controller, "name", type(self.controller).__name__),
-            "controller_params": plain(self.controller),
+            "controller_params": ctrl_params,
             "plant_params": plain(self.plant),
             "theta_true": list(self.plant.theta),
             "reference": getattr(self.reference, "name", repr(self.reference)),

@@ -130,8 +130,7 @@ def open_loop_kernel(p, x0, u, force_grid, flow_grid, dt, nsub, position_limit):
         if not _finite3(x):
             return x_log, k + 1, ST_NONFINITE
         if abs(x[0]) > position_limit:
-            x_log[k + 1, 0], x_log[k + 1, 1], x_log[k + 1, 2] = x[0], x[1], x[2]
-            return x_log, k + 2, ST_POSITION
+            return x_log, k + 1, ST_POSITION
         x_log[k + 1, 0], x_log[k + 1, 1], x_log[k + 1, 2] = x[0], x[1], x[2]
     return x_log, n + 1, ST_OK
 
@@ -172,7 +171,7 @@ def _initial_state(plant: PlantParams, x0) -> np.ndarray:
         return np.zeros(3)
     x = np.array(v.vector("x0", x0, 3))
     if abs(x[2]) >= plant.Ps:
-        raise ParameterError("x0[2] (P_L)", x[2], f"|P_L| < Ps = {plant.Ps} Pa (Assumption 4)")
+        raise ParameterError("x0[2] (P_L)", float(x[2]), f"|P_L| < Ps = {plant.Ps} Pa (Assumption 4)")
     return x
 
 
@@ -255,6 +254,8 @@ def simulate(
     noise_std = v.nonnegative("noise_std", noise_std)
     pressure_noise_std = v.nonnegative("pressure_noise_std", pressure_noise_std)
     position_limit = v.positive("position_limit", position_limit)
+    if seed is not None:
+        seed = v.integer("seed", seed, 0)
     x0 = _initial_state(plant, x0)
 
     t = np.arange(n + 1) * dt

@@ -9,7 +9,7 @@ import numpy as np
 from numba import njit
 
 from .. import _validate as v
-from ..errors import ParameterError
+from ..errors import ParameterError, ParameterTypeError
 from ..plant import sign
 
 # Controller kinds understood by the closed-loop kernel.
@@ -103,6 +103,8 @@ def check_theta_bounds(owner: str, theta0, theta_min, theta_max, allow_nonpositi
 def check_discretisation(owner: str, value) -> None:
     from ..observers import DISCRETISATIONS
 
+    if not isinstance(value, str):
+        raise ParameterTypeError(f"{owner}.discretisation", value, f"one of {sorted(DISCRETISATIONS)}")
     if value not in DISCRETISATIONS:
         raise ParameterError(f"{owner}.discretisation", value, f"one of {sorted(DISCRETISATIONS)}")
 

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
@@ -109,8 +109,9 @@ class FOFA:
             raise ParameterError("FOFA.gamma", self.gamma, "3 numbers, each >= 0 (0 disables adaptation)")
         object.__setattr__(self, "gamma", gamma)
         object.__setattr__(self, "v", v.positive_vector("FOFA.v", self.v, 4))
-        if not isinstance(self.allow_nonpositive_theta1, bool):
-            raise ParameterError("FOFA.allow_nonpositive_theta1", self.allow_nonpositive_theta1, "True or False")
+        object.__setattr__(
+            self, "allow_nonpositive_theta1", v.boolean("FOFA.allow_nonpositive_theta1", self.allow_nonpositive_theta1)
+        )
         check_discretisation("FOFA", self.discretisation)
         th0, lo, hi = check_theta_bounds(
             "FOFA", self.theta0, self.theta_min, self.theta_max, self.allow_nonpositive_theta1
@@ -138,7 +139,7 @@ class FOFA:
 
     def replace(self, **changes) -> "FOFA":
         """Return a copy with some fields changed (validated again)."""
-        return replace(self, **changes)
+        return v.replace(self, **changes)
 
     def to_array(self) -> np.ndarray:
         """Pack into the float array read by :func:`fofa_step` (layout ``F_*``)."""

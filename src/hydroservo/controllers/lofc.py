@@ -10,7 +10,7 @@ with a linear ESO (all poles at −ω0) for x̂ and the same projection as FOFA.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
@@ -81,8 +81,9 @@ class LOFC:
         if any(g < 0.0 for g in gamma):
             raise ParameterError("LOFC.gamma", self.gamma, "3 numbers, each >= 0 (0 disables adaptation)")
         object.__setattr__(self, "gamma", gamma)
-        if not isinstance(self.allow_nonpositive_theta1, bool):
-            raise ParameterError("LOFC.allow_nonpositive_theta1", self.allow_nonpositive_theta1, "True or False")
+        object.__setattr__(
+            self, "allow_nonpositive_theta1", v.boolean("LOFC.allow_nonpositive_theta1", self.allow_nonpositive_theta1)
+        )
         check_discretisation("LOFC", self.discretisation)
         th0, lo, hi = check_theta_bounds(
             "LOFC", self.theta0, self.theta_min, self.theta_max, self.allow_nonpositive_theta1
@@ -99,7 +100,7 @@ class LOFC:
 
     def replace(self, **changes) -> "LOFC":
         """Return a copy with some fields changed (validated again)."""
-        return replace(self, **changes)
+        return v.replace(self, **changes)
 
     def to_array(self) -> np.ndarray:
         """Pack into the float array read by :func:`lofc_step` (layout ``L_*``)."""

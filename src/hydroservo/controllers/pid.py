@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
@@ -54,7 +54,7 @@ class PID:
         return cls(kp=4000.0, ki=2000.0, kd=4500.0, tau_d=0.0)
 
     def replace(self, **changes) -> "PID":
-        return replace(self, **changes)
+        return v.replace(self, **changes)
 
     def to_array(self) -> np.ndarray:
         return np.array([self.kp, self.ki, self.kd, self.tau_d], dtype=np.float64)
