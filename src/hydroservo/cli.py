@@ -1,0 +1,364 @@
+"""Command-line interface: ``hydroservo reproduce | run | check-gains``.
+
+Exit codes: 0 success; 1 a run stopped early (its data are still written) or a gain
+condition fails; 2 a usage or configuration error (one line on stderr, no traceback).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+
+from . import __version__
+from .errors import ConfigError, ParameterError, ParameterTypeError
+
+__all__ = ["main", "build_parser"]
+
+PROG = "hydroservo"
+EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
+
+# Flags that override [simulation] keys, for error messages about their values.
+_FLAG_OF_KEY = {
+    "simulation.duration": "--duration",
+    "simulation.dt": "--dt",
+    "simulation.noise_std": "--noise",
+    "simulation.seed": "--seed",
+    "simulation.configuration": "--configuration",
+}
+
+
+class UsageError(Exception):
+    """A user error found after parsing (bad combination of flags, unreadable file...)."""
+
+
+class _Formatter(argparse.RawDescriptionHelpFormatter):
+    """Keep the hand-written line breaks of descriptions and epilogs."""
+
+
+# --------------------------------------------------------------------------- helpers
+
+
+def _load(args):
+    """The configuration: the file's (or the defaults), with the command-line overrides."""
+    from .config import Config, load_config
+
+    cfg = load_config(args.config) if args.config else Config.default()
+    changes = {}
+    if args.configuration is not None:
+        changes["configuration"] = args.configuration
+    for key in ("duration", "dt", "noise_std", "seed"):
+        value = getattr(args, key, None)
+        if value is not None:
+            changes[key] = value
+    if not changes:
+        return cfg
+    try:
+        return cfg.with_simulation(**changes)
+    except (ParameterError, ParameterTypeError) as err:
+        raise _flag_error(_FLAG_OF_KEY.get(str(err.field), str(err.field)), err) from None
+
+
+def _flag_error(flag: str, err) -> UsageError:
+    """A ParameterError about a value given on the command line, worded with the flag."""
+    if isinstance(err, ParameterTypeError):
+        return UsageError(f"{flag} {err.value!r} has the wrong type: expected {err.allowed}")
+    return UsageError(f"{flag} {err.value!r} is not allowed: {err.allowed}")
+
+
+def _json_safe(obj):
+    """Make ``obj`` strict JSON: tuples → lists, non-finite floats → None."""
+    if isinstance(obj, dict):
+        return {str(k): _json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_json_safe(v) for v in obj]
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    if hasattr(obj, "item") and not isinstance(obj, (str, bytes)):  # numpy scalars
+        try:
+            return _json_safe(obj.item())
+        except (TypeError, ValueError):
+            return repr(obj)
+    return obj
+
+
+def _fmt(value, unit: str) -> str:
+    return "n/a" if value is None else f"{value:.4g} {unit}"
+
+
+# --------------------------------------------------------------------------- commands
+
+
+def cmd_reproduce(args) -> int:
+    from .report import reproduce
+
+    path = reproduce(out_dir=Path(args.out), progress=not args.quiet)
+    print(path)
+    return EXIT_OK
+
+
+def cmd_run(args) -> int:
+    from .metrics import metrics
+    from .references import SampledReference
+    from .scenarios import run_scenario
+    from .simulator import simulate
+
+    if args.reference_csv is None and args.case is None:
+        raise UsageError("run needs --case (sine1, sine2 or p2p) or --reference-csv FILE")
+    if args.smoothing is not None and args.reference_csv is None:
+        raise UsageError("--smoothing applies to --reference-csv only")
+    if args.reference_csv is not None and args.case is not None:
+        print(f"{PROG} run: note: --case {args.case} is ignored: the reference is read from "
+              f"{args.reference_csv}", file=sys.stderr)
+
+    cfg = _load(args)
+    ctrl = cfg.controller(args.controller)
+    sim = cfg.simulation.simulate_kwargs()
+
+    if args.reference_csv is not None:
+        try:
+            ref = SampledReference.from_csv(args.reference_csv, args.smoothing)
+        except OSError as err:
+            raise UsageError(f"--reference-csv {args.reference_csv}: {err.strerror or err}") from None
+        if sim["duration"] is None:  # the samples' span, rounded down to whole samples
+            sim["duration"] = math.floor(ref.default_duration / sim["dt"] + 1e-9) * sim["dt"]
+            if sim["duration"] <= 0:
+                raise UsageError(f"--reference-csv {args.reference_csv}: the samples span "
+                                 f"{ref.default_duration} s, less than one sample period dt = {sim['dt']} s")
+        case = "csv"
+        duration = sim.pop("duration")
+        dt = sim.pop("dt")
+        result = simulate(cfg.plant, ctrl, ref, duration, dt, **sim)
+    else:
+        case = args.case
+        result = run_scenario(case, ctrl, plant=cfg.plant, **sim)
+
+    out = Path(args.out) if args.out is not None else Path("results") / f"run-{case}-{args.controller}"
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise UsageError(f"--out {out}: cannot create the directory: {err.strerror or err}") from None
+
+    summary = metrics(result)
+    record = dict(summary)
+    record["info"] = result.info()
+    record["run"] = {
+        "hydroservo_version": __version__,
+        "case": case,
+        "controller": args.controller,
+        "configuration": cfg.configuration,
+        "config_file": None if args.config is None else str(args.config),
+        "reference_csv": None if args.reference_csv is None else str(args.reference_csv),
+        "smoothing": args.smoothing,
+        "disturbance": cfg.simulation.disturbance,
+    }
+    written = [
+        result.to_csv(out / "timeseries.csv"),
+        result.to_npz(out / "timeseries.npz"),
+    ]
+    metrics_path = out / "metrics.json"
+    metrics_path.write_text(json.dumps(_json_safe(record), indent=2, default=repr) + "\n", encoding="utf-8")
+    written.append(metrics_path)
+
+    name = getattr(ctrl, "name", args.controller)
+    print(f"{name} on {case} ({cfg.configuration} configuration): {result.status}, "
+          f"{result.t_stop:g} of {result.duration:g} s at dt = {result.dt:g} s")
+    print(f"  max |e|         {_fmt(summary.get('max_abs_error'), 'm')}")
+    window = min(summary.get("steady_window", 5.0), result.t_stop)
+    print(f"  steady max |e|  {_fmt(summary.get('steady_max_abs_error'), 'm')} (last {window:g} s)")
+    print(f"  rms e           {_fmt(summary.get('rms_error'), 'm')}")
+    print(f"  max |u|         {_fmt(summary.get('max_abs_u'), 'V')}")
+    if not result.ok:
+        print(f"{PROG} run: the run stopped early: {result.message}", file=sys.stderr)
+    code = EXIT_OK if result.ok else EXIT_FAILED
+
+    if not args.no_figures:
+        try:
+            from . import plotting
+        except ImportError as err:  # a broken installation, not a user error: say so plainly
+            print(f"wrote {out}: {', '.join(Path(p).name for p in written)}")
+            print(f"{PROG} run: error: cannot draw the figures ({err}); the data files are written, "
+                  f"--no-figures skips the figures", file=sys.stderr)
+            return EXIT_FAILED
+        figures = [("tracking.png", plotting.plot_tracking)]
+        if result.theta_hat is not None:  # FOFA and LOFC
+            figures.append(("parameters.png", plotting.plot_parameters))
+        if result.x_hat is not None:
+            figures.append(("observer.png", plotting.plot_observer))
+        for filename, plot in figures:
+            plot(result, path=out / filename)
+            written.append(out / filename)
+    print(f"wrote {out}: {', '.join(Path(p).name for p in written)}")
+    return code
+
+
+def cmd_check_gains(args) -> int:
+    from .gains import check_gains
+
+    cfg = _load(args)
+    try:
+        report = check_gains(cfg.fofa, args.rho)
+    except (ParameterError, ParameterTypeError) as err:
+        raise _flag_error("--rho", err) from None
+    print(report)
+    return EXIT_OK if report.ok else EXIT_FAILED
+
+
+# --------------------------------------------------------------------------- parser
+
+
+def _add_config_options(p) -> None:
+    p.add_argument("--config", metavar="FILE.toml", default=None,
+                   help="TOML configuration file with [plant], [fofa], [lofc], [pid] and [simulation] "
+                        "tables (all optional); command-line flags override its [simulation] values")
+    p.add_argument("--configuration", choices=("default", "paper"), default=None,
+                   help="base gain set of the controllers: 'default' = the project's working values, "
+                        "'paper' = exactly the values printed in the paper (overrides "
+                        "[simulation] configuration; the file's controller keys still apply; "
+                        "default: the file's value, else 'default')")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of the ``hydroservo`` command."""
+    parser = argparse.ArgumentParser(
+        prog=PROG,
+        formatter_class=_Formatter,
+        description=(
+            "Finite-time output-feedback control with parameter adaptation (FOFA) for an\n"
+            "electro-hydraulic servo system, with its LOFC and PID baselines\n"
+            "(reproduction of Machines 2021, 9(10), 214)."
+        ),
+        epilog=(
+            "examples:\n"
+            "  hydroservo reproduce --out results\n"
+            "  hydroservo run --case sine1 --controller fofa\n"
+            "  hydroservo check-gains --configuration paper\n"
+            "\n"
+            "exit codes: 0 success, 1 a run stopped early or a gain condition fails,\n"
+            "2 a usage or configuration error.\n"
+            "Run 'hydroservo COMMAND --help' for the options of a command."
+        ),
+    )
+    parser.add_argument("--version", action="version", version=f"{PROG} {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", title="commands")
+    sub.required = True
+
+    p = sub.add_parser(
+        "reproduce", formatter_class=_Formatter,
+        help="run every scenario of the paper and write figures, tables and REPORT.md",
+        description=(
+            "Run every scenario of the paper (sine1, sine2, p2p; FOFA, LOFC, PID; default and\n"
+            "paper-literal configurations) and write the figures, tables and REPORT.md into\n"
+            "the output directory. Prints the path of REPORT.md."
+        ),
+        epilog=(
+            "examples:\n"
+            "  hydroservo reproduce\n"
+            "  hydroservo reproduce --out /tmp/hydroservo-results --quiet"
+        ),
+    )
+    p.add_argument("--out", metavar="DIR", default="results", help="output directory (default: results)")
+    p.add_argument("--quiet", action="store_true", help="do not print progress")
+    p.set_defaults(func=cmd_reproduce)
+
+    p = sub.add_parser(
+        "run", formatter_class=_Formatter,
+        help="run one simulation and write its time series, metrics and figures",
+        description=(
+            "Run one closed-loop simulation of a case of the paper (the same code path as the\n"
+            "report) or of a reference read from a CSV file, and write into DIR:\n"
+            "  timeseries.csv, timeseries.npz   the time series (the .npz also holds the provenance)\n"
+            "  metrics.json                     tracking/control metrics and the run's provenance\n"
+            "  tracking.png (+ parameters.png, observer.png for fofa/lofc)\n"
+            "A short summary is printed. If the run stops early (e.g. θ̂1 reaches 0 or |P_L|\n"
+            "reaches Ps), everything computed is still written, the reason goes to stderr and\n"
+            "the exit code is 1."
+        ),
+        epilog=(
+            "examples:\n"
+            "  hydroservo run --case sine1 --controller fofa\n"
+            "  hydroservo run --case p2p --controller lofc --noise 1e-6 --seed 3 --out out/p2p\n"
+            "  hydroservo run --case sine1 --controller fofa --configuration paper\n"
+            "  hydroservo run --case sine2 --controller pid --config my.toml --duration 10\n"
+            "  hydroservo run --reference-csv path.csv --controller fofa --smoothing 0\n"
+            "\n"
+            "config file (all tables optional; keys are the dataclass fields):\n"
+            "  [plant]       m, A, Vt, beta_e, Ct, kt, Ps, B, u_max\n"
+            "  [fofa]        k1, k2, c1, c2, gamma = [g1, g2, g3], L, beta1, ...\n"
+            "  [simulation]  dt, duration, noise_std, pressure_noise_std, seed, substeps,\n"
+            "                configuration = \"default\"|\"paper\", disturbance = \"paper\"|\"none\""
+        ),
+    )
+    p.add_argument("--case", choices=("sine1", "sine2", "p2p"), default=None,
+                   help="reference of the paper: sine1 (π rad/s), sine2 (0.5π rad/s) or p2p "
+                        "(point-to-point); optional and ignored with --reference-csv")
+    p.add_argument("--controller", choices=("fofa", "lofc", "pid"), required=True, help="controller")
+    _add_config_options(p)
+    p.add_argument("--duration", type=float, metavar="S", default=None,
+                   help="simulated time [s], a whole multiple of dt (default: the file's value, else the "
+                        "reference's own: 20 s for the sines, 15 s for p2p, the samples' span for a CSV)")
+    p.add_argument("--dt", type=float, metavar="S", default=None,
+                   help="sampling period [s] (default: the file's value, else 5e-4)")
+    p.add_argument("--noise", dest="noise_std", type=float, metavar="STD", default=None,
+                   help="standard deviation of the position measurement noise [m] (default: the file's "
+                        "value, else 0)")
+    p.add_argument("--seed", type=int, metavar="N", default=None,
+                   help="seed of the measurement noise (default: the file's value, else 0)")
+    p.add_argument("--reference-csv", metavar="FILE", default=None,
+                   help="track a reference read from a CSV with columns t [s], x [m] (a non-numeric "
+                        "first row is a header), smoothed by a quintic spline; --case is then ignored")
+    p.add_argument("--smoothing", type=float, metavar="S", default=None,
+                   help="smoothing factor of the spline fitted to --reference-csv (sum of squared "
+                        "residuals allowed, m²; 0 interpolates; default: estimated from the data's noise)")
+    p.add_argument("--out", metavar="DIR", default=None,
+                   help="output directory (default: results/run-CASE-CONTROLLER, with CASE = csv for "
+                        "--reference-csv)")
+    p.add_argument("--no-figures", action="store_true", help="write the data files only, no PNG figures")
+    p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser(
+        "check-gains", formatter_class=_Formatter,
+        help="check the FOFA gains against the conditions of Theorem 1",
+        description=(
+            "Check the FOFA gain set (from the configuration) against the conditions of\n"
+            "Theorem 1 (eq. A8) and the sign conditions the design relies on, and print each\n"
+            "with its margin. Exit code 0 if all hold, 1 if any fails."
+        ),
+        epilog=(
+            "examples:\n"
+            "  hydroservo check-gains\n"
+            "  hydroservo check-gains --configuration paper\n"
+            "  hydroservo check-gains --config my.toml --rho 2.5"
+        ),
+    )
+    _add_config_options(p)
+    p.add_argument("--rho", type=float, metavar="RHO", default=0.0,
+                   help="bound ρ on the lumped observer-error term |φ| of eq. (23); the paper gives "
+                        "none; the default 0 is the noise-free, converged-observer limit")
+    p.set_defaults(func=cmd_check_gains)
+    return parser
+
+
+def main(argv=None) -> int:
+    """Run the command line ``argv`` (default ``sys.argv[1:]``); returns the exit code.
+
+    ``--help`` and ``--version`` exit through :class:`SystemExit` (code 0), and so do
+    argparse's own usage errors (code 2), as with any argparse program.
+    """
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    prog = f"{PROG} {args.command}"
+    try:
+        return args.func(args)
+    except (UsageError, ConfigError, ParameterError, ParameterTypeError) as err:
+        print(f"{prog}: error: {err}", file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        print(f"{prog}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,336 @@
+"""Configuration files: a TOML file read into validated plant, controller and run settings.
+
+Every table is optional; a missing key keeps its default::
+
+    [plant]            # any PlantParams field: m, A, Vt, beta_e, Ct, kt, Ps, B, u_max
+    B = 80.0
+
+    [fofa]             # any FOFA field (k1, k2, c1, c2, gamma, L, beta1, beta2, eps, lam, v,
+    gamma = [8e-4, 1e4, 1e3]   # theta0, theta_min, theta_max, allow_nonpositive_theta1,
+                               # discretisation)
+    [lofc]             # any LOFC field
+    [pid]              # any PID field: kp, ki, kd, tau_d
+
+    [simulation]       # dt, duration, noise_std, pressure_noise_std, seed, substeps,
+    configuration = "default"  # "default" | "paper": the controllers' base gain sets
+    disturbance = "paper"      # "paper" (d = 2 sin t) | "none"
+
+The allowed keys are the fields of the dataclasses, so they cannot drift from the code. An
+unknown table or key, or a bad value, raises :class:`~hydroservo.errors.ConfigError` naming
+the file, the ``table.key``, the value and what is allowed. TOML arrays become tuples.
+
+Each controller is its configuration's base (``"paper"``: ``X.paper_literal()``,
+``"default"``: ``X()``) with the file's keys applied by ``.replace(**overrides)``.
+"""
+
+from __future__ import annotations
+
+import difflib
+import sys
+from dataclasses import dataclass, field, fields, replace
+from pathlib import Path
+from typing import Any, Mapping
+
+from . import _validate as v
+from .controllers import FOFA, LOFC, PID
+from .errors import ConfigError, ParameterError, ParameterTypeError
+from .plant import PlantParams
+from .scenarios import CONFIGURATIONS, CONTROLLER_NAMES
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover - exercised on Python 3.10 only
+    import tomli as tomllib
+
+__all__ = ["Config", "SimulationSettings", "load_config", "TABLES", "DISTURBANCES"]
+
+#: Values of ``[simulation] disturbance``: the paper's d(t) = 2 sin t, or none.
+DISTURBANCES = ("paper", "none")
+
+
+@dataclass(frozen=True)
+class SimulationSettings:
+    """The ``[simulation]`` table: how a run is carried out.
+
+    Parameters
+    ----------
+    configuration : {"default", "paper"}
+        Base gain set of the controllers (see :mod:`hydroservo.scenarios`).
+    disturbance : {"paper", "none"}
+        ``"paper"`` is d(t) = 2 sin t of Section 4.
+    dt : float
+        Sampling period [s].
+    duration : float or None
+        Simulated time [s], a whole multiple of ``dt``; None = the reference's own.
+    noise_std, pressure_noise_std : float
+        Measurement noise on y [m] and on P_L [Pa].
+    seed : int or None
+        Seed of the noise (None only from Python: TOML has no null).
+    substeps : int
+        RK4 steps of the plant per sample.
+    """
+
+    configuration: str = "default"
+    disturbance: str = "paper"
+    dt: float = 5e-4
+    duration: float | None = None
+    noise_std: float = 0.0
+    pressure_noise_std: float = 0.0
+    seed: int | None = 0
+    substeps: int = 1
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.configuration, str) or self.configuration not in CONFIGURATIONS:
+            raise ParameterError("simulation.configuration", self.configuration,
+                                 f"one of {', '.join(repr(c) for c in CONFIGURATIONS)}")
+        if not isinstance(self.disturbance, str) or self.disturbance not in DISTURBANCES:
+            raise ParameterError("simulation.disturbance", self.disturbance,
+                                 f"one of {', '.join(repr(d) for d in DISTURBANCES)}")
+        dt = v.positive("simulation.dt", self.dt)
+        object.__setattr__(self, "dt", dt)
+        if self.duration is not None:
+            duration = v.positive("simulation.duration", self.duration)
+            n = round(duration / dt)
+            if n < 1 or abs(n * dt - duration) > 1e-9 * max(duration, 1.0):
+                raise ParameterError("simulation.duration", self.duration,
+                                     f"a positive whole multiple of dt = {dt} s")
+            object.__setattr__(self, "duration", duration)
+        object.__setattr__(self, "noise_std", v.nonnegative("simulation.noise_std", self.noise_std))
+        object.__setattr__(self, "pressure_noise_std",
+                           v.nonnegative("simulation.pressure_noise_std", self.pressure_noise_std))
+        if self.seed is not None:
+            object.__setattr__(self, "seed", v.integer("simulation.seed", self.seed, 0))
+        object.__setattr__(self, "substeps", v.integer("simulation.substeps", self.substeps, 1))
+
+    def simulate_kwargs(self) -> dict:
+        """Keyword arguments for :func:`hydroservo.simulate` / :func:`~hydroservo.scenarios.run_scenario`."""
+        return {
+            "duration": self.duration,
+            "dt": self.dt,
+            "noise_std": self.noise_std,
+            "pressure_noise_std": self.pressure_noise_std,
+            "seed": self.seed,
+            "substeps": self.substeps,
+            "disturbance": None if self.disturbance == "none" else self.disturbance,
+        }
+
+
+#: The tables of a configuration file and the dataclass whose fields are each table's keys.
+TABLES: dict[str, type] = {
+    "plant": PlantParams,
+    "fofa": FOFA,
+    "lofc": LOFC,
+    "pid": PID,
+    "simulation": SimulationSettings,
+}
+
+_CONTROLLER_CLASSES = {"fofa": FOFA, "lofc": LOFC, "pid": PID}
+# Prefix of the field names in the dataclasses' error messages → table name.
+_ERROR_PREFIXES = {cls.__name__: table for table, cls in TABLES.items()}
+
+
+def allowed_keys(table: str) -> tuple[str, ...]:
+    """The keys allowed in ``[table]``: the fields of its dataclass, in declaration order."""
+    return tuple(f.name for f in fields(TABLES[table]))
+
+
+def _closest(word: str, candidates) -> str | None:
+    """The candidate closest to ``word`` (case-insensitive, difflib), or None."""
+    by_lower = {c.lower(): c for c in candidates}
+    match = difflib.get_close_matches(word.lower(), list(by_lower), n=1, cutoff=0.6)
+    return by_lower[match[0]] if match else None
+
+
+def _suggest(word: str, candidates) -> str:
+    """`` (did you mean 'x'?)`` for the closest candidate, or an empty string."""
+    close = _closest(word, candidates)
+    return f" (did you mean {close!r}?)" if close else ""
+
+
+def _plain(value):
+    """TOML arrays (lists) → tuples, recursively."""
+    if isinstance(value, list):
+        return tuple(_plain(x) for x in value)
+    return value
+
+
+def _config_error(source: str, key: str, message: str) -> ConfigError:
+    err = ConfigError(f"{source}: {message}")
+    err.source = source
+    err.key = key
+    return err
+
+
+def _wrap(source: str, table: str, err: Exception) -> ConfigError:
+    """A ParameterError/ParameterTypeError of a dataclass, re-worded with the config key path."""
+    if isinstance(err, (ParameterError, ParameterTypeError)):
+        name = str(err.field)
+        head, dot, rest = name.partition(".")
+        if dot and head in _ERROR_PREFIXES:
+            name = f"{_ERROR_PREFIXES[head]}.{rest}"
+        elif not name.startswith(f"{table}."):
+            name = f"{table}.{name}"
+        verb = "has the wrong type: expected" if isinstance(err, ParameterTypeError) else "is not allowed:"
+        return _config_error(source, name, f"{name} = {err.value!r} {verb} {err.allowed}")
+    return _config_error(source, table, f"[{table}]: {err}")
+
+
+def _check_table(source: str, table: str, values) -> dict:
+    """Check one table's keys and value kinds; returns its overrides with arrays as tuples."""
+    if not isinstance(values, Mapping):
+        raise _config_error(source, table, f"{table} = {values!r} must be a table [{table}]")
+    keys = allowed_keys(table)
+    out = {}
+    for key, value in values.items():
+        if key not in keys:
+            raise _config_error(
+                source, f"{table}.{key}",
+                f"unknown key {table}.{key} = {_plain(value)!r}; allowed keys in [{table}]: "
+                f"{', '.join(keys)}{_suggest(key, keys)}",
+            )
+        if isinstance(value, Mapping):
+            raise _config_error(source, f"{table}.{key}",
+                                f"{table}.{key} = {dict(value)!r} is not allowed: a value, not a table")
+        out[key] = _plain(value)
+    return out
+
+
+def _build(source: str, table: str, make):
+    """Call ``make()``; a dataclass's validation error becomes a ConfigError for ``[table]``."""
+    try:
+        return make()
+    except (ParameterError, ParameterTypeError, TypeError, ValueError) as err:
+        # TypeError/ValueError: e.g. an unhashable value given to a string field.
+        raise _wrap(source, table, err) from None
+
+
+def _controllers(configuration: str, overrides: Mapping, source: str) -> dict:
+    """The three controllers: each configuration base with its table's overrides applied."""
+    out = {}
+    for name, cls in _CONTROLLER_CLASSES.items():
+        base = cls.paper_literal() if configuration == "paper" else cls()
+        changes = dict(overrides.get(name, {}))
+        out[name] = _build(source, name, lambda: base.replace(**changes) if changes else base)
+    return out
+
+
+@dataclass(frozen=True)
+class Config:
+    """A validated configuration: the plant, the three controllers and the run settings.
+
+    Build one with :func:`load_config` or :meth:`Config.default`, or :meth:`Config.from_dict`.
+
+    Attributes
+    ----------
+    plant : PlantParams
+    fofa, lofc, pid : FOFA, LOFC, PID
+        The controllers: the base of ``simulation.configuration`` with ``overrides`` applied.
+    simulation : SimulationSettings
+    overrides : dict
+        The controller tables as given (``{"fofa": {...}, "lofc": {...}, "pid": {...}}``), kept
+        so that :meth:`with_simulation` can rebuild the controllers on another base.
+    source : str
+        Where the configuration came from (a file path, or ``"<defaults>"``).
+    """
+
+    plant: PlantParams = field(default_factory=PlantParams)
+    fofa: FOFA = field(default_factory=FOFA)
+    lofc: LOFC = field(default_factory=LOFC)
+    pid: PID = field(default_factory=PID)
+    simulation: SimulationSettings = field(default_factory=SimulationSettings)
+    overrides: dict = field(default_factory=dict)
+    source: str = "<defaults>"
+
+    @classmethod
+    def default(cls) -> "Config":
+        """The project defaults: ``PlantParams()``, ``FOFA()``, ``LOFC()``, ``PID()``."""
+        return cls.from_dict({}, source="<defaults>")
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any], source: str = "<config>") -> "Config":
+        """Validate a parsed TOML document (a dict of tables); errors name ``source``."""
+        source = str(source)
+        if not isinstance(data, Mapping):
+            raise _config_error(source, "", f"expected a table of tables, got {data!r}")
+        tables = {}
+        for name, values in data.items():
+            if name not in TABLES:
+                if not isinstance(values, Mapping):
+                    homes = [t for t in TABLES if name in allowed_keys(t)]
+                    hint = f" (did you mean to put it under [{homes[0]}]?)" if homes else ""
+                    raise _config_error(
+                        source, name,
+                        f"top-level key {name} = {_plain(values)!r} is not allowed: keys belong in one of "
+                        f"the tables {', '.join(f'[{t}]' for t in TABLES)}{hint}",
+                    )
+                close = _closest(name, TABLES)
+                raise _config_error(
+                    source, name,
+                    f"unknown table [{name}]; allowed tables: {', '.join(f'[{t}]' for t in TABLES)}"
+                    + (f" (did you mean [{close}]?)" if close else ""),
+                )
+            tables[name] = _check_table(source, name, values)
+
+        plant = _build(source, "plant", lambda: PlantParams(**tables.get("plant", {})))
+        simulation = _build(source, "simulation", lambda: SimulationSettings(**tables.get("simulation", {})))
+        overrides = {name: tables.get(name, {}) for name in CONTROLLER_NAMES}
+        controllers = _controllers(simulation.configuration, overrides, source)
+        return cls(plant=plant, simulation=simulation, overrides=overrides, source=source, **controllers)
+
+    @property
+    def configuration(self) -> str:
+        """The controllers' base gain set, ``"default"`` or ``"paper"``."""
+        return self.simulation.configuration
+
+    @property
+    def controllers(self) -> dict:
+        """``{"fofa": FOFA, "lofc": LOFC, "pid": PID}``."""
+        return {"fofa": self.fofa, "lofc": self.lofc, "pid": self.pid}
+
+    def controller(self, name: str):
+        """The controller called ``name`` (``"fofa"``, ``"lofc"`` or ``"pid"``, any case)."""
+        key = name.lower() if isinstance(name, str) else name
+        if key not in _CONTROLLER_CLASSES:
+            raise ParameterError("controller", name, f"one of {', '.join(CONTROLLER_NAMES)}")
+        return getattr(self, key)
+
+    def with_simulation(self, **changes) -> "Config":
+        """A copy with some ``[simulation]`` settings changed (validated again).
+
+        Changing ``configuration`` rebuilds the controllers on the new base, with the same
+        overrides. Raises :class:`~hydroservo.errors.ParameterError` naming
+        ``simulation.<key>`` for a bad value, or :class:`ConfigError` if an override does not
+        fit the new base (e.g. θ0 outside the paper's bounds).
+        """
+        unknown = set(changes) - set(allowed_keys("simulation"))
+        if unknown:
+            key = sorted(unknown)[0]
+            raise ParameterError(f"simulation.{key}", changes[key],
+                                 f"a key among {', '.join(allowed_keys('simulation'))}")
+        simulation = replace(self.simulation, **changes)
+        if simulation.configuration == self.simulation.configuration:
+            return replace(self, simulation=simulation)
+        controllers = _controllers(simulation.configuration, self.overrides, self.source)
+        return replace(self, simulation=simulation, **controllers)
+
+
+def load_config(path) -> Config:
+    """Read and validate a TOML configuration file.
+
+    Raises
+    ------
+    ConfigError
+        If the file cannot be read, is not valid TOML, or has an unknown table or key or a
+        bad value; the message names the file and the ``table.key``.
+    """
+    source = str(path)
+    try:
+        with open(path, "rb") as fh:
+            data = tomllib.load(fh)
+    except OSError as err:
+        raise _config_error(source, "", f"cannot read the configuration file: {err.strerror or err}") from None
+    except tomllib.TOMLDecodeError as err:
+        raise _config_error(source, "", f"not valid TOML: {err}") from None
+    except UnicodeDecodeError as err:
+        raise _config_error(source, "", f"not valid TOML: the file is not UTF-8 ({err.reason})") from None
+    return Config.from_dict(data, source=source)

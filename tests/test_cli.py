@@ -1,0 +1,288 @@
+"""The command-line interface, called in-process through hydroservo.cli.main."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from hydroservo import __version__, metrics
+from hydroservo.cli import main
+from hydroservo.scenarios import run_scenario
+
+DATA_FILES = ("timeseries.csv", "timeseries.npz", "metrics.json")
+
+
+def exit_code(argv) -> int:
+    """main's return value, or the code of the SystemExit that argparse raised."""
+    try:
+        return main(argv)
+    except SystemExit as exc:
+        return 0 if exc.code is None else exc.code
+
+
+def strict_json(path):
+    def refuse(token):
+        raise AssertionError(f"non-standard JSON constant {token} in {path}")
+
+    return json.loads(path.read_text(encoding="utf-8"), parse_constant=refuse)
+
+
+# --------------------------------------------------------------------------- run
+
+
+def test_run_writes_data_and_the_report_metrics(tmp_path, capsys):
+    out = tmp_path / "run"
+    code = main(["run", "--case", "sine2", "--controller", "fofa", "--duration", "2", "--out", str(out),
+                 "--no-figures"])
+    assert code == 0
+    for name in DATA_FILES:
+        assert (out / name).is_file(), name
+    record = strict_json(out / "metrics.json")
+    expected = metrics(run_scenario("sine2", "fofa", duration=2.0))
+    assert record["max_abs_error"] == expected["max_abs_error"]
+    assert {k: record[k] for k in expected} == expected
+    assert record["info"]["controller"] == "FOFA" and record["info"]["duration"] == 2.0
+    assert record["run"]["case"] == "sine2" and record["run"]["configuration"] == "default"
+
+    captured = capsys.readouterr()
+    assert "max |e|" in captured.out and "steady max |e|" in captured.out
+    assert "rms e" in captured.out and "max |u|" in captured.out
+    assert captured.err == ""
+
+    header = (out / "timeseries.csv").read_text().splitlines()[0].split(",")
+    assert header[0] == "t" and "error" in header and "theta1_hat" in header
+    data = np.loadtxt(out / "timeseries.csv", delimiter=",", skiprows=1)
+    assert data.shape == (4001, len(header))
+    with np.load(out / "timeseries.npz") as npz:
+        assert json.loads(str(npz["info"]))["status"] == "ok"
+        np.testing.assert_allclose(npz["t"], data[:, 0], rtol=1e-9)
+
+
+def test_run_writes_figures(tmp_path):
+    pytest.importorskip("hydroservo.plotting")
+    out = tmp_path / "fofa"
+    assert main(["run", "--case", "sine2", "--controller", "fofa", "--duration", "2", "--out", str(out)]) == 0
+    for name in DATA_FILES + ("tracking.png", "parameters.png", "observer.png"):
+        assert (out / name).is_file() and (out / name).stat().st_size > 0, name
+    out = tmp_path / "pid"
+    assert main(["run", "--case", "sine2", "--controller", "pid", "--duration", "1", "--out", str(out)]) == 0
+    assert (out / "tracking.png").is_file()
+    assert not (out / "parameters.png").exists() and not (out / "observer.png").exists()
+
+
+def test_run_that_stops_early_exits_1_and_still_writes(tmp_path, capsys):
+    out = tmp_path / "paper"
+    code = main(["run", "--case", "sine1", "--controller", "fofa", "--configuration", "paper",
+                 "--duration", "2", "--out", str(out), "--no-figures"])
+    assert code == 1
+    for name in DATA_FILES:
+        assert (out / name).is_file(), name
+    record = strict_json(out / "metrics.json")
+    assert record["completed"] is False and record["status"] != "ok"
+    assert record["run"]["configuration"] == "paper"
+    assert record["info"]["controller_params"]["discretisation"] == "euler"
+    err = capsys.readouterr().err
+    assert "stopped early" in err and f"t = {record['t_stop']:.4f} s" in err
+    assert "Traceback" not in err
+
+
+def test_run_default_out_dir(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert main(["run", "--case", "p2p", "--controller", "pid", "--duration", "0.5", "--no-figures"]) == 0
+    for name in DATA_FILES:
+        assert (tmp_path / "results" / "run-p2p-pid" / name).is_file()
+
+
+def test_flags_override_the_config_file(tmp_path):
+    cfg = tmp_path / "cfg.toml"
+    cfg.write_text("[plant]\nB = 80.0\n[pid]\nkp = 12.0\n[simulation]\nduration = 3.0\nseed = 5\nnoise_std = 1e-6\n")
+    out = tmp_path / "out"
+    code = main(["run", "--case", "sine1", "--controller", "pid", "--config", str(cfg), "--duration", "1",
+                 "--out", str(out), "--no-figures"])
+    assert code == 0
+    info = strict_json(out / "metrics.json")["info"]
+    assert info["duration"] == 1.0  # the flag wins
+    assert info["seed"] == 5 and info["noise_std"] == 1e-6  # the file's values
+    assert info["plant_params"]["B"] == 80.0 and info["controller_params"]["kp"] == 12.0
+    from hydroservo import PID, PlantParams
+
+    expected = metrics(run_scenario("sine1", PID(kp=12.0), plant=PlantParams(B=80.0), duration=1.0,
+                                    seed=5, noise_std=1e-6))
+    assert strict_json(out / "metrics.json")["max_abs_error"] == expected["max_abs_error"]
+
+
+def test_run_reference_csv(tmp_path, capsys):
+    t = np.linspace(0.0, 2.0, 201)
+    csv = tmp_path / "ref.csv"
+    np.savetxt(csv, np.column_stack([t, 0.1 * (1 - np.cos(np.pi * t))]), delimiter=",", header="t,x",
+               comments="")
+    out = tmp_path / "csvrun"
+    code = main(["run", "--reference-csv", str(csv), "--controller", "fofa", "--smoothing", "0",
+                 "--out", str(out), "--no-figures"])
+    assert code == 0
+    record = strict_json(out / "metrics.json")
+    assert record["info"]["reference"] == "csv" and record["info"]["duration"] == 2.0
+    assert record["run"]["reference_csv"] == str(csv)
+    assert record["completed"] is True
+    assert record["max_abs_error"] < 1e-3  # a smooth, slow curve is tracked well
+    data = np.loadtxt(out / "timeseries.csv", delimiter=",", skiprows=1)
+    np.testing.assert_allclose(data[:, 1], 0.1 * (1 - np.cos(np.pi * data[:, 0])), atol=1e-6)  # x1d column
+
+    # --case is ignored (with a note) when a CSV is given
+    code = main(["run", "--case", "sine1", "--reference-csv", str(csv), "--controller", "pid",
+                 "--duration", "1", "--out", str(tmp_path / "csv2"), "--no-figures"])
+    assert code == 0
+    assert "ignored" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    "argv, needle",
+    [
+        (["run", "--controller", "fofa"], "--case"),
+        (["run", "--case", "sine1", "--controller", "fofa", "--smoothing", "1"], "--smoothing"),
+        (["run", "--case", "sine1", "--controller", "fofa", "--dt", "-1"], "--dt"),
+        (["run", "--case", "sine1", "--controller", "fofa", "--duration", "1.0001"], "--duration"),
+        (["run", "--case", "sine1", "--controller", "fofa", "--seed", "-3"], "--seed"),
+        (["run", "--controller", "fofa", "--reference-csv", "no-such-file.csv"], "no-such-file.csv"),
+        (["check-gains", "--rho", "-1"], "--rho"),
+        (["check-gains", "--config", "no-such-config.toml"], "no-such-config.toml"),
+    ],
+)
+def test_user_errors_exit_2_with_one_line(argv, needle, tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert main(argv) == 2
+    captured = capsys.readouterr()
+    assert needle in captured.err
+    assert len(captured.err.strip().splitlines()) == 1, captured.err
+    assert "Traceback" not in captured.err
+    assert not (tmp_path / "results").exists()
+
+
+def test_bad_config_exits_2_naming_the_key(tmp_path, capsys):
+    cfg = tmp_path / "bad.toml"
+    cfg.write_text("[plant]\nm = -1\n")
+    for argv in (["run", "--case", "sine1", "--controller", "fofa", "--config", str(cfg), "--out",
+                  str(tmp_path / "x")],
+                 ["check-gains", "--config", str(cfg)]):
+        assert main(argv) == 2
+        err = capsys.readouterr().err
+        assert "plant.m" in err and str(cfg) in err and "> 0" in err
+        assert len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "x").exists()
+
+
+def test_unknown_case_exits_2(capsys):
+    assert exit_code(["run", "--case", "sine3", "--controller", "fofa"]) == 2
+    assert "sine3" in capsys.readouterr().err
+
+
+def test_unknown_controller_and_command_exit_2(capsys):
+    assert exit_code(["run", "--case", "sine1", "--controller", "mpc"]) == 2
+    assert exit_code(["frobnicate"]) == 2
+    assert exit_code([]) == 2
+    capsys.readouterr()
+
+
+# --------------------------------------------------------------------------- check-gains
+
+
+def test_check_gains_default_holds(capsys):
+    assert main(["check-gains"]) == 0
+    out = capsys.readouterr().out
+    assert "Theorem 1" in out and "all conditions hold" in out and "FAIL" not in out
+
+
+def test_check_gains_paper_fails(capsys):
+    assert main(["check-gains", "--configuration", "paper"]) == 1
+    out = capsys.readouterr().out
+    assert "FAIL" in out and "θ1_min > 0" in out
+
+
+def test_check_gains_rho_and_config(tmp_path, capsys):
+    assert main(["check-gains", "--rho", "100"]) == 1  # β1 = 10 tolerates ρ up to about 6.6
+    assert "(ρ = 100" in capsys.readouterr().out
+    cfg = tmp_path / "g.toml"
+    cfg.write_text("[fofa]\nbeta1 = 0.5\n")
+    assert main(["check-gains", "--config", str(cfg)]) == 1
+    assert "β1 = 0.5" in capsys.readouterr().out
+
+
+# --------------------------------------------------------------------------- help, version, entry points
+
+
+@pytest.mark.parametrize("argv", [["--help"], ["run", "--help"], ["check-gains", "--help"],
+                                  ["reproduce", "--help"]])
+def test_help(argv, capsys):
+    with pytest.raises(SystemExit) as info:
+        main(argv)
+    assert info.value.code == 0
+    out = capsys.readouterr().out
+    assert out.startswith("usage: hydroservo")
+    assert "examples:" in out
+
+
+def test_version(capsys):
+    with pytest.raises(SystemExit) as info:
+        main(["--version"])
+    assert info.value.code == 0
+    assert capsys.readouterr().out.strip() == f"hydroservo {__version__}"
+
+
+def test_python_m_hydroservo():
+    proc = subprocess.run([sys.executable, "-m", "hydroservo", "--help"], capture_output=True, text=True,
+                          timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert "usage: hydroservo" in proc.stdout and "check-gains" in proc.stdout
+    proc = subprocess.run([sys.executable, "-m", "hydroservo", "run", "--case", "nope", "--controller", "fofa"],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2 and "nope" in proc.stderr
+
+
+def test_console_script():
+    exe = shutil.which("hydroservo")
+    if exe is None:
+        pytest.skip("the hydroservo console script is not on PATH")
+    proc = subprocess.run([exe, "--version"], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0 and __version__ in proc.stdout
+
+
+# --------------------------------------------------------------------------- reproduce
+
+
+def test_reproduce(tmp_path, capsys):
+    pytest.importorskip("hydroservo.report")
+    out = tmp_path / "results"
+    assert main(["reproduce", "--out", str(out), "--quiet"]) == 0
+    assert (out / "REPORT.md").is_file()
+    assert "REPORT.md" in capsys.readouterr().out
+
+
+def test_reproduce_calls_report_reproduce(tmp_path, capsys, monkeypatch):
+    """The command's wiring, with a stand-in for hydroservo.report."""
+    import types
+
+    calls = []
+
+    def fake_reproduce(out_dir, progress=True):
+        calls.append((out_dir, progress))
+        path = tmp_path / "fake" / "REPORT.md"
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text("# report\n")
+        return path
+
+    fake = types.ModuleType("hydroservo.report")
+    fake.reproduce = fake_reproduce
+    monkeypatch.setitem(sys.modules, "hydroservo.report", fake)
+    import hydroservo
+
+    monkeypatch.setattr(hydroservo, "report", fake, raising=False)
+
+    assert main(["reproduce", "--out", str(tmp_path / "r"), "--quiet"]) == 0
+    assert main(["reproduce"]) == 0
+    assert [(str(d), p) for d, p in calls] == [(str(tmp_path / "r"), False), ("results", True)]
+    assert capsys.readouterr().out.splitlines() == [str(tmp_path / "fake" / "REPORT.md")] * 2
