@@ -1,0 +1,643 @@
+"""Figures of closed-loop runs: the equivalents of the paper's Figs. 2-9, and the figures of
+the studies in the reproduction report.
+
+Every function returns a :class:`matplotlib.figure.Figure` and, given ``path``, also writes it
+as a PNG. Figures are built with the object-oriented API (no ``pyplot`` state), rendered by
+the Agg backend, so they work headless and do not leak between calls.
+
+A run that stopped early (``result.status != "ok"``) is marked with a vertical line at
+``result.t_stop`` and its ``result.message``.
+"""
+
+from __future__ import annotations
+
+import textwrap
+from pathlib import Path
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+from matplotlib.patches import Patch
+from matplotlib.transforms import blended_transform_factory
+from scipy.ndimage import maximum_filter1d, uniform_filter1d
+
+__all__ = [
+    "CONTROLLER_COLORS",
+    "plot_tracking",
+    "plot_parameters",
+    "plot_observer",
+    "plot_error_comparison",
+    "plot_control",
+    "plot_gamma_scan",
+    "plot_pid_stability",
+    "plot_discretisation",
+]
+
+DPI = 120
+
+#: One colour per controller, shared by every figure.
+CONTROLLER_COLORS = {"FOFA": "tab:blue", "LOFC": "tab:orange", "PID": "tab:green"}
+_CYCLE = ["tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown", "tab:pink",
+          "tab:gray", "tab:olive", "tab:cyan"]
+
+_THETA_LABELS = (
+    r"$\hat\theta_1$ [m/(s$^3$·V·$\sqrt{\mathrm{Pa}}$)]",
+    r"$\hat\theta_2$ [1/s$^2$]",
+    r"$\hat\theta_3$ [1/s]",
+)
+
+
+# --------------------------------------------------------------------------- helpers
+
+
+def _figure(nrows: int = 1, ncols: int = 1, *, figsize=(8.0, 5.0), sharex=False, squeeze=True):
+    fig = Figure(figsize=figsize, dpi=DPI, layout="constrained")
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(nrows, ncols, sharex=sharex, squeeze=squeeze)
+    return fig, axes
+
+
+def _save(fig: Figure, path) -> Figure:
+    if path is not None:
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fig.savefig(path, dpi=DPI, format="png")
+    return fig
+
+
+def _name(result) -> str:
+    return getattr(result.controller, "name", type(result.controller).__name__)
+
+
+def _ref_name(result) -> str:
+    return getattr(result.reference, "name", "reference")
+
+
+def _color(key: str, index: int) -> str:
+    for name, color in CONTROLLER_COLORS.items():
+        if key == name or key.upper().startswith(name):
+            return color
+    return _CYCLE[index % len(_CYCLE)]
+
+
+def _default_title(result, what: str) -> str:
+    return f"{_name(result)} on {_ref_name(result)}: {what}"
+
+
+def _stopped(result) -> bool:
+    return result.status != "ok"
+
+
+def _xlim(result) -> tuple[float, float]:
+    """Full duration, or a window around the stop when the run ended in its first half."""
+    if _stopped(result) and result.t_stop < 0.5 * result.duration:
+        return 0.0, max(1.25 * result.t_stop, 20 * result.dt)
+    return 0.0, result.duration
+
+
+def _mark_stop(ax, result, color="tab:red", prefix: str = "", text: bool = True, slot: int = 0,
+               xmax: float | None = None) -> None:
+    """Vertical line at ``t_stop`` and the run's message (for a run that stopped early).
+
+    The message is written to the right of the line, or to its left when the line is in the
+    right part of an axis that ends at ``xmax``.
+    """
+    if not _stopped(result) or (xmax is not None and result.t_stop > xmax):
+        return
+    ax.axvline(result.t_stop, color=color, ls="-.", lw=1.2)
+    if text:
+        msg = textwrap.fill(f"{prefix}{result.message}", 48)
+        trans = blended_transform_factory(ax.transData, ax.transAxes)
+        right = xmax is not None and result.t_stop > 0.55 * xmax
+        ax.text(result.t_stop, 0.96 - 0.3 * slot, msg, transform=trans, fontsize=6.5, va="top",
+                ha="right" if right else "left", color=color,
+                bbox=dict(boxstyle="round,pad=0.25", fc="white", ec=color, alpha=0.85))
+
+
+def _thin(t: np.ndarray, y: np.ndarray, window: tuple | None = None, bins: int = 2000):
+    """Samples to draw: within ``window`` (t0, t1) if given, and, when there are more than
+    4·bins of them, the minimum and maximum of each of ``bins`` equal chunks in time order.
+    At figure resolution this draws the same picture as every sample, much faster."""
+    t, y = np.asarray(t), np.asarray(y)
+    if window is not None:
+        i0 = max(int(np.searchsorted(t, window[0], side="left")) - 1, 0)
+        i1 = min(int(np.searchsorted(t, window[1], side="right")) + 1, t.size)
+        t, y = t[i0:i1], y[i0:i1]
+    n = t.size
+    if n <= 4 * bins:
+        return t, y
+    k = n // bins
+    m = k * bins
+    blocks = y[:m].reshape(bins, k)
+    finite = np.where(np.isfinite(blocks), blocks, np.nan)
+    with np.errstate(invalid="ignore"):
+        lo = np.argmin(np.where(np.isnan(finite), np.inf, finite), axis=1)
+        hi = np.argmax(np.where(np.isnan(finite), -np.inf, finite), axis=1)
+    base = np.arange(bins) * k
+    idx = np.sort(np.concatenate([np.stack([base + lo, base + hi], axis=1).ravel(), np.arange(m, n)]))
+    return t[idx], y[idx]
+
+
+def _pos(y: np.ndarray) -> np.ndarray:
+    """Zeros to NaN, for a log axis."""
+    return np.where(y > 0, y, np.nan)
+
+
+def _envelope(values: np.ndarray, dt: float, window: float) -> np.ndarray:
+    """Running maximum of ``values`` over ``window`` seconds (centred)."""
+    n = max(1, int(round(window / dt)))
+    if values.size == 0:
+        return values
+    return maximum_filter1d(values, size=min(n, values.size), mode="nearest")
+
+
+def _positive_floor(values, default=1e-12) -> float:
+    v = np.asarray([x for x in values if np.isfinite(x) and x > 0])
+    return float(v.min()) if v.size else default
+
+
+def _sci(ax, axis="y") -> None:
+    ax.ticklabel_format(axis=axis, style="sci", scilimits=(-3, 4), useMathText=True)
+
+
+def _auto_log(e: np.ndarray) -> bool:
+    """Log |e| when the early error dwarfs the late one (orders of magnitude apart)."""
+    if e.size < 8:
+        return False
+    a = np.abs(e)
+    late = a[int(0.75 * a.size):]
+    late_max = float(late.max()) if late.size else 0.0
+    return late_max > 0 and float(a.max()) / late_max > 30.0
+
+
+# --------------------------------------------------------------------------- single runs
+
+
+def plot_tracking(result, path=None, *, title: str | None = None, error_scale: str = "auto") -> Figure:
+    """Reference x1d and output y (top), tracking error y − x1d (bottom): Figs. 2, 6, 8.
+
+    Parameters
+    ----------
+    result : SimulationResult
+    path : str or Path, optional
+        Where to write the PNG.
+    title : str, optional
+    error_scale : {"auto", "linear", "log"}
+        ``"log"`` plots |e| on a log axis; ``"auto"`` chooses it when the error's early peak
+        is more than 30 times its final-quarter maximum.
+    """
+    fig, (ax1, ax2) = _figure(2, 1, figsize=(8.0, 5.6), sharex=True)
+    t, e = result.t, result.error
+    color = _color(_name(result), 0)
+    ax1.plot(*_thin(t, result.x_ref[:, 0]), color="k", ls="--", lw=1.2, label=r"reference $x_{1d}$")
+    ax1.plot(*_thin(t, result.x[:, 0]), color=color, lw=1.0, label=f"output $y$ ({_name(result)})")
+    ax1.set_ylabel("position [m]")
+    ax1.legend(loc="upper right", fontsize=8)
+    ax1.grid(alpha=0.3)
+    log = error_scale == "log" or (error_scale == "auto" and _auto_log(e))
+    if log:
+        a = np.abs(e)
+        ta, aa = _thin(t, a)
+        ax2.semilogy(ta, _pos(aa), color=color, lw=0.6, alpha=0.45, label="|e|")
+        ax2.semilogy(*_thin(t, _envelope(a, result.dt, 0.25)), color=color, lw=1.3, label="|e|, 0.25 s running max")
+        ax2.set_ylabel(r"$|y - x_{1d}|$ [m]")
+        ax2.legend(loc="upper right", fontsize=8)
+    else:
+        ax2.plot(*_thin(t, e), color=color, lw=0.8, label="e = y − x1d")
+        ax2.axhline(0.0, color="k", lw=0.5)
+        ax2.set_ylabel(r"tracking error $y - x_{1d}$ [m]")
+        _sci(ax2)
+    ax2.set_xlabel("time t [s]")
+    ax2.grid(alpha=0.3, which="both")
+    for ax in (ax1, ax2):
+        _mark_stop(ax, result, text=ax is ax2, xmax=_xlim(result)[1])
+    ax2.set_xlim(*_xlim(result))
+    fig.suptitle(title or _default_title(result, "tracking (cf. paper Figs. 2, 6, 8)"))
+    return _save(fig, path)
+
+
+def plot_parameters(result, path=None, *, title: str | None = None) -> Figure:
+    """θ̂1, θ̂2, θ̂3 against time with the true θ (dashed) and the bounds of Ω_θ: Fig. 3."""
+    if result.theta_hat is None:
+        raise ValueError(f"{_name(result)} has no parameter estimates to plot")
+    fig, axes = _figure(3, 1, figsize=(8.0, 6.6), sharex=True)
+    t = result.t
+    theta = result.plant.theta
+    lo, hi = result.controller.theta_min, result.controller.theta_max
+    color = _color(_name(result), 0)
+    for i, ax in enumerate(axes):
+        est = result.theta_hat[:, i]
+        ax.plot(*_thin(t, est), color=color, lw=1.2, label=rf"estimate $\hat\theta_{i + 1}$")
+        ax.axhline(theta[i], color="k", ls="--", lw=1.0, label=rf"true $\theta_{i + 1}$ = {theta[i]:.4g}")
+        vals = np.concatenate([est[np.isfinite(est)], [theta[i]]])
+        vmin, vmax = float(vals.min()), float(vals.max())
+        pad = 0.15 * max(vmax - vmin, 0.05 * max(abs(vmax), abs(vmin), 1e-12))
+        ymin, ymax = vmin - pad, vmax + pad
+        # Show a bound when it is near the data; otherwise it is named in the legend only.
+        near = 0.5 * (ymax - ymin)
+        if lo[i] > ymin - near:
+            ymin = min(ymin, lo[i] - pad)
+        if hi[i] < ymax + near:
+            ymax = max(ymax, hi[i] + pad)
+        ax.axhspan(hi[i], max(ymax, hi[i]) + 1e3 * (abs(hi[i]) + 1), color="0.6", alpha=0.25, lw=0)
+        ax.axhspan(min(ymin, lo[i]) - 1e3 * (abs(lo[i]) + 1), lo[i], color="0.6", alpha=0.25, lw=0)
+        for b in (lo[i], hi[i]):
+            ax.axhline(b, color="0.35", ls=":", lw=1.0)
+        if i == 0 and lo[0] <= 0.0 < ymax:
+            ax.axhline(0.0, color="tab:red", lw=0.6, alpha=0.7)
+        ax.set_ylim(ymin, ymax)
+        ax.set_ylabel(_THETA_LABELS[i])
+        ax.grid(alpha=0.3)
+        handles, labels = ax.get_legend_handles_labels()
+        handles.append(Patch(color="0.6", alpha=0.25))
+        labels.append(f"outside Ω_θ = [{lo[i]:g}, {hi[i]:g}]")
+        ax.legend(handles, labels, loc="best", fontsize=7.5)
+        _mark_stop(ax, result, text=i == 0, xmax=_xlim(result)[1])
+    axes[-1].set_xlabel("time t [s]")
+    axes[-1].set_xlim(*_xlim(result))
+    fig.suptitle(title or _default_title(result, "parameter adaptation (cf. paper Fig. 3)"))
+    return _save(fig, path)
+
+
+def plot_observer(result, path=None, *, title: str | None = None, smooth: float = 0.05) -> Figure:
+    """Observer estimates against the true states of eq. (8): Fig. 4.
+
+    (a) the position estimation error x̂1 − y (the curves themselves overlap); (b) ẏ and x̂2;
+    (c) ÿ and x̂3; (d) the lumped disturbance d(t) and x̂4, with a ``smooth``-second moving
+    average of x̂4 (the sign term of eq. (16), line 4, makes x̂4 chatter sample to sample).
+    """
+    if result.x_hat is None:
+        raise ValueError(f"{_name(result)} has no observer estimates to plot")
+    fig, axes = _figure(2, 2, figsize=(10.0, 6.4), sharex=True)
+    axes = axes.ravel()
+    t, xo, xh = result.t, result.x_ob, result.x_hat
+    color = _color(_name(result), 0)
+    ax = axes[0]
+    ax.plot(*_thin(t, xh[:, 0] - xo[:, 0]), color=color, lw=0.8)
+    ax.axhline(0.0, color="k", lw=0.5)
+    ax.set_ylabel(r"$\hat x_1 - y$ [m]")
+    ax.set_title("(a) position estimation error", fontsize=10)
+    _sci(ax)
+    specs = [
+        (1, r"velocity $\dot y$, $\hat x_2$ [m/s]", "(b) velocity", r"true $\dot y$", r"$\hat x_2$"),
+        (2, r"acceleration $\ddot y$, $\hat x_3$ [m/s$^2$]", "(c) acceleration", r"true $\ddot y$", r"$\hat x_3$"),
+        (3, "lumped disturbance d(t) [m/s³]", "(d) lumped disturbance", "true d(t)", r"$\hat x_4$"),
+    ]
+    for ax, (i, ylabel, ttl, lt, le) in zip(axes[1:], specs):
+        if i == 3:
+            n = max(1, min(int(round(smooth / result.dt)), xh.shape[0]))
+            avg = uniform_filter1d(xh[:, i], n, mode="nearest")
+            ax.plot(*_thin(t, xh[:, i]), color=color, lw=0.5, alpha=0.25, label=le + " (per sample)")
+            ax.plot(*_thin(t, avg), color=color, lw=1.4, label=le + f" ({smooth * 1e3:g} ms moving average)")
+            shown = [avg, xo[:, i]]
+            d_eff = _effective_disturbance(result)
+            if d_eff is not None:
+                d_avg = uniform_filter1d(d_eff, n, mode="nearest")
+                ax.plot(*_thin(t, d_avg), color="k", ls=":", lw=1.3,
+                        label=r"$d + (\theta-\hat\theta)^T\Phi$" + f" ({smooth * 1e3:g} ms avg): what "
+                        + r"$\hat x_4$ estimates while $\hat\theta \neq \theta$")
+                shown.append(d_avg)
+            ax.plot(*_thin(t, xo[:, i]), color="k", ls="--", lw=1.2, label=lt)
+            vals = np.concatenate([v[np.isfinite(v)] for v in shown])
+            if vals.size:
+                lo_, hi_ = float(vals.min()), float(vals.max())
+                pad = 0.15 * max(hi_ - lo_, 1.0)
+                ax.set_ylim(lo_ - pad, hi_ + 2.5 * pad)
+        else:
+            ax.plot(*_thin(t, xo[:, i]), color="k", lw=1.6, label=lt)
+            ax.plot(*_thin(t, xh[:, i]), color=color, ls="--", lw=1.0, label=le)
+        ax.set_ylabel(ylabel)
+        ax.set_title(ttl, fontsize=10)
+        ax.legend(loc="upper right", fontsize=7.5)
+    for k, ax in enumerate(axes):
+        ax.grid(alpha=0.3)
+        _mark_stop(ax, result, text=k == 0, xmax=_xlim(result)[1])
+    for ax in axes[2:]:
+        ax.set_xlabel("time t [s]")
+    axes[-1].set_xlim(*_xlim(result))
+    fig.suptitle(title or _default_title(result, "observer estimates (cf. paper Fig. 4)"))
+    return _save(fig, path)
+
+
+def _effective_disturbance(result):
+    """d + (θ − θ̂)ᵀΦ with Φ = (R·u, −ẏ, −ÿ) on the true states: the lumped term the observer's
+    x̂4 converges to while θ̂ ≠ θ (eq. (9) minus the observer's model θ̂ᵀΦ). None for PID."""
+    if result.theta_hat is None or result.t.size == 0:
+        return None
+    p = result.plant
+    u, p_load = result.u, result.x[:, 2]
+    root = np.sqrt(np.maximum(p.Ps - np.sign(u) * p_load, 0.0))
+    phi = np.column_stack([root * u, -result.x_ob[:, 1], -result.x_ob[:, 2]])
+    return result.x_ob[:, 3] + np.sum((np.asarray(p.theta) - result.theta_hat) * phi, axis=1)
+
+
+# --------------------------------------------------------------------------- comparisons
+
+
+def _paper_lines(ax, paper_values, key, color, log: bool, handles: list, labels: list) -> None:
+    if not paper_values or key not in paper_values:
+        return
+    items = paper_values[key]
+    if isinstance(items, (int, float)):
+        items = [("", float(items))]
+    styles = ["--", ":", "-."]
+    for j, (what, value) in enumerate(items):
+        ls = styles[j % len(styles)]
+        mag = abs(float(value))
+        ax.axhline(mag, color=color, ls=ls, lw=1.1, alpha=0.9)
+        if not log:
+            ax.axhline(-mag, color=color, ls=ls, lw=1.1, alpha=0.9)
+        handles.append(Line2D([], [], color=color, ls=ls, lw=1.1))
+        sign = "" if log else "±"
+        num = np.format_float_scientific(mag, trim="-", exp_digits=1)
+        labels.append(" ".join(w for w in ("paper:", key, what, f"{sign}{num} m") if w))
+
+
+def plot_error_comparison(results: dict, paper_values: dict | None = None, path=None, *,
+                          title: str | None = None, scale: str = "auto", envelope: float = 0.25) -> Figure:
+    """Tracking errors of several runs of one case: Figs. 5, 7, 9.
+
+    Parameters
+    ----------
+    results : dict of label -> SimulationResult
+        Labels such as ``"FOFA"``, ``"LOFC"``, ``"PID"`` get the controllers' colours.
+    paper_values : dict of label -> float or list of (description, value), optional
+        Magnitudes the paper quotes; drawn as horizontal lines (±value on a linear axis) in
+        the colour of the run with the same label, with a legend entry "paper: …".
+    scale : {"auto", "linear", "log"}
+        ``"log"`` plots |e| (thin) and its running maximum over ``envelope`` seconds; ``"auto"``
+        chooses log when the runs' largest errors differ by more than a factor 30.
+    """
+    if not results:
+        raise ValueError("results is empty")
+    peaks = [float(np.max(np.abs(r.error))) for r in results.values() if r.t.size]
+    log = scale == "log" or (scale == "auto" and peaks and max(peaks) / _positive_floor(peaks) > 30.0)
+    early = [r for r in results.values() if _stopped(r) and r.t_stop < 0.5 * r.duration]
+    zoom = bool(early)
+    fig, axes = _figure(2 if zoom else 1, 1, figsize=(9.0, 7.0 if zoom else 4.8), squeeze=False)
+    axes = axes[:, 0]
+    duration = max(r.duration for r in results.values())
+    xmaxes = [duration]
+    if zoom:
+        xmaxes.append(max(1.3 * max(r.t_stop for r in early), 20 * min(r.dt for r in results.values())))
+    handles, labels = [], []
+    for ax_i, ax in enumerate(axes):
+        slot = 0
+        for i, (key, r) in enumerate(results.items()):
+            c = _color(key, i)
+            e = r.error
+            win = (0.0, xmaxes[ax_i])
+            if log:
+                a = np.abs(e)
+                ta, aa = _thin(r.t, a, win)
+                ax.semilogy(ta, _pos(aa), color=c, lw=0.4, alpha=0.2)
+                (h,) = ax.semilogy(*_thin(r.t, _envelope(a, r.dt, envelope), win), color=c, lw=1.4)
+            else:
+                (h,) = ax.plot(*_thin(r.t, e, win), color=c, lw=0.9)
+            if ax_i == 0:
+                handles.append(h)
+                labels.append(key + ("" if r.ok else f" (stopped at {r.t_stop:.3g} s)"))
+            if _stopped(r):
+                in_zoom = zoom and r.t_stop <= xmaxes[-1]
+                here = (ax_i == 1) if in_zoom else (ax_i == 0)
+                _mark_stop(ax, r, color=c, prefix=f"{key}: ", text=here, slot=slot, xmax=xmaxes[ax_i])
+                slot += here
+            if ax_i == 0:
+                _paper_lines(ax, paper_values, key, c, log, handles, labels)
+            else:
+                _paper_lines(ax, paper_values, key, c, log, [], [])
+        ax.grid(alpha=0.3, which="both")
+        ax.set_xlabel("time t [s]")
+        if log:
+            ax.set_ylabel(r"$|y - x_{1d}|$ [m]")
+            lows = [_positive_floor(np.abs(r.error)) for r in results.values() if r.t.size]
+            top = max(peaks + [abs(v) for items in (paper_values or {}).values()
+                               for v in ([items] if isinstance(items, (int, float)) else [x[1] for x in items])])
+            bottom = max(min(lows + [top]), top * 1e-7) if lows else top * 1e-6
+            ax.set_ylim(bottom * 0.5, top * 3.0)
+        else:
+            ax.axhline(0.0, color="k", lw=0.5)
+            ax.set_ylabel(r"tracking error $y - x_{1d}$ [m]")
+            _sci(ax)
+    for ax, xmax in zip(axes, xmaxes):
+        ax.set_xlim(0.0, xmax)
+    if log:
+        handles += [Line2D([], [], color="0.4", lw=0.4, alpha=0.5), Line2D([], [], color="0.4", lw=1.4)]
+        labels += ["|e| per sample (thin)", f"|e| running max over {envelope:g} s (thick)"]
+    if zoom:
+        axes[1].set_title(f"zoom on the first {xmaxes[1]:.3g} s", fontsize=9)
+    fig.legend(handles, labels, loc="outside lower center", fontsize=7.5, ncol=3)
+    if title is None:
+        case = _ref_name(next(iter(results.values())))
+        title = f"{case}: tracking errors (cf. paper Figs. 5, 7, 9)"
+    fig.suptitle(title)
+    return _save(fig, path)
+
+
+def plot_control(results, path=None, *, title: str | None = None, zoom: tuple | None = None) -> Figure:
+    """Control input u(t) of one or several runs; with ``zoom=(t0, t1)`` a second panel
+    shows that window (to make a limit cycle or chattering visible)."""
+    if not isinstance(results, dict):
+        results = {_name(results): results}
+    if not results:
+        raise ValueError("results is empty")
+    fig, axes = _figure(2 if zoom else 1, 1, figsize=(9.0, 6.4 if zoom else 4.0), squeeze=False)
+    axes = axes[:, 0]
+    u_max = max(r.plant.u_max for r in results.values())
+    for ax_i, ax in enumerate(axes):
+        slot = 0
+        for i, (key, r) in enumerate(results.items()):
+            c = _color(key, i)
+            ax.step(*_thin(r.t, r.u, zoom if ax_i == 1 else None), where="post", color=c, lw=0.7 if ax_i == 0 else 1.0,
+                    alpha=0.85, label=key if ax_i == 0 else None)
+            if _stopped(r):
+                _mark_stop(ax, r, color=c, prefix=f"{key}: ", text=ax_i == 0, slot=slot,
+                           xmax=max(q.duration for q in results.values()))
+                slot += 1
+        for s in (-1, 1):
+            ax.axhline(s * u_max, color="k", ls=":", lw=0.9)
+        ax.set_ylabel("valve input u [V]")
+        ax.set_xlabel("time t [s]")
+        ax.grid(alpha=0.3)
+    axes[0].plot([], [], color="k", ls=":", lw=0.9, label=f"saturation ±{u_max:g} V")
+    axes[0].legend(loc="upper right", fontsize=8)
+    axes[0].set_xlim(0.0, max(r.duration for r in results.values()))
+    axes[0].set_ylim(-1.15 * u_max, 1.15 * u_max)
+    if zoom:
+        axes[1].set_xlim(*zoom)
+        axes[1].set_ylim(-1.15 * u_max, 1.15 * u_max)
+        axes[1].set_title(f"zoom: {zoom[0]:g} s to {zoom[1]:g} s", fontsize=9)
+        axes[0].axvspan(*zoom, color="0.5", alpha=0.2, lw=0)
+    fig.suptitle(title or "control input u(t)")
+    return _save(fig, path)
+
+
+# --------------------------------------------------------------------------- studies
+
+_STATUS_MARKERS = {"ok": "o", "at_floor": "s", "theta1_nonpositive": "x", "pressure_limit": "v", "nonfinite": "s",
+                   "position_limit": "D"}
+_STATUS_WORDS = {"ok": "completed", "at_floor": "completed, θ̂1 at its lower bound", "theta1_nonpositive": "stopped: θ̂1 → 0",
+                 "pressure_limit": "stopped: |P_L| → Ps", "nonfinite": "stopped: non-finite",
+                 "position_limit": "stopped: diverged"}
+
+
+def plot_gamma_scan(rows, path=None, *, title: str | None = None, default_scale: float | None = None) -> Figure:
+    """Γ-scaling study: steady error (completed runs) and stop time (stopped runs) against the
+    factor applied to the printed Γ, one column per noise level.
+
+    Parameters
+    ----------
+    rows : iterable of dict
+        Each with ``scale``, ``case``, ``noise_std``, ``status``, ``t_stop``,
+        ``steady_max_abs_error`` and optionally ``base`` (a label of the configuration the
+        scaled Γ was put into; drawn solid for the first base, dashed for the next) and
+        ``at_floor`` (θ̂1 reached its lower bound; drawn as an open square).
+    default_scale : float, optional
+        Marked with a vertical line ("project default").
+    """
+    rows = list(rows)
+    if not rows:
+        raise ValueError("rows is empty")
+    noises = sorted({r["noise_std"] for r in rows})
+    cases = list(dict.fromkeys(r["case"] for r in rows))
+    bases = list(dict.fromkeys(r.get("base", "") for r in rows))
+    fig, axes = _figure(2, len(noises), figsize=(5.2 * len(noises) + 1.0, 7.0), sharex=True, squeeze=False)
+    styles = ["-", "--", ":"]
+    statuses_seen = set()
+    for j, noise in enumerate(noises):
+        ax_e, ax_t = axes[0, j], axes[1, j]
+        for ci, case in enumerate(cases):
+            for bi, base in enumerate(bases):
+                sel = sorted((r for r in rows if r["noise_std"] == noise and r["case"] == case
+                              and r.get("base", "") == base), key=lambda r: r["scale"])
+                if not sel:
+                    continue
+                c = _CYCLE[ci % len(_CYCLE)]
+                ls = styles[bi % len(styles)]
+                x = np.array([r["scale"] for r in sel])
+                err = np.array([r["steady_max_abs_error"] if r["status"] == "ok" else np.nan for r in sel])
+                ts = np.array([np.nan if r["status"] == "ok" else r["t_stop"] for r in sel])
+                ax_e.loglog(x, err, color=c, ls=ls, lw=1.1)
+                ax_t.loglog(x, ts, color=c, ls=ls, lw=1.1)
+                for r, xi, ei, ti in zip(sel, x, err, ts):
+                    st = "at_floor" if r["status"] == "ok" and r.get("at_floor") else r["status"]
+                    statuses_seen.add(st)
+                    m = _STATUS_MARKERS.get(st, "*")
+                    filled = dict(color=c) if st == "ok" else dict(color=c, mfc="none")
+                    if r["status"] == "ok":
+                        ax_e.plot(xi, ei, m, ms=5 if st == "ok" else 7, mew=1.3, **filled)
+                    else:
+                        ax_t.plot(xi, ti, m, ms=7, mew=1.5, **filled)
+        for ax in (ax_e, ax_t):
+            ax.grid(alpha=0.3, which="both")
+            if default_scale is not None:
+                ax.axvline(default_scale, color="k", ls=":", lw=1.0)
+        if default_scale is not None:
+            trans = blended_transform_factory(ax_e.transData, ax_e.transAxes)
+            ax_e.text(default_scale, 0.97, " project default", transform=trans, fontsize=7.5, va="top")
+        ax_e.set_title(f"measurement noise σ = {noise:g} m", fontsize=10)
+        ax_e.set_ylabel("steady max |e| (final 5 s) [m]\ncompleted runs")
+        ax_t.set_ylabel("time of stop [s]\nstopped runs")
+        ax_t.set_xlabel("factor applied to the printed Γ")
+        if not np.any([r["status"] != "ok" and r["noise_std"] == noise for r in rows]):
+            ax_t.text(0.5, 0.5, "no run stopped", transform=ax_t.transAxes, ha="center", va="center")
+    handles = [Line2D([], [], color=_CYCLE[ci % len(_CYCLE)], lw=1.5) for ci in range(len(cases))]
+    labels = list(cases)
+    if len(bases) > 1 or bases[0]:
+        for bi, base in enumerate(bases):
+            handles.append(Line2D([], [], color="k", ls=styles[bi % len(styles)]))
+            labels.append(f"Γ put into: {base}")
+    for st in sorted(statuses_seen):
+        handles.append(Line2D([], [], color="k", ls="", marker=_STATUS_MARKERS.get(st, "*"),
+                              mfc="k" if st == "ok" else "none"))
+        labels.append(_STATUS_WORDS.get(st, st))
+    fig.legend(handles, labels, loc="outside lower center", ncol=min(len(labels), 5), fontsize=8)
+    fig.suptitle(title or "Γ-scaling study")
+    return _save(fig, path)
+
+
+def plot_pid_stability(dts, radius: dict, path=None, *, title: str | None = None,
+                       mark_dt: float | None = None, marks: dict | None = None) -> Figure:
+    """Spectral radius ρ of the linearised sampled PID loop against the sampling period.
+
+    Parameters
+    ----------
+    dts : array_like
+        Sampling periods [s].
+    radius : dict of label -> array_like
+        ρ(dt) for each gain set.
+    mark_dt : float, optional
+        Sampling period to mark (the paper's 0.5 ms).
+    marks : dict of label -> float, optional
+        Further sampling periods to mark, e.g. where a gain set becomes stable.
+
+    The top panel shows ρ (stable iff < 1); the bottom one ln(ρ)/dt [1/s], the equivalent
+    continuous-time growth rate of the slowest-decaying mode (stable iff < 0), which stays
+    readable where ρ is within 1e-6 of 1.
+    """
+    dts = np.asarray(dts, dtype=float)
+    fig, (ax1, ax2) = _figure(2, 1, figsize=(8.0, 6.4), sharex=True)
+    for i, (key, rho) in enumerate(radius.items()):
+        rho = np.asarray(rho, dtype=float)
+        c = _CYCLE[(i + 3) % len(_CYCLE)]
+        ax1.semilogx(dts, rho, color=c, lw=1.4, marker=".", ms=3, label=key)
+        ax2.semilogx(dts, np.log(rho) / dts, color=c, lw=1.4, marker=".", ms=3, label=key)
+    ax1.axhline(1.0, color="k", ls="--", lw=0.9, label="stability limit ρ = 1")
+    ax2.axhline(0.0, color="k", ls="--", lw=0.9, label="stability limit")
+    ax2.set_yscale("symlog", linthresh=1.0)
+    if mark_dt is not None:
+        for ax in (ax1, ax2):
+            ax.axvline(mark_dt, color="0.4", ls=":", lw=1.0)
+        trans = blended_transform_factory(ax1.transData, ax1.transAxes)
+        ax1.text(mark_dt, 0.97, f" Ts = {mark_dt * 1e3:g} ms", transform=trans, fontsize=8, va="top", ha="right")
+    for label, value in (marks or {}).items():
+        for ax in (ax1, ax2):
+            ax.axvline(value, color="tab:red", ls=":", lw=1.0)
+        trans = blended_transform_factory(ax2.transData, ax2.transAxes)
+        ax2.text(value, 0.05, f" {label}", transform=trans, fontsize=8, va="bottom", ha="left", color="tab:red")
+    ax1.set_ylabel("spectral radius ρ")
+    ax2.set_ylabel("ln(ρ)/Ts [1/s]")
+    ax2.set_xlabel("sampling period Ts [s]")
+    for ax in (ax1, ax2):
+        ax.grid(alpha=0.3, which="both")
+        ax.legend(fontsize=8, loc="upper left")
+    fig.suptitle(title or "linearised sampled PID loop: stability against the sampling period")
+    return _save(fig, path)
+
+
+def plot_discretisation(results: dict, path=None, *, title: str | None = None, envelope: float = 0.25) -> Figure:
+    """|tracking error| (top) and |x̂2 − ẏ| (bottom) of runs that differ in the observer
+    discretisation (log axes, thin: per sample, thick: running maximum)."""
+    if not results:
+        raise ValueError("results is empty")
+    fig, (ax1, ax2) = _figure(2, 1, figsize=(9.0, 6.4), sharex=True)
+    styles = {"euler": "-", "taylor": "--"}
+    floors = {id(ax1): [], id(ax2): []}
+    for i, (key, r) in enumerate(results.items()):
+        c = _color(key, i)
+        ls = next((s for k, s in styles.items() if k in key.lower()), "-")
+        shade = 0.9 if ls == "-" else 0.55
+        for ax, sig in ((ax1, np.abs(r.error)),
+                        (ax2, None if r.x_hat is None else np.abs(r.x_hat[:, 1] - r.x_ob[:, 1]))):
+            if sig is None or sig.size == 0:
+                continue
+            env = _envelope(sig, r.dt, envelope)
+            floors[id(ax)].append(_positive_floor(env))
+            ts, ss = _thin(r.t, sig)
+            ax.semilogy(ts, _pos(ss), color=c, lw=0.4, alpha=0.2)
+            ax.semilogy(*_thin(r.t, env), color=c, ls=ls, lw=1.4, alpha=shade, label=key if ax is ax1 else None)
+            _mark_stop(ax, r, color=c, prefix=f"{key}: ", text=ax is ax1,
+                       xmax=max(q.duration for q in results.values()))
+    for ax in (ax1, ax2):
+        if floors[id(ax)]:
+            ax.set_ylim(bottom=0.2 * min(floors[id(ax)]))
+    ax1.set_ylabel(r"$|y - x_{1d}|$ [m]")
+    ax2.set_ylabel(r"$|\hat x_2 - \dot y|$ [m/s]")
+    ax2.set_xlabel("time t [s]")
+    for ax in (ax1, ax2):
+        ax.grid(alpha=0.3, which="both")
+    ax1.legend(fontsize=8, loc="lower right", ncol=2)
+    ax2.set_xlim(0.0, max(r.duration for r in results.values()))
+    fig.suptitle(title or "observer discretisation: exact θ, no adaptation")
+    return _save(fig, path)

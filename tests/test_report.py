@@ -1,0 +1,333 @@
+"""Tests of the reproduction report (hydroservo.report) and its figures (hydroservo.plotting).
+
+One shortened report (every duration × 0.1) is produced once per module; the properties it
+must have do not depend on the duration: one table row per paper number, every linked figure
+a PNG, stopped runs marked as such, table numbers equal to ``metrics(run_scenario(...))``, and
+the list of differing defaults equal to the fields that actually differ.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+from dataclasses import fields
+
+import numpy as np
+import pytest
+from matplotlib.figure import Figure
+
+from hydroservo import FOFA, LOFC, PID, PlantParams, metrics
+from hydroservo import plotting
+from hydroservo import report
+from hydroservo.gains import check_gains
+from hydroservo.references import reference
+from hydroservo.scenarios import run_scenario
+
+SCALE = 0.1
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+
+
+def _duration(case: str) -> float:
+    return max(1, round(reference(case).default_duration * SCALE / report.DT)) * report.DT
+
+
+@pytest.fixture(scope="module")
+def produced(tmp_path_factory):
+    out = tmp_path_factory.mktemp("report")
+    path = report.reproduce(out, progress=False, duration_scale=SCALE, date="2000-01-01")
+    text = path.read_text(encoding="utf-8")
+    data = json.loads((out / "metrics.json").read_text(encoding="utf-8"))
+    return out, path, text, data
+
+
+def _table_rows(text: str) -> list[list[str]]:
+    """Rows (cells) of the table in section 1 of REPORT.md, header excluded."""
+    section = text.split("## 1.", 1)[1].split("\n## ", 1)[0]
+    lines = [ln for ln in section.splitlines() if ln.startswith("|")]
+    rows = []
+    for ln in lines[2:]:
+        cells = re.split(r"(?<!\\)\|", ln.strip())[1:-1]
+        rows.append([c.strip().replace("\\|", "|") for c in cells])
+    return rows
+
+
+# --------------------------------------------------------------------------- the paper's numbers
+
+
+def test_paper_quotes_are_the_numbers_of_section_4():
+    expected = {
+        ("sine1", "fofa", "max"): 3e-4, ("sine1", "fofa", "steady"): 2.1e-5,
+        ("sine1", "lofc", "steady"): 3.5e-4, ("sine1", "pid", "about"): 4.9e-4,
+        ("sine2", "fofa", "max"): 1.4e-4, ("sine2", "fofa", "steady"): 3.1e-5,
+        ("sine2", "lofc", "max"): 2.43e-4, ("sine2", "lofc", "steady"): 1.02e-4,
+        ("sine2", "pid", "about"): 5.28e-4,
+        ("p2p", "fofa", "max"): -3.6e-5, ("p2p", "fofa", "final"): 2.9e-6,
+        ("p2p", "lofc", "max"): -3.9e-4, ("p2p", "lofc", "final"): 6.7e-5,
+        ("p2p", "pid", "chattering"): 4e-5,
+    }
+    got = {(q.case, q.controller, q.quantity): q.value for q in report.PAPER_QUOTES}
+    assert got == expected
+    values = report.paper_values()
+    for (case, ctrl, qty), v in expected.items():
+        assert values[case][ctrl][qty] == v
+    assert {q.metric for q in report.PAPER_QUOTES} <= set(report.QUANTITY_METRIC.values())
+
+
+def test_quantity_to_metric_mapping():
+    m = report.QUANTITY_METRIC
+    assert m["max"] == "max_abs_error"
+    assert m["steady"] == "steady_max_abs_error"
+    assert m["final"] == "final_abs_error"
+    assert m["about"] == "steady_max_abs_error"
+    assert m["chattering"] == "chattering_amplitude"
+
+
+# --------------------------------------------------------------------------- helpers
+
+
+def test_chattering_amplitude_is_half_the_peak_to_peak_of_the_final_window():
+    r = run_scenario("sine1", "pid", "default", duration=7.0)
+    extra = metrics(r)
+    e = r.error[r.t >= r.t[-1] - 5.0 + 0.5 * r.dt]
+    assert extra["chattering_amplitude"] == pytest.approx(0.5 * (e.max() - e.min()), rel=1e-12)
+    assert extra["theta1_hat_min"] is None
+    k = np.argmax(np.abs(r.error))
+    assert extra["peak_error"] == r.error[k]
+
+
+def test_format_cell_marks_a_stopped_run_and_never_shows_its_value_bare():
+    m_ok = {"completed": True, "status": "ok", "t_stop": 20.0, "max_abs_error": 1.234e-5}
+    m_stop = {"completed": False, "status": "theta1_nonpositive", "t_stop": 0.344, "max_abs_error": 2.1e-6}
+    assert report.format_cell(m_ok, "max_abs_error") == "1.23e-05"
+    cell = report.format_cell(m_stop, "max_abs_error")
+    assert cell.startswith("**stopped** at 0.344 s (θ̂1 → 0)")
+    assert "(2.10e-06 over 0–0.344 s)" in cell
+
+
+def test_build_table_has_one_row_per_quote_and_dashes_for_missing_runs():
+    ok = {"completed": True, "status": "ok", "t_stop": 20.0}
+    for metric in set(report.QUANTITY_METRIC.values()):
+        ok[metric] = 1e-5
+    stopped = dict(ok, completed=False, status="pressure_limit", t_stop=0.5)
+    mets = {(q.case, q.controller, "default"): ok for q in report.PAPER_QUOTES}
+    mets[("sine1", "fofa", "paper")] = stopped
+    table = report.build_table(mets)
+    lines = table.splitlines()
+    assert len(lines) == 2 + len(report.PAPER_QUOTES)
+    sine1_fofa = [ln for ln in lines if ln.startswith("| sine1 | FOFA")]
+    assert len(sine1_fofa) == 2 and all("**stopped** at 0.5 s (\\|P_L\\| → Ps)" in ln for ln in sine1_fofa)
+    assert all(ln.count(" — ") >= 1 for ln in lines[2:] if not ln.startswith("| sine1 | FOFA"))
+
+
+def test_differing_fields_lists_exactly_the_fields_that_differ():
+    diffs = report.defaults_differences()
+    for owner, cls in (("FOFA", FOFA), ("LOFC", LOFC), ("PID", PID)):
+        default, printed = cls(), cls.paper_literal()
+        expected = {f.name for f in fields(cls) if getattr(default, f.name) != getattr(printed, f.name)}
+        assert expected, owner
+        assert {d["field"] for d in diffs if d["owner"] == owner} == expected
+        for d in diffs:
+            if d["owner"] == owner:
+                assert d["printed"] == getattr(printed, d["field"])
+                assert d["default"] == getattr(default, d["field"])
+    plant = PlantParams()
+    plant_diff = {k for k, v in report.PAPER_PLANT.items() if getattr(plant, k) != v}
+    assert {d["field"] for d in diffs if d["owner"] == "PlantParams"} == plant_diff
+    # the known ones have a reason and evidence in the report
+    for key in (("FOFA", "gamma"), ("LOFC", "gamma"), ("FOFA", "theta_min"), ("FOFA", "discretisation"),
+                ("PID", "kp")):
+        d = next(d for d in diffs if (d["owner"], d["field"]) == key)
+        assert d["evidence"] and "docs/interpretation.md" not in d["reason"]
+
+
+def test_progress_counter_on_stderr(capsys):
+    runner = report._Runner(total=1, progress=True, duration_scale=0.01)
+    result, m = runner.run(report._Job("main", "sine2", "fofa", "default", "default"))
+    err = capsys.readouterr().err
+    assert err.startswith("[  1/1] fofa sine2 (default) ...") and result.status in err
+    assert m == report.all_metrics(result)
+    silent = report._Runner(total=1, progress=False, duration_scale=0.01)
+    silent.run(report._Job("main", "sine2", "fofa", "default", "default"))
+    assert capsys.readouterr().err == ""
+
+
+def test_duration_scale_is_checked(tmp_path):
+    with pytest.raises(ValueError, match="duration_scale"):
+        report.reproduce(tmp_path, progress=False, duration_scale=0)
+
+
+# --------------------------------------------------------------------------- the produced report
+
+
+def test_reproduce_writes_the_three_outputs(produced):
+    out, path, text, data = produced
+    assert path == out / "REPORT.md"
+    assert text.startswith("# ")
+    assert "2000-01-01" in text and report.__version__ in text
+    assert "Shortened run" in text  # a shortened report says so
+    assert data["duration_scale"] == SCALE
+    n_main = len(report.CASES) * len(report.CONTROLLERS) * len(report.CONFIGURATIONS)
+    assert sum(r["group"] == "main" for r in data["runs"]) == n_main
+    assert all("metrics" in r and "status" in r["metrics"] for r in data["runs"])
+
+
+def test_table_has_a_row_for_every_paper_number(produced):
+    _, _, text, _ = produced
+    rows = _table_rows(text)
+    assert len(rows) == len(report.PAPER_QUOTES)
+    for row, q in zip(rows, report.PAPER_QUOTES):
+        assert row[0] == q.case and row[1] == report.DISPLAY[q.controller]
+        assert float(row[3].replace("−", "-")) == q.value
+        assert q.metric in row[4]
+
+
+def test_stopped_cells_say_stopped_and_completed_ones_do_not(produced):
+    _, _, text, data = produced
+    rows = _table_rows(text)
+    n_stopped = 0
+    for row, entry in zip(rows, data["table"]):
+        for col, conf in ((5, "paper"), (6, "default")):
+            stopped = entry[f"{conf}_status"] != "ok"
+            assert ("stopped" in row[col]) == stopped, (row, conf)
+            n_stopped += stopped
+            if not stopped:
+                assert row[col] == report.format_value(entry[f"ours_{conf}"])
+    assert n_stopped > 0  # the printed Γ stops FOFA and LOFC
+
+
+def test_table_numbers_equal_metrics_of_run_scenario(produced):
+    _, _, text, data = produced
+    rows = _table_rows(text)
+    for case, ctrl, conf in (("sine2", "fofa", "default"), ("p2p", "lofc", "default"), ("sine1", "pid", "paper")):
+        r = run_scenario(case, ctrl, conf, duration=_duration(case))
+        m = {**metrics(r), **metrics(r)}
+        col = 5 if conf == "paper" else 6
+        for row, q, entry in zip(rows, report.PAPER_QUOTES, data["table"]):
+            if (q.case, q.controller) == (case, ctrl):
+                assert entry[f"ours_{conf}"] == m[q.metric]  # exactly: same code path, deterministic
+                assert row[col] == report.format_value(m[q.metric])
+        run = next(x for x in data["runs"] if x["group"] == "main" and
+                   (x["case"], x["controller"], x["configuration"]) == (case, ctrl, conf))
+        assert run["metrics"]["max_abs_error"] == m["max_abs_error"]
+        assert run["metrics"]["status"] == r.status
+
+
+def test_every_linked_figure_is_a_nonempty_png_and_every_figure_is_linked(produced):
+    out, _, text, data = produced
+    links = re.findall(r"!\[[^\]]*\]\((figures/[^)]+)\)", text)
+    assert len(links) >= 20
+    for link in links:
+        p = out / link
+        assert p.is_file(), link
+        head = p.read_bytes()[:8]
+        assert head == PNG_SIGNATURE and p.stat().st_size > 5000, link
+    on_disk = {f"figures/{p.name}" for p in (out / "figures").glob("*.png")}
+    assert on_disk == set(links) == {f"figures/{n}" for n in data["figures"]}
+
+
+def test_defaults_section_lists_every_differing_field(produced):
+    _, _, text, _ = produced
+    section = text.split("## 3.", 1)[1].split("\n## ", 1)[0]
+    for d in report.defaults_differences():
+        assert f"| {d['owner']}.{d['field']} |" in section
+    for anchor in ("Gamma scaling study", "Lower bound of theta1", "Observer discretisation", "PID gains",
+                   "Parameters not printed at all"):
+        assert f"### {anchor}" in section
+
+
+def test_report_contains_the_theorem_check_and_pid_radius(produced):
+    _, _, text, data = produced
+    gr = check_gains(FOFA.paper_literal())
+    assert str(gr) in text
+    assert f"{gr.rho_max:.4g}" in text
+    rho = data["pid_stability"]["rho_printed"]
+    assert rho > 1 and f"{rho:.4g}" in text
+    assert data["pid_stability"]["rho_default"] < 1
+    assert 1e-7 < data["pid_stability"]["dt_limit_printed"] < report.DT
+
+
+def test_gamma_scan_covers_every_factor_noise_and_case(produced):
+    _, _, _, data = produced
+    scan = [r for r in data["runs"] if r["group"] == "gamma_scan"]
+    keys = {(r["controller"], r["base"], r["exponent"], r["noise_std"], r["case"]) for r in scan}
+    assert len(keys) == len(scan) == 2 * 2 * len(report.SCAN_EXPONENTS) * 2 * len(report.CASES)
+    printed = FOFA.paper_literal().gamma
+    r = next(r for r in scan if r["controller"] == "fofa" and r["exponent"] == 3)
+    assert r["overrides"]["gamma"] == pytest.approx([g * 1e-3 for g in printed])
+
+
+# --------------------------------------------------------------------------- figures
+
+
+@pytest.fixture(scope="module")
+def runs():
+    ok = run_scenario("sine1", "fofa", "default", duration=1.0)
+    stopped = run_scenario("sine1", "fofa", "paper", duration=1.0)
+    pid = run_scenario("sine1", "pid", "default", duration=1.0)
+    lofc = run_scenario("sine1", "lofc", "default", duration=1.0)
+    assert ok.ok and not stopped.ok
+    return ok, stopped, pid, lofc
+
+
+def _all_text(fig: Figure) -> str:
+    return "\n".join(t.get_text() for ax in fig.axes for t in ax.texts)
+
+
+def test_single_run_figures_return_a_figure_and_write_a_png(runs, tmp_path):
+    ok, stopped, pid, lofc = runs
+    for func in (plotting.plot_tracking, plotting.plot_parameters, plotting.plot_observer):
+        path = tmp_path / f"{func.__name__}.png"
+        fig = func(ok, path=path)
+        assert isinstance(fig, Figure)
+        assert path.read_bytes()[:8] == PNG_SIGNATURE
+        assert all(ax.get_xlabel() or ax.get_ylabel() for ax in fig.axes)
+    with pytest.raises(ValueError):
+        plotting.plot_parameters(pid)
+
+
+def test_a_stopped_run_is_marked_at_t_stop_with_its_message(runs):
+    _, stopped, _, _ = runs
+    for func in (plotting.plot_tracking, plotting.plot_parameters, plotting.plot_observer):
+        fig = func(stopped)
+        assert stopped.message in _all_text(fig).replace("\n", " ")
+        xs = [ln.get_xdata()[0] for ax in fig.axes for ln in ax.get_lines()
+              if len(ln.get_xdata()) == 2 and ln.get_xdata()[0] == ln.get_xdata()[1]]
+        assert stopped.t_stop in xs
+
+
+def test_parameter_figure_shows_true_theta(runs):
+    ok, *_ = runs
+    fig = plotting.plot_parameters(ok)
+    for ax, th in zip(fig.axes, ok.plant.theta):
+        ys = [ln.get_ydata()[0] for ln in ax.get_lines() if ln.get_linestyle() == "--"]
+        assert th in ys
+
+
+def test_error_comparison_draws_the_paper_lines_with_a_legend_entry(runs, tmp_path):
+    ok, stopped, pid, lofc = runs
+    fig = plotting.plot_error_comparison({"FOFA": ok, "LOFC": lofc, "PID": pid},
+                                         {"FOFA": [("steady", 2.1e-5)], "PID": 4.9e-4},
+                                         path=tmp_path / "cmp.png")
+    labels = [t.get_text() for leg in fig.legends for t in leg.get_texts()]
+    assert any(lab.startswith("paper: FOFA steady") and "2.1e-5" in lab for lab in labels)
+    assert any(lab.startswith("paper: PID") for lab in labels)
+    ys = {round(float(ln.get_ydata()[0]), 12) for ax in fig.axes for ln in ax.get_lines()
+          if len(ln.get_ydata()) == 2 and ln.get_ydata()[0] == ln.get_ydata()[1]}
+    assert {2.1e-5, 4.9e-4} <= ys
+    fig2 = plotting.plot_error_comparison({"FOFA": stopped, "PID": pid})
+    assert len(fig2.axes) == 2  # a zoom panel for the run that stopped early
+    assert stopped.message in _all_text(fig2).replace("\n", " ")
+
+
+def test_control_and_study_figures(runs, tmp_path):
+    ok, _, pid, _ = runs
+    fig = plotting.plot_control({"FOFA": ok, "PID": pid}, path=tmp_path / "u.png", zoom=(0.5, 0.55))
+    assert len(fig.axes) == 2 and fig.axes[1].get_xlim() == (0.5, 0.55)
+    rows = [dict(scale=10.0 ** -k, case="sine1", noise_std=0.0, status="ok" if k else "theta1_nonpositive",
+                 t_stop=0.3 if k == 0 else 20.0, steady_max_abs_error=1e-6 * (k + 1)) for k in range(3)]
+    assert isinstance(plotting.plot_gamma_scan(rows, path=tmp_path / "g.png", default_scale=1e-2), Figure)
+    dts = np.logspace(-6, -3, 5)
+    assert isinstance(plotting.plot_pid_stability(dts, {"a": 1.0 + dts}, path=tmp_path / "p.png"), Figure)
+    assert isinstance(plotting.plot_discretisation({"FOFA taylor": ok}, path=tmp_path / "d.png"), Figure)
+    for name in ("u", "g", "p", "d"):
+        assert (tmp_path / f"{name}.png").read_bytes()[:8] == PNG_SIGNATURE
