@@ -57,6 +57,8 @@ STEADY_WINDOW = 5.0
 SCAN_NOISE = 1e-6
 #: Exponents k of the Γ-scaling study (printed Γ × 10^-k).
 SCAN_EXPONENTS = tuple(range(7))
+#: ESO bandwidths [rad/s] of the LOFC study (the paper prints none).
+OMEGA_SCAN = (100.0, 150.0, 300.0, 500.0, 1000.0)
 
 
 # --------------------------------------------------------------------------- the paper's numbers
@@ -415,6 +417,11 @@ def _plan() -> list[_Job]:
                                          f"Γ scan: printed Γ × 1e-{k} in {base}, noise {noise:g} m",
                                          {"gamma": gamma}, noise, info={"scale": scale, "exponent": k,
                                                                        "base": base}))
+    for omega0 in OMEGA_SCAN:
+        for noise in (0.0, SCAN_NOISE):
+            for case in CASES:
+                jobs.append(_Job("omega_scan", case, "lofc", "default", f"ESO ω0 = {omega0:g} rad/s, noise {noise:g} m",
+                                 {"omega0": omega0}, noise, info={"omega0": omega0}))
     theta = PlantParams().theta
     for ctrl in ("fofa", "lofc"):
         for disc in ("euler", "taylor"):
@@ -461,6 +468,19 @@ def _scan_table(rows: list[dict], ctrl: str, base: str, default_k: int | None) -
                          and r["noise_std"] == noise and r["case"] == case)
                 cells.append(_scan_cell(r["metrics"]))
         lines.append(_row([("1" if k == 0 else f"1e-{k}") + tag] + cells))
+    return "\n".join(lines)
+
+
+def _omega_table(rows: list[dict]) -> str:
+    """LOFC steady error against the ESO bandwidth, noise-free and with measurement noise."""
+    head = _row(["ω0 [rad/s]"] + [f"{c}, σ = {n:g} m" for n in (0.0, SCAN_NOISE) for c in CASES])
+    lines = [head, "|---" * (1 + 2 * len(CASES)) + "|"]
+    for omega0 in OMEGA_SCAN:
+        tag = " (project default)" if omega0 == LOFC().omega0 else ""
+        cells = [_scan_cell(next(r for r in rows if r["omega0"] == omega0 and r["noise_std"] == noise
+                                 and r["case"] == case)["metrics"])
+                 for noise in (0.0, SCAN_NOISE) for case in CASES]
+        lines.append(_row([f"{omega0:g}{tag}"] + cells))
     return "\n".join(lines)
 
 
@@ -554,6 +574,7 @@ def reproduce(out_dir="results", progress: bool = True, *, duration_scale: float
     main_m: dict = {}
     disc: dict = {}
     scan_rows: list[dict] = []
+    omega_rows: list[dict] = []
     for job in jobs:
         result, m = runner.run(job)
         if job.group == "main":
@@ -561,6 +582,8 @@ def reproduce(out_dir="results", progress: bool = True, *, duration_scale: float
             main_m[(job.case, job.controller, job.configuration)] = m
         elif job.group == "discretisation":
             disc[(job.case, job.controller, job.info["discretisation"])] = result
+        elif job.group == "omega_scan":
+            omega_rows.append(runner.records[-1])
         else:
             scan_rows.append(runner.records[-1])
 
@@ -636,7 +659,7 @@ def reproduce(out_dir="results", progress: bool = True, *, duration_scale: float
     gr_paper, gr_default = check_gains(FOFA.paper_literal()), check_gains(FOFA())
 
     md = _markdown(
-        main=main, main_m=main_m, scan_rows=scan_rows, disc=disc, default_k=default_k, f_scale=f_scale, l_scale=l_scale,
+        main=main, main_m=main_m, scan_rows=scan_rows, omega_rows=omega_rows, disc=disc, default_k=default_k, f_scale=f_scale, l_scale=l_scale,
         rho_paper=rho_paper, rho_default=rho_default, dt_limit=dt_limit, r_pid=r_pid, gr_paper=gr_paper,
         gr_default=gr_default, n_runs=len(jobs), duration_scale=float(duration_scale),
         date=date or datetime.date.today().isoformat(),
@@ -725,7 +748,7 @@ def _pid_dt_limit(plant: PlantParams, pid: PID) -> float | None:
     return float(brentq(g, lo, hi, xtol=1e-10, rtol=1e-6))
 
 
-def _markdown(*, main, main_m, scan_rows, disc, default_k, f_scale, l_scale, rho_paper, rho_default, dt_limit, r_pid,
+def _markdown(*, main, main_m, scan_rows, omega_rows, disc, default_k, f_scale, l_scale, rho_paper, rho_default, dt_limit, r_pid,
               gr_paper, gr_default, n_runs, duration_scale, date) -> str:
     L: list[str] = []
     add = L.append
@@ -906,6 +929,15 @@ def _markdown(*, main, main_m, scan_rows, disc, default_k, f_scale, l_scale, rho
         + " of the samples.\n")
     add(_fig("pid_stability.png", "Spectral radius of the linearised sampled PID loop against the sampling period."))
     add(_fig("pid_printed_control.png", "Printed PID on sine1: u(t) is a ±10 V limit cycle (bottom: 50 ms zoom)."))
+
+    add("### ESO bandwidth\n")
+    add(f"The LOFC's ESO gains are not printed; all four poles are put at −ω0. Steady max |e| [m] of LOFC "
+        f"(project default otherwise) over the final {STEADY_WINDOW:g} s against ω0, noise-free and with "
+        f"σ = {SCAN_NOISE:g} m position noise (seed 0). The default ω0 = {LOFC().omega0:g} rad/s is fast "
+        f"against the loop (k1 = {LOFC().k1:g}, k2 = {LOFC().k2:g}, kL = {LOFC().kL:g}) and slow against "
+        f"the sampling (ω0·Ts = {LOFC().omega0 * DT:g}); the table shows how faster and slower observers do.\n")
+    add(_omega_table(omega_rows))
+    add("")
 
     add("### Parameters not printed at all\n")
     add("These are not given in the paper; the project's choices (reasoning in `docs/interpretation.md`):\n")
