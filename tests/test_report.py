@@ -17,6 +17,7 @@ import pytest
 from matplotlib.figure import Figure
 
 from hydroservo import FOFA, LOFC, PID, PlantParams, metrics
+from hydroservo import errors as hs_errors
 from hydroservo import plotting
 from hydroservo import report
 from hydroservo.gains import check_gains
@@ -331,3 +332,17 @@ def test_control_and_study_figures(runs, tmp_path):
     assert isinstance(plotting.plot_discretisation({"FOFA taylor": ok}, path=tmp_path / "d.png"), Figure)
     for name in ("u", "g", "p", "d"):
         assert (tmp_path / f"{name}.png").read_bytes()[:8] == PNG_SIGNATURE
+
+
+@pytest.mark.parametrize("kind", ["tracking", "parameters", "observer", "control"])
+def test_result_plot_draws_each_kind_and_saves(kind, tmp_path):
+    r = run_scenario("sine2", "fofa", "default", duration=1.0)
+    path = tmp_path / f"{kind}.png"
+    fig = r.plot(kind, path=path)
+    assert fig.axes and path.stat().st_size > 1000
+
+
+def test_result_plot_refuses_an_unknown_kind():
+    r = run_scenario("sine2", "fofa", "default", duration=0.5)
+    with pytest.raises(hs_errors.ParameterError, match=r"kind = 'bode'"):
+        r.plot("bode")

@@ -28,7 +28,6 @@ from __future__ import annotations
 import difflib
 import sys
 from dataclasses import dataclass, field, fields, replace
-from pathlib import Path
 from typing import Any, Mapping
 
 from . import _validate as v

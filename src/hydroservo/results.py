@@ -29,8 +29,25 @@ def _describe(status: str, t_stop: float) -> str:
     return f"{_STATUS_TEXT[status]} at t = {t_stop:.4f} s"
 
 
+class _RunStatus:
+    """``ok`` and ``message`` from the ``status`` and ``t_stop`` fields of a result."""
+
+    status: str
+    t_stop: float
+
+    @property
+    def ok(self) -> bool:
+        """True if the run reached its full duration."""
+        return self.status == "ok"
+
+    @property
+    def message(self) -> str:
+        """A sentence saying how the run ended, and when."""
+        return _describe(self.status, self.t_stop)
+
+
 @dataclass(frozen=True, eq=False)
-class SimulationResult:
+class SimulationResult(_RunStatus):
     """One closed-loop run. Row k of every array is sample k, at time ``t[k]``.
 
     Attributes
@@ -75,16 +92,6 @@ class SimulationResult:
     pressure_noise_std: float
     substeps: int
     disturbance: object = field(repr=False, default=None)
-
-    @property
-    def ok(self) -> bool:
-        """True if the run reached its full duration."""
-        return self.status == "ok"
-
-    @property
-    def message(self) -> str:
-        """A sentence saying how the run ended, and when."""
-        return _describe(self.status, self.t_stop)
 
     @property
     def error(self) -> np.ndarray:
@@ -158,6 +165,20 @@ class SimulationResult:
         np.savez_compressed(path, info=np.array(json.dumps(self.info())), **self.columns())
         return path
 
+    def plot(self, kind: str = "tracking", path=None, **kwargs):
+        """Figure of this run: ``"tracking"`` (paper Figs. 2/6/8), ``"parameters"`` (Fig. 3),
+        ``"observer"`` (Fig. 4) or ``"control"``; saved to ``path`` if given. Returns the Figure."""
+        from . import plotting
+        from .errors import ParameterError
+
+        kinds = {"tracking": plotting.plot_tracking, "parameters": plotting.plot_parameters,
+                 "observer": plotting.plot_observer}
+        if kind == "control":
+            return plotting.plot_control({getattr(self.controller, "name", "u"): self}, path=path, **kwargs)
+        if kind not in kinds:
+            raise ParameterError("kind", kind, f"one of {', '.join([*kinds, 'control'])}")
+        return kinds[kind](self, path=path, **kwargs)
+
     def metrics(self, **kwargs) -> dict:
         """Shorthand for :func:`hydroservo.metrics`."""
         from .metrics import metrics
@@ -166,7 +187,7 @@ class SimulationResult:
 
 
 @dataclass(frozen=True, eq=False)
-class OpenLoopResult:
+class OpenLoopResult(_RunStatus):
     """An open-loop run: ``x[k]`` is the plant state (y, ẏ, P_L) at ``t[k]``; ``u[k]`` the
     (saturated) voltage held on [t_k, t_{k+1})."""
 
@@ -176,11 +197,3 @@ class OpenLoopResult:
     status: str
     t_stop: float
     plant: object
-
-    @property
-    def ok(self) -> bool:
-        return self.status == "ok"
-
-    @property
-    def message(self) -> str:
-        return _describe(self.status, self.t_stop)

@@ -100,6 +100,32 @@ def check_theta_bounds(owner: str, theta0, theta_min, theta_max, allow_nonpositi
     return th0, lo, hi
 
 
+@njit(cache=True)
+def init_estimates(st, cp, i_theta0, y0):
+    """Observer at the first measurement with zero rates, x̂ = (y0, 0, 0, 0); θ̂ = θ0."""
+    st[S_XH] = y0
+    for i in range(1, 4):
+        st[S_XH + i] = 0.0
+    for i in range(3):
+        st[S_TH + i] = cp[i_theta0 + i]
+    st[S_UN] = 0.0
+    st[S_INIT] = 1.0
+
+
+def validate_adaptive(ctrl, owner: str) -> None:
+    """Validate and normalise the fields FOFA and LOFC share: gamma, the θ bounds, the
+    θ1-sign flag and the observer discretisation (in place on the frozen dataclass)."""
+    gamma = v.vector(f"{owner}.gamma", ctrl.gamma, 3)
+    if any(g < 0.0 for g in gamma):
+        raise ParameterError(f"{owner}.gamma", ctrl.gamma, "3 numbers, each >= 0 (0 disables adaptation)")
+    allow = v.boolean(f"{owner}.allow_nonpositive_theta1", ctrl.allow_nonpositive_theta1)
+    check_discretisation(owner, ctrl.discretisation)
+    th0, lo, hi = check_theta_bounds(owner, ctrl.theta0, ctrl.theta_min, ctrl.theta_max, allow)
+    for name, value in (("gamma", gamma), ("allow_nonpositive_theta1", allow), ("theta0", th0),
+                        ("theta_min", lo), ("theta_max", hi)):
+        object.__setattr__(ctrl, name, value)
+
+
 def check_discretisation(owner: str, value) -> None:
     from ..observers import DISCRETISATIONS
 

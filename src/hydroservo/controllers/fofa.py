@@ -8,7 +8,6 @@ import numpy as np
 from numba import njit
 
 from .. import _validate as v
-from ..errors import ParameterError
 from ..observers import DISCRETISATIONS, LEVANT_GAINS, levant_lower, levant_upper, observer_update, spow
 from ..plant import sign
 from ..projection import projected_euler_kernel
@@ -16,17 +15,16 @@ from ._common import (
     CTRL_OK,
     CTRL_THETA1_NONPOSITIVE,
     KIND_FOFA,
-    S_INIT,
     S_TH,
     S_UN,
     S_WORK,
     S_XH,
     backstepping_errors,
-    check_discretisation,
-    check_theta_bounds,
     controller_root,
+    init_estimates,
     pack,
     saturate,
+    validate_adaptive,
 )
 
 # Layout of FOFA's packed parameter array.
@@ -104,21 +102,8 @@ class FOFA:
             object.__setattr__(self, name, v.nonnegative(f"FOFA.{name}", getattr(self, name)))
         if self.beta2 is not None:
             object.__setattr__(self, "beta2", v.positive("FOFA.beta2", self.beta2))
-        gamma = v.vector("FOFA.gamma", self.gamma, 3)
-        if any(g < 0.0 for g in gamma):
-            raise ParameterError("FOFA.gamma", self.gamma, "3 numbers, each >= 0 (0 disables adaptation)")
-        object.__setattr__(self, "gamma", gamma)
         object.__setattr__(self, "v", v.positive_vector("FOFA.v", self.v, 4))
-        object.__setattr__(
-            self, "allow_nonpositive_theta1", v.boolean("FOFA.allow_nonpositive_theta1", self.allow_nonpositive_theta1)
-        )
-        check_discretisation("FOFA", self.discretisation)
-        th0, lo, hi = check_theta_bounds(
-            "FOFA", self.theta0, self.theta_min, self.theta_max, self.allow_nonpositive_theta1
-        )
-        object.__setattr__(self, "theta0", th0)
-        object.__setattr__(self, "theta_min", lo)
-        object.__setattr__(self, "theta_max", hi)
+        validate_adaptive(self, "FOFA")
 
     @property
     def beta2_effective(self) -> float:
@@ -152,15 +137,8 @@ class FOFA:
 
 @njit(cache=True)
 def fofa_init(st, cp, y0):
-    """Observer starts at the first measurement with zero rates; θ̂ = θ0; u_n = 0."""
-    st[S_XH] = y0
-    st[S_XH + 1] = 0.0
-    st[S_XH + 2] = 0.0
-    st[S_XH + 3] = 0.0
-    for i in range(3):
-        st[S_TH + i] = cp[F_TH0 + i]
-    st[S_UN] = 0.0
-    st[S_INIT] = 1.0
+    """Observer at the first measurement with zero rates; θ̂ = θ0; u_n = 0."""
+    init_estimates(st, cp, F_TH0, y0)
 
 
 @njit(cache=True)

@@ -16,23 +16,21 @@ import numpy as np
 from numba import njit
 
 from .. import _validate as v
-from ..errors import ParameterError
 from ..observers import DISCRETISATIONS, eso_lower, eso_upper, observer_update
 from ..projection import projected_euler_kernel
 from ._common import (
     CTRL_OK,
     CTRL_THETA1_NONPOSITIVE,
     KIND_LOFC,
-    S_INIT,
     S_TH,
     S_WORK,
     S_XH,
     backstepping_errors,
-    check_discretisation,
-    check_theta_bounds,
     controller_root,
+    init_estimates,
     pack,
     saturate,
+    validate_adaptive,
 )
 from .fofa import PAPER_THETA0, PAPER_THETA_MAX, PAPER_THETA_MIN
 
@@ -77,20 +75,7 @@ class LOFC:
     def __post_init__(self) -> None:
         for name in ("k1", "k2", "kL", "omega0"):
             object.__setattr__(self, name, v.positive(f"LOFC.{name}", getattr(self, name)))
-        gamma = v.vector("LOFC.gamma", self.gamma, 3)
-        if any(g < 0.0 for g in gamma):
-            raise ParameterError("LOFC.gamma", self.gamma, "3 numbers, each >= 0 (0 disables adaptation)")
-        object.__setattr__(self, "gamma", gamma)
-        object.__setattr__(
-            self, "allow_nonpositive_theta1", v.boolean("LOFC.allow_nonpositive_theta1", self.allow_nonpositive_theta1)
-        )
-        check_discretisation("LOFC", self.discretisation)
-        th0, lo, hi = check_theta_bounds(
-            "LOFC", self.theta0, self.theta_min, self.theta_max, self.allow_nonpositive_theta1
-        )
-        object.__setattr__(self, "theta0", th0)
-        object.__setattr__(self, "theta_min", lo)
-        object.__setattr__(self, "theta_max", hi)
+        validate_adaptive(self, "LOFC")
 
     @classmethod
     def paper_literal(cls) -> "LOFC":
@@ -110,14 +95,8 @@ class LOFC:
 
 @njit(cache=True)
 def lofc_init(st, cp, y0):
-    """ESO starts at the first measurement with zero rates; θ̂ = θ0."""
-    st[S_XH] = y0
-    st[S_XH + 1] = 0.0
-    st[S_XH + 2] = 0.0
-    st[S_XH + 3] = 0.0
-    for i in range(3):
-        st[S_TH + i] = cp[L_TH0 + i]
-    st[S_INIT] = 1.0
+    """Observer at the first measurement with zero rates; θ̂ = θ0."""
+    init_estimates(st, cp, L_TH0, y0)
 
 
 @njit(cache=True)
