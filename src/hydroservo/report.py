@@ -57,6 +57,15 @@ STEADY_WINDOW = 5.0
 SCAN_NOISE = 1e-6
 #: Exponents k of the Γ-scaling study (printed Γ × 10^-k).
 SCAN_EXPONENTS = tuple(range(7))
+#: Position-noise levels [m] of the robustness study.
+NOISE_LEVELS = (0.0, 1e-7, 1e-6, 1e-5)
+#: Controllers of the robustness study: label -> (name, overrides of the default configuration).
+NOISE_CONTROLLERS = {
+    "FOFA": ("fofa", {}),
+    "FOFA, Γ = 0 (no adaptation)": ("fofa", {"gamma": (0.0, 0.0, 0.0)}),
+    "LOFC": ("lofc", {}),
+    "PID": ("pid", {}),
+}
 #: ESO bandwidths [rad/s] of the LOFC study (the paper prints none).
 OMEGA_SCAN = (100.0, 150.0, 300.0, 500.0, 1000.0)
 
@@ -417,6 +426,11 @@ def _plan() -> list[_Job]:
                                          f"Γ scan: printed Γ × 1e-{k} in {base}, noise {noise:g} m",
                                          {"gamma": gamma}, noise, info={"scale": scale, "exponent": k,
                                                                        "base": base}))
+    for label, (ctrl, overrides) in NOISE_CONTROLLERS.items():
+        for noise in NOISE_LEVELS:
+            for case in CASES:
+                jobs.append(_Job("noise", case, ctrl, "default", f"{label}, noise {noise:g} m", dict(overrides),
+                                 noise, info={"study_label": label}))
     for omega0 in OMEGA_SCAN:
         for noise in (0.0, SCAN_NOISE):
             for case in CASES:
@@ -469,6 +483,40 @@ def _scan_table(rows: list[dict], ctrl: str, base: str, default_k: int | None) -
                 cells.append(_scan_cell(r["metrics"]))
         lines.append(_row([("1" if k == 0 else f"1e-{k}") + tag] + cells))
     return "\n".join(lines)
+
+
+def _noise_table(rows: list[dict]) -> str:
+    """Steady error of each controller of the robustness study against the noise level."""
+    head = _row(["controller (project default)", "σ [m]"] + list(CASES))
+    lines = [head, "|---" * (2 + len(CASES)) + "|"]
+    for label in NOISE_CONTROLLERS:
+        for noise in NOISE_LEVELS:
+            cells = [_scan_cell(next(r for r in rows if r["study_label"] == label and r["noise_std"] == noise
+                                     and r["case"] == case)["metrics"]) for case in CASES]
+            lines.append(_row([label, f"{noise:g}"] + cells))
+    return "\n".join(lines)
+
+
+def _noise_findings(rows: list[dict]) -> str:
+    """One generated sentence on where FOFA with and without adaptation stop coping with noise."""
+    def worst(label, noise):
+        ms = [r["metrics"] for r in rows if r["study_label"] == label and r["noise_std"] == noise]
+        return all(m["completed"] for m in ms), max(m["steady_max_abs_error"] for m in ms)
+
+    parts = []
+    adaptation_fails_first = False
+    for noise in NOISE_LEVELS[1:]:
+        ok_a, e_a = worst("FOFA", noise)
+        ok_0, e_0 = worst("FOFA, Γ = 0 (no adaptation)", noise)
+        adaptation_fails_first |= ok_0 and not ok_a
+        a = f"completes with steady max |e| ≤ {e_a:.2g} m" if ok_a else "does not complete every case"
+        z = f"completes with ≤ {e_0:.2g} m" if ok_0 else "does not complete every case"
+        parts.append(f"at σ = {noise:g} m FOFA {a}; without adaptation it {z}")
+    text = "Reading the table: " + "; ".join(parts) + "."
+    if adaptation_fails_first:
+        text += (" The adaptation law is what fails first under noise: without it the same observer and "
+                 "super-twisting loop keep tracking where the adaptive one stops.")
+    return text
 
 
 def _omega_table(rows: list[dict]) -> str:
@@ -575,6 +623,7 @@ def reproduce(out_dir="results", progress: bool = True, *, duration_scale: float
     disc: dict = {}
     scan_rows: list[dict] = []
     omega_rows: list[dict] = []
+    noise_rows: list[dict] = []
     for job in jobs:
         result, m = runner.run(job)
         if job.group == "main":
@@ -584,6 +633,8 @@ def reproduce(out_dir="results", progress: bool = True, *, duration_scale: float
             disc[(job.case, job.controller, job.info["discretisation"])] = result
         elif job.group == "omega_scan":
             omega_rows.append(runner.records[-1])
+        elif job.group == "noise":
+            noise_rows.append(runner.records[-1])
         else:
             scan_rows.append(runner.records[-1])
 
@@ -659,7 +710,7 @@ def reproduce(out_dir="results", progress: bool = True, *, duration_scale: float
     gr_paper, gr_default = check_gains(FOFA.paper_literal()), check_gains(FOFA())
 
     md = _markdown(
-        main=main, main_m=main_m, scan_rows=scan_rows, omega_rows=omega_rows, disc=disc, default_k=default_k, f_scale=f_scale, l_scale=l_scale,
+        main=main, main_m=main_m, scan_rows=scan_rows, omega_rows=omega_rows, noise_rows=noise_rows, disc=disc, default_k=default_k, f_scale=f_scale, l_scale=l_scale,
         rho_paper=rho_paper, rho_default=rho_default, dt_limit=dt_limit, r_pid=r_pid, gr_paper=gr_paper,
         gr_default=gr_default, n_runs=len(jobs), duration_scale=float(duration_scale),
         date=date or datetime.date.today().isoformat(),
@@ -748,7 +799,7 @@ def _pid_dt_limit(plant: PlantParams, pid: PID) -> float | None:
     return float(brentq(g, lo, hi, xtol=1e-10, rtol=1e-6))
 
 
-def _markdown(*, main, main_m, scan_rows, omega_rows, disc, default_k, f_scale, l_scale, rho_paper, rho_default, dt_limit, r_pid,
+def _markdown(*, main, main_m, scan_rows, omega_rows, noise_rows, disc, default_k, f_scale, l_scale, rho_paper, rho_default, dt_limit, r_pid,
               gr_paper, gr_default, n_runs, duration_scale, date) -> str:
     L: list[str] = []
     add = L.append
@@ -848,6 +899,15 @@ def _markdown(*, main, main_m, scan_rows, omega_rows, disc, default_k, f_scale, 
                 + "; see [Observer discretisation](#observer-discretisation).\n")
 
     # --- defaults
+    add("**Measurement noise** (not studied in the paper, whose premise is noise attenuation): steady max |e| "
+        f"[m] over the final {STEADY_WINDOW:g} s of each controller in the project default configuration, with "
+        "white Gaussian noise of standard deviation σ on the measured position (seed 0), and FOFA once more with "
+        "its adaptation switched off (Γ = 0, θ̂ = θ̂0 throughout). ✗ marks a run that stopped.\n")
+    add(_noise_table(noise_rows))
+    add("")
+    add(_noise_findings(noise_rows))
+    add("")
+
     add("## 3. Project defaults that differ from the print\n")
     add("Found by comparing the fields of `FOFA()` with `FOFA.paper_literal()`, the same for `LOFC` and `PID`, "
         "and `PlantParams()` with the printed plant values (this list is generated, not written by hand):\n")
