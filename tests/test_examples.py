@@ -1,0 +1,26 @@
+"""The scripts in examples/ run as documented (in a temporary working directory)."""
+
+from __future__ import annotations
+
+import runpy
+from pathlib import Path
+
+import pytest
+
+EXAMPLES = sorted((Path(__file__).resolve().parent.parent / "examples").glob("*.py"))
+
+
+@pytest.mark.parametrize("script", EXAMPLES, ids=lambda p: p.name)
+def test_example_runs(script, tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    runpy.run_path(str(script), run_name="__main__")
+    out = capsys.readouterr().out
+    assert out.strip()  # each example reports what it computed
+    assert "nan" not in out.lower()
+
+
+def test_quickstart_writes_its_files(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    runpy.run_path(str(next(p for p in EXAMPLES if p.name == "quickstart.py")), run_name="__main__")
+    assert (tmp_path / "fofa_sine2_tracking.png").stat().st_size > 1000
+    assert (tmp_path / "fofa_sine2.csv").read_text().startswith("t,")
