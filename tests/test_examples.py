@@ -24,3 +24,17 @@ def test_quickstart_writes_its_files(tmp_path, monkeypatch):
     runpy.run_path(str(next(p for p in EXAMPLES if p.name == "quickstart.py")), run_name="__main__")
     assert (tmp_path / "fofa_sine2_tracking.png").stat().st_size > 1000
     assert (tmp_path / "fofa_sine2.csv").read_text().startswith("t,")
+
+
+def test_readme_python_example_runs(tmp_path, monkeypatch, capsys):
+    """The README's API example is code a user will paste: it must run as written."""
+    import re
+
+    readme = (Path(__file__).resolve().parent.parent / "README.md").read_text(encoding="utf-8")
+    blocks = re.findall(r"```python\n(.*?)```", readme, re.S)
+    assert blocks, "README.md has no Python example"
+    monkeypatch.chdir(tmp_path)
+    for code in blocks:
+        exec(compile(code, "README.md", "exec"), {})
+    assert (tmp_path / "run.csv").exists() and (tmp_path / "run.npz").exists()
+    assert "completed" in capsys.readouterr().out
