@@ -273,3 +273,34 @@ def test_columns_are_the_arrays(plant):
     np.testing.assert_array_equal(cols["x4_hat"], res.x_hat[:, 3])
     np.testing.assert_array_equal(cols["theta3_hat"], res.theta_hat[:, 2])
     np.testing.assert_array_equal(cols["error"], res.error)
+
+
+# --------------------------------------------------------------------------- regressor and excitation
+
+
+def test_logged_valve_root_is_the_root_of_eq5_at_the_measured_pressure(plant):
+    res = hs.simulate(plant, hs.FOFA(), "sine2", duration=2.0)
+    s = np.sign(res.u)
+    expected = np.sqrt(plant.Ps - s * res.x[:, 2])  # noise-free: measured P_L = P_L
+    assert np.allclose(res.valve_root, expected, rtol=1e-12)
+    assert np.allclose(res.regressor, np.column_stack([expected * res.u, -res.x_hat[:, 1], -res.x_hat[:, 2]]))
+    assert hs.simulate(plant, hs.PID(), "sine2", duration=0.5).regressor is None
+
+
+def test_smooth_loop_regressor_is_collinear_along_theta(plant):
+    """θᵀΦ = ẋ3 − d is small along a smooth tracking run, so Φ1 ≈ −(θ2/θ1)Φ2 − (θ3/θ1)Φ3 and the
+    weakest direction of the scaled Gram matrix is the common scale of θ (LOFC: smooth u)."""
+    from hydroservo.analysis import regressor_excitation
+
+    ex = regressor_excitation(hs.simulate(plant, hs.LOFC(), "sine2"), window=10.0)
+    assert ex["r2_phi1_on_phi23"] > 0.99
+    assert ex["cos_to_theta_scale"] > 0.99
+    np.testing.assert_allclose(ex["coefficients"][0], ex["theta_ratios"][0], rtol=0.03)
+    assert ex["condition_number"] > 1e3
+
+
+def test_regressor_excitation_refuses_a_pid_run(plant):
+    from hydroservo.analysis import regressor_excitation
+
+    with pytest.raises(hs.ParameterError, match="result"):
+        regressor_excitation(hs.simulate(plant, hs.PID(), "sine2", duration=1.0))

@@ -10,7 +10,8 @@ from .controllers import PID
 from .errors import ParameterError, ParameterTypeError
 from .plant import PlantParams
 
-__all__ = ["linearize", "discretize_zoh", "pid_loop_matrix", "pid_spectral_radius"]
+__all__ = ["linearize", "discretize_zoh", "pid_loop_matrix", "pid_spectral_radius", "regressor_excitation",
+           "effective_disturbance"]
 
 
 def linearize(plant: PlantParams, u0: float = 0.0, p_load0: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
@@ -80,3 +81,64 @@ def pid_loop_matrix(plant: PlantParams, pid: PID, dt: float) -> np.ndarray:
 def pid_spectral_radius(plant: PlantParams, pid: PID, dt: float) -> float:
     """Largest |eigenvalue| of :func:`pid_loop_matrix`: the sampled loop is stable iff < 1."""
     return float(np.max(np.abs(np.linalg.eigvals(pid_loop_matrix(plant, pid, dt)))))
+
+
+def regressor_excitation(result, window: float = 10.0) -> dict:
+    """How well a closed-loop run excites the parameters θ of eq. (9): persistency of excitation.
+
+    Along any run the plant enforces θᵀΦ = ẋ3 − d (eq. 9), so the three terms θ_i·Φ_i nearly
+    cancel whenever jerk and disturbance are small: the regressor is close to collinear along θ
+    itself, and the common *scale* of θ is hardly identifiable, whatever the adaptation law.
+
+    Parameters
+    ----------
+    result : SimulationResult
+        A FOFA or LOFC run (it logs Φ, see :attr:`SimulationResult.regressor`).
+    window : float
+        Final time window [s] over which Φ is taken.
+
+    Returns
+    -------
+    dict
+        ``condition_number`` of the Gram matrix of Ψ = (θ1Φ1, θ2Φ2, θ3Φ3) (true θ), its
+        ``weakest_direction`` (unit eigenvector of the smallest eigenvalue, in these scaled
+        coordinates) and that direction's ``cos_to_theta_scale`` (|cosine| to (1, 1, 1)/√3, the
+        direction that scales all of θ together), and ``r2_phi1_on_phi23``: the R² of Φ1
+        regressed on Φ2, Φ3, with the fitted ``coefficients`` beside ``(θ2/θ1, θ3/θ1)``.
+    """
+    phi = result.regressor
+    if phi is None:
+        raise ParameterError("result", result.controller, "a FOFA or LOFC run (PID has no regressor)")
+    window = v.positive("window", window)
+    m = result.t >= result.t[-1] - window
+    if m.sum() < 10:
+        raise ParameterError("window", window, "a window holding at least 10 samples of the run")
+    theta = np.asarray(result.plant.theta)
+    psi = phi[m] * theta
+    gram = psi.T @ psi / psi.shape[0]
+    eigval, eigvec = np.linalg.eigh(gram)
+    weakest = eigvec[:, 0] * np.sign(eigvec[:, 0].sum() or 1.0)
+    a, b = phi[m][:, 1:], phi[m][:, 0]
+    coef, *_ = np.linalg.lstsq(a, b, rcond=None)
+    resid = b - a @ coef
+    return {
+        "condition_number": float(eigval[-1] / eigval[0]),
+        "weakest_direction": [float(x) for x in weakest],
+        "cos_to_theta_scale": float(abs(weakest.sum()) / np.sqrt(3.0)),
+        "r2_phi1_on_phi23": float(1.0 - resid.var() / b.var()),
+        "coefficients": [float(c) for c in coef],
+        "theta_ratios": [float(-theta[1] / theta[0]), float(-theta[2] / theta[0])],
+        "window": window,
+    }
+
+
+def effective_disturbance(result) -> np.ndarray | None:
+    """d + (θ − θ̂)ᵀΦ, with Φ = (R·u, −ẏ, −ÿ) on the true states: the lumped unknown input that the
+    observer's x̂4 converges to while θ̂ ≠ θ (eq. (9) minus the observer's model θ̂ᵀΦ). None for PID."""
+    if result.theta_hat is None or result.t.size == 0:
+        return None
+    p = result.plant
+    u, p_load = result.u, result.x[:, 2]
+    root = np.sqrt(np.maximum(p.Ps - np.sign(u) * p_load, 0.0))
+    phi = np.column_stack([root * u, -result.x_ob[:, 1], -result.x_ob[:, 2]])
+    return result.x_ob[:, 3] + np.sum((np.asarray(p.theta) - result.theta_hat) * phi, axis=1)

@@ -22,6 +22,8 @@ from matplotlib.patches import Patch
 from matplotlib.transforms import blended_transform_factory
 from scipy.ndimage import maximum_filter1d, uniform_filter1d
 
+from .analysis import effective_disturbance
+
 __all__ = [
     "CONTROLLER_COLORS",
     "plot_tracking",
@@ -291,7 +293,7 @@ def plot_observer(result, path=None, *, title: str | None = None, smooth: float 
             ax.plot(*_thin(t, xh[:, i]), color=color, lw=0.5, alpha=0.25, label=le + " (per sample)")
             ax.plot(*_thin(t, avg), color=color, lw=1.4, label=le + f" ({smooth * 1e3:g} ms moving average)")
             shown = [avg, xo[:, i]]
-            d_eff = _effective_disturbance(result)
+            d_eff = effective_disturbance(result)
             if d_eff is not None:
                 d_avg = uniform_filter1d(d_eff, n, mode="nearest")
                 ax.plot(*_thin(t, d_avg), color="k", ls=":", lw=1.3,
@@ -318,18 +320,6 @@ def plot_observer(result, path=None, *, title: str | None = None, smooth: float 
     axes[-1].set_xlim(*_xlim(result))
     fig.suptitle(title or _default_title(result, "observer estimates (cf. paper Fig. 4)"))
     return _save(fig, path)
-
-
-def _effective_disturbance(result):
-    """d + (θ − θ̂)ᵀΦ with Φ = (R·u, −ẏ, −ÿ) on the true states: the lumped term the observer's
-    x̂4 converges to while θ̂ ≠ θ (eq. (9) minus the observer's model θ̂ᵀΦ). None for PID."""
-    if result.theta_hat is None or result.t.size == 0:
-        return None
-    p = result.plant
-    u, p_load = result.u, result.x[:, 2]
-    root = np.sqrt(np.maximum(p.Ps - np.sign(u) * p_load, 0.0))
-    phi = np.column_stack([root * u, -result.x_ob[:, 1], -result.x_ob[:, 2]])
-    return result.x_ob[:, 3] + np.sum((np.asarray(p.theta) - result.theta_hat) * phi, axis=1)
 
 
 # --------------------------------------------------------------------------- comparisons

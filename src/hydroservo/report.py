@@ -745,7 +745,7 @@ def reproduce(out_dir="results", progress: bool = True, *, duration_scale: float
 
 def _convergence_findings(main: dict, main_m: dict) -> str:
     """Do the parameter estimates converge (paper, Fig. 3), and what does x̂4 estimate (Fig. 4)?"""
-    from .plotting import _effective_disturbance
+    from .analysis import effective_disturbance
 
     theta = np.asarray(PlantParams().theta)
     lines = [f"**Parameter estimates, project default.** True θ = ({theta[0]:.4g}, {theta[1]:.4g}, "
@@ -768,7 +768,7 @@ def _convergence_findings(main: dict, main_m: dict) -> str:
     lines.append(f"\nThe estimates {verdict}. With the default Γ, FOFA's θ̂ ends within {100 * moved:.2g} % "
                  f"(relative, largest component) of its initial value θ̂0 = ({th0[0]:g}, {th0[1]:g}, {th0[2]:g}).")
     r = main[("sine1", "fofa", "default")]
-    d_eff = _effective_disturbance(r)
+    d_eff = effective_disturbance(r)
     if d_eff is not None and r.t.size > 200:
         from scipy.ndimage import uniform_filter1d
 
@@ -783,7 +783,41 @@ def _convergence_findings(main: dict, main_m: dict) -> str:
             f"d + (θ − θ̂)ᵀΦ by {np.sqrt(np.mean((x4 - de) ** 2)):.3g} m/s³ rms (that signal's rms: "
             f"{np.sqrt(np.mean(de ** 2)):.3g} m/s³): x̂4 estimates the disturbance together with the parameter "
             f"mismatch, which is how the tracking stays accurate while θ̂ ≠ θ (observer figures in section 4).")
+    lines.append("")
+    lines.append(_excitation_findings(main))
     return "\n".join(lines) + "\n"
+
+
+def _excitation_findings(main: dict) -> str:
+    """Persistency of excitation of the regressor Φ along the default runs (analysis.regressor_excitation)."""
+    from .analysis import regressor_excitation
+
+    theta = PlantParams().theta
+    rows = [_row(["controller", "case", "cond. number of Gram(θᵢΦᵢ)", "R² of Φ1 on (Φ2, Φ3)",
+                  "fitted coefficients", "weakest direction (scaled)", "|cos| to (1,1,1)/√3"]),
+            "|---|---|---|---|---|---|---|"]
+    for ctrl in ("fofa", "lofc"):
+        for case in CASES:
+            r = main[(case, ctrl, "default")]
+            if r.t.size < 20 or r.t[-1] < 10.0:
+                continue
+            ex = regressor_excitation(r, window=10.0)
+            rows.append(_row([DISPLAY[ctrl], case, f"{ex['condition_number']:.3g}", f"{ex['r2_phi1_on_phi23']:.4f}",
+                              "(" + ", ".join(f"{c:.4g}" for c in ex["coefficients"]) + ")",
+                              "(" + ", ".join(f"{c:.2f}" for c in ex["weakest_direction"]) + ")",
+                              f"{ex['cos_to_theta_scale']:.3f}"]))
+    return (
+        "**Why the estimates hardly move toward θ: excitation.** Along any trajectory the plant "
+        "enforces θᵀΦ = ẋ3 − d (eq. 9), and with a smooth reference the jerk ẋ3 and d are small against the "
+        "separate terms θᵢΦᵢ, so Φ1 = R·u is nearly the combination −(θ2/θ1)Φ2 − (θ3/θ1)Φ3 = "
+        f"({-theta[1] / theta[0]:.4g})·Φ2 + ({-theta[2] / theta[0]:.4g})·Φ3. Then only ratios of θ are "
+        "identifiable, not their common scale. The table takes Φ as each controller logged it over the final "
+        "10 s of the default runs (`hydroservo.analysis.regressor_excitation`):\n\n" + "\n".join(rows) + "\n\n"
+        "For LOFC, whose u is smooth, Φ1 is explained by Φ2 and Φ3 almost exactly, with the plant's ratios, and "
+        "the weakest direction is the common scale of θ. For FOFA the sample-to-sample chattering of u breaks "
+        "the collinearity (lower R²), and the weakest direction is then θ3, whose term θ3·ÿ is small against "
+        "θ2·ẏ. Either way the regressor is poorly conditioned (condition numbers in the table) for a gradient "
+        "law to identify θ from these references, and the observer's x̂4 absorbs the mismatch meanwhile.")
 
 
 def _pid_dt_limit(plant: PlantParams, pid: PID) -> float | None:

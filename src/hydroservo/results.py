@@ -64,6 +64,9 @@ class SimulationResult(_RunStatus):
         Parameter estimates; None for PID.
     aux : (n,)
         FOFA: sliding variable s (eq. 20); LOFC: e3; PID: filtered error derivative.
+    valve_root : (n,) or None
+        R = √(Ps − sign(u)·P_L) as the controller evaluated it (measured P_L) [√Pa]; None for PID.
+        With x_hat and u it gives the regressor Φ of eq. (16): see :meth:`regressor`.
     status : str
         ``"ok"`` or why the run stopped early (``"pressure_limit"``, ``"theta1_nonpositive"``,
         ``"nonfinite"``, ``"position_limit"``); the arrays keep every sample computed.
@@ -80,6 +83,7 @@ class SimulationResult(_RunStatus):
     x_hat: np.ndarray | None
     theta_hat: np.ndarray | None
     aux: np.ndarray
+    valve_root: np.ndarray | None
     status: str
     t_stop: float
     plant: object
@@ -112,6 +116,13 @@ class SimulationResult(_RunStatus):
     def theta_true(self) -> tuple[float, float, float]:
         return self.plant.theta
 
+    @property
+    def regressor(self) -> np.ndarray | None:
+        """Φ = (R·u, −x̂2, −x̂3) of eq. (16) at every sample, as the controller used it; None for PID."""
+        if self.valve_root is None:
+            return None
+        return np.column_stack([self.valve_root * self.u, -self.x_hat[:, 1], -self.x_hat[:, 2]])
+
     def columns(self) -> dict[str, np.ndarray]:
         """The time series as named 1-D columns."""
         cols = {
@@ -126,6 +137,8 @@ class SimulationResult(_RunStatus):
         if self.theta_hat is not None:
             for i in range(3):
                 cols[f"theta{i + 1}_hat"] = self.theta_hat[:, i]
+        if self.valve_root is not None:
+            cols["R"] = self.valve_root
         return cols
 
     def info(self) -> dict:

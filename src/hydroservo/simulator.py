@@ -51,7 +51,7 @@ def _finite3(x):
 def closed_loop_kernel(kind, cp, p, x0, ref, force_grid, flow_grid, noise_y, noise_p, dt, nsub, position_limit):
     """One closed-loop run on plain arrays (callable from a parallel loop).
 
-    Returns (x, y_meas, x_hat, theta_hat, u, aux, n_valid, status). Rows past ``n_valid``
+    Returns (x, y_meas, x_hat, theta_hat, u, aux, R, n_valid, status). Rows past ``n_valid``
     are not filled.
     """
     n = ref.shape[0]
@@ -61,6 +61,7 @@ def closed_loop_kernel(kind, cp, p, x0, ref, force_grid, flow_grid, noise_y, noi
     th_log = np.empty((n, 3))
     u_log = np.empty(n)
     aux_log = np.empty(n)
+    root_log = np.empty(n)
     st = np.zeros(N_STATE)
     x = x0.copy()
     p_supply, u_max = p[P_PS], p[P_UMAX]
@@ -84,11 +85,11 @@ def closed_loop_kernel(kind, cp, p, x0, ref, force_grid, flow_grid, noise_y, noi
             th_log[k, i] = st[S_TH + i]
         xd, xd1, xd2, xd3 = ref[k, 0], ref[k, 1], ref[k, 2], ref[k, 3]
         if kind == KIND_FOFA:  # 3. control
-            u, aux, cstat = fofa_step(st, cp, xd, xd1, xd2, xd3, y_m, p_m, p_supply, u_max, dt)
+            u, aux, root, cstat = fofa_step(st, cp, xd, xd1, xd2, xd3, y_m, p_m, p_supply, u_max, dt)
         elif kind == KIND_LOFC:
-            u, aux, cstat = lofc_step(st, cp, xd, xd1, xd2, xd3, y_m, p_m, p_supply, u_max, dt)
+            u, aux, root, cstat = lofc_step(st, cp, xd, xd1, xd2, xd3, y_m, p_m, p_supply, u_max, dt)
         else:
-            u, aux, cstat = pid_step(st, cp, xd, y_m, u_max, dt)
+            u, aux, root, cstat = pid_step(st, cp, xd, y_m, u_max, dt)
         if cstat != 0:
             status, n_valid = cstat, k
             break
@@ -97,6 +98,7 @@ def closed_loop_kernel(kind, cp, p, x0, ref, force_grid, flow_grid, noise_y, noi
             break
         u_log[k] = u
         aux_log[k] = aux
+        root_log[k] = root
         if k == n - 1:
             break
         pstat = hold_sample(x, u, k, nsub, dt, force_grid, flow_grid, p)  # 4. hold and integrate
@@ -109,7 +111,7 @@ def closed_loop_kernel(kind, cp, p, x0, ref, force_grid, flow_grid, noise_y, noi
         if abs(x[0]) > position_limit:
             status, n_valid = ST_POSITION, k + 1
             break
-    return x_log, y_log, xh_log, th_log, u_log, aux_log, n_valid, status
+    return x_log, y_log, xh_log, th_log, u_log, aux_log, root_log, n_valid, status
 
 
 @njit(cache=True)
@@ -272,7 +274,7 @@ def simulate(
     noise_p = pressure_noise_std * rng.standard_normal(n + 1)
 
     p = plant.to_array()
-    x, y_meas, x_hat, theta_hat, u, aux, n_valid, status = closed_loop_kernel(
+    x, y_meas, x_hat, theta_hat, u, aux, root, n_valid, status = closed_loop_kernel(
         controller.kind, controller.to_array(), p, x0, x_ref, force_grid, flow_grid,
         noise_y, noise_p, dt, nsub, position_limit,
     )
@@ -290,6 +292,7 @@ def simulate(
         x_hat=x_hat[:m] if model_based else None,
         theta_hat=theta_hat[:m] if model_based else None,
         aux=aux[:m],
+        valve_root=root[:m] if model_based else None,
         status=STATUS_NAMES[int(status)],
         t_stop=float(t[min(m, n)]) if status != 0 else float(t[-1]),
         plant=plant,

@@ -145,7 +145,8 @@ def fofa_init(st, cp, y0):
 def fofa_step(st, cp, xd, xd1, xd2, xd3, y, p_meas, p_supply, u_max, dt):
     """One sample of FOFA: control output from the current estimates, then the updates.
 
-    Returns (u, s, status). ``st`` is updated in place to the next sample's estimates.
+    Returns (u, s, R, status), R the valve root the law used. ``st`` is updated in place to the
+    next sample's estimates.
     """
     x1h, x2h, x3h, x4h = st[S_XH], st[S_XH + 1], st[S_XH + 2], st[S_XH + 3]
     th1, th2, th3 = st[S_TH], st[S_TH + 1], st[S_TH + 2]
@@ -162,7 +163,7 @@ def fofa_step(st, cp, xd, xd1, xd2, xd3, y, p_meas, p_supply, u_max, dt):
     num = (th2 * x2h + th3 * x3h - x4h - cp[F_C1] * de1 - cp[F_C2] * de2 + dx5eq + un
            - cp[F_BETA1] * spow(s, 0.5))
     if th1 <= 0.0:
-        return 0.0, s, CTRL_THETA1_NONPOSITIVE
+        return 0.0, s, 0.0, CTRL_THETA1_NONPOSITIVE
     root = controller_root(num, p_meas, p_supply)
     u = saturate(num / (th1 * root), u_max)
 
@@ -182,4 +183,4 @@ def fofa_step(st, cp, xd, xd1, xd2, xd3, y, p_meas, p_supply, u_max, dt):
         st[S_TH:S_TH + 3], rate, cp[F_THMIN:F_THMIN + 3], cp[F_THMAX:F_THMAX + 3], dt
     )
     st[S_UN] = un - dt * cp[F_BETA2] * sign(s) / 2.0  # eq. (21), second line
-    return u, s, CTRL_OK
+    return u, s, root, CTRL_OK

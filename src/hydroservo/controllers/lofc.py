@@ -101,7 +101,7 @@ def lofc_init(st, cp, y0):
 
 @njit(cache=True)
 def lofc_step(st, cp, xd, xd1, xd2, xd3, y, p_meas, p_supply, u_max, dt):
-    """One sample of LOFC; returns (u, e3, status) and updates ``st`` in place."""
+    """One sample of LOFC; returns (u, e3, R, status) and updates ``st`` in place."""
     x1h, x2h, x3h, x4h = st[S_XH], st[S_XH + 1], st[S_XH + 2], st[S_XH + 3]
     th1, th2, th3 = st[S_TH], st[S_TH + 1], st[S_TH + 2]
     omega0 = cp[L_OMEGA0]
@@ -112,7 +112,7 @@ def lofc_step(st, cp, xd, xd1, xd2, xd3, y, p_meas, p_supply, u_max, dt):
     )
     num = th2 * x2h + th3 * x3h - x4h + dx5eq - cp[L_KL] * e3  # LOFC law (Section 4, item 2)
     if th1 <= 0.0:
-        return 0.0, e3, CTRL_THETA1_NONPOSITIVE
+        return 0.0, e3, 0.0, CTRL_THETA1_NONPOSITIVE
     root = controller_root(num, p_meas, p_supply)
     u = saturate(num / (th1 * root), u_max)
 
@@ -126,4 +126,4 @@ def lofc_step(st, cp, xd, xd1, xd2, xd3, y, p_meas, p_supply, u_max, dt):
     rate[1] = cp[L_G2] * phi2 * e3
     rate[2] = cp[L_G3] * phi3 * e3
     projected_euler_kernel(st[S_TH:S_TH + 3], rate, cp[L_THMIN:L_THMIN + 3], cp[L_THMAX:L_THMAX + 3], dt)
-    return u, e3, CTRL_OK
+    return u, e3, root, CTRL_OK

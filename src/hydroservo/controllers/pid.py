@@ -70,7 +70,7 @@ def pid_init(st, cp, y0):
 
 @njit(cache=True)
 def pid_step(st, cp, xd, y, u_max, dt):
-    """One sample of the PID; returns (u, derivative term, status)."""
+    """One sample of the PID; returns (u, derivative term, 0 (no valve model), status)."""
     e = xd - y
     if st[S_PINIT] == 0.0:  # first sample: no previous error, no derivative kick
         st[S_EPREV] = e
@@ -81,4 +81,4 @@ def pid_step(st, cp, xd, y, u_max, dt):
     st[S_INTEGRAL] += dt * e
     st[S_EPREV] = e
     st[S_DFILT] = deriv
-    return u, deriv, CTRL_OK
+    return u, deriv, 0.0, CTRL_OK
