@@ -139,34 +139,22 @@ def test_unknown_key_suggestion_is_case_insensitive(tmp_path):
     assert "plant.BETA_E" in message and "did you mean 'beta_e'" in message
 
 
-def test_wrong_type(tmp_path):
-    message = error_of(tmp_path, '[plant]\nm = "heavy"\n')
-    assert "plant.m" in message and "'heavy'" in message and "real number" in message
-
-
-def test_wrong_type_of_bool(tmp_path):
-    message = error_of(tmp_path, "[fofa]\nallow_nonpositive_theta1 = 1\n")
-    assert "fofa.allow_nonpositive_theta1" in message and "True or False" in message
-
-
-def test_bad_value_names_key_value_and_bound(tmp_path):
-    message = error_of(tmp_path, "[plant]\nm = -1\n")
-    assert "plant.m" in message and "-1" in message and "> 0" in message
-
-
-def test_wrong_vector_length(tmp_path):
-    message = error_of(tmp_path, "[lofc]\ngamma = [1.0, 2.0]\n")
-    assert "lofc.gamma" in message and "3" in message
-
-
-def test_theta0_outside_bounds(tmp_path):
-    message = error_of(tmp_path, "[fofa]\ntheta0 = [0.1, 50.0, 1.0]\n")
-    assert "fofa.theta0[1]" in message and "50.0" in message and "theta_min" in message
-
-
-def test_table_as_value_is_refused(tmp_path):
-    message = error_of(tmp_path, '[fofa]\ndiscretisation = { kind = "euler" }\n')
-    assert "fofa.discretisation" in message
+@pytest.mark.parametrize(
+    "text, expected",
+    [
+        ('[plant]\nm = "heavy"\n', ["plant.m", "'heavy'", "real number"]),  # wrong type
+        ("[fofa]\nallow_nonpositive_theta1 = 1\n", ["fofa.allow_nonpositive_theta1", "True or False"]),
+        ("[plant]\nm = -1\n", ["plant.m", "-1", "> 0"]),  # bad value: key, value and bound
+        ("[lofc]\ngamma = [1.0, 2.0]\n", ["lofc.gamma", "3"]),  # wrong vector length
+        ("[fofa]\ntheta0 = [0.1, 50.0, 1.0]\n", ["fofa.theta0[1]", "50.0", "theta_min"]),  # outside bounds
+        ('[fofa]\ndiscretisation = { kind = "euler" }\n', ["fofa.discretisation"]),  # table as a value
+    ],
+    ids=["wrong type", "wrong type of bool", "bad value", "vector length", "theta0 outside", "table as value"],
+)
+def test_bad_values_name_the_key(tmp_path, text, expected):
+    message = error_of(tmp_path, text)
+    for piece in expected:
+        assert piece in message
 
 
 def test_bad_simulation_values(tmp_path):
