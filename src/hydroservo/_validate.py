@@ -81,3 +81,13 @@ def boolean(field: str, value: object) -> bool:
     if not isinstance(value, (bool, np.bool_)):
         raise ParameterTypeError(field, value, "True or False")
     return bool(value)
+
+
+def sample_count(duration: object, dt: object, prefix: str = "") -> int:
+    """Number of samples N = duration/dt; ``duration`` must be a positive whole multiple of ``dt``."""
+    dt = positive(f"{prefix}dt", dt)
+    duration = positive(f"{prefix}duration", duration)
+    n = round(duration / dt)
+    if n < 1 or abs(n * dt - duration) > 1e-9 * max(duration, 1.0):
+        raise ParameterError(f"{prefix}duration", duration, f"a positive whole multiple of dt = {dt} s")
+    return n

@@ -88,12 +88,8 @@ class SimulationSettings:
         dt = v.positive("simulation.dt", self.dt)
         object.__setattr__(self, "dt", dt)
         if self.duration is not None:
-            duration = v.positive("simulation.duration", self.duration)
-            n = round(duration / dt)
-            if n < 1 or abs(n * dt - duration) > 1e-9 * max(duration, 1.0):
-                raise ParameterError("simulation.duration", self.duration,
-                                     f"a positive whole multiple of dt = {dt} s")
-            object.__setattr__(self, "duration", duration)
+            v.sample_count(self.duration, dt, prefix="simulation.")
+            object.__setattr__(self, "duration", float(self.duration))
         object.__setattr__(self, "noise_std", v.nonnegative("simulation.noise_std", self.noise_std))
         object.__setattr__(self, "pressure_noise_std",
                            v.nonnegative("simulation.pressure_noise_std", self.pressure_noise_std))

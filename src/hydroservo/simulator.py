@@ -159,15 +159,6 @@ def _check_plant(plant) -> PlantParams:
     return plant
 
 
-def _sample_count(duration, dt) -> int:
-    dt = v.positive("dt", dt)
-    duration = v.positive("duration", duration)
-    n = round(duration / dt)
-    if n < 1 or abs(n * dt - duration) > 1e-9 * max(duration, 1.0):
-        raise ParameterError("duration", duration, f"a positive whole multiple of dt = {dt} s")
-    return n
-
-
 def _initial_state(plant: PlantParams, x0) -> np.ndarray:
     if x0 is None:
         return np.zeros(3)
@@ -251,7 +242,7 @@ def simulate(
     ref = _as_reference(reference)
     if duration is None:
         duration = ref.default_duration
-    n = _sample_count(duration, dt)
+    n = v.sample_count(duration, dt)
     nsub = v.integer("substeps", substeps, 1)
     noise_std = v.nonnegative("noise_std", noise_std)
     pressure_noise_std = v.nonnegative("pressure_noise_std", pressure_noise_std)
@@ -344,7 +335,7 @@ def simulate_open_loop(
         ``t`` (N+1,), ``x`` (N+1, 3) with x[k] the state at t[k], ``u``, ``status``.
     """
     plant = _check_plant(plant)
-    n = _sample_count(duration, dt)
+    n = v.sample_count(duration, dt)
     nsub = v.integer("substeps", substeps, 1)
     t = np.arange(n + 1) * dt
     if callable(u):
