@@ -38,3 +38,16 @@ def test_readme_python_example_runs(tmp_path, monkeypatch, capsys):
         exec(compile(code, "README.md", "exec"), {})
     assert (tmp_path / "run.csv").exists() and (tmp_path / "run.npz").exists()
     assert "completed" in capsys.readouterr().out
+
+
+def test_readme_toml_example_loads(tmp_path):
+    import re
+
+    from hydroservo.config import load_config
+
+    readme = (Path(__file__).resolve().parent.parent / "README.md").read_text(encoding="utf-8")
+    (block,) = re.findall(r"```toml\n(.*?)```", readme, re.S)
+    path = tmp_path / "readme.toml"
+    path.write_text(block, encoding="utf-8")
+    cfg = load_config(path)
+    assert cfg.plant.B == 80.0 and cfg.fofa.k1 == 100.0 and cfg.simulation.noise_std == 1e-6
