@@ -14,6 +14,7 @@ from pathlib import Path
 
 from . import __version__
 from .errors import ConfigError, ParameterError, ParameterTypeError
+from .results import json_safe
 
 __all__ = ["main", "build_parser"]
 
@@ -66,22 +67,6 @@ def _flag_error(flag: str, err) -> UsageError:
     if isinstance(err, ParameterTypeError):
         return UsageError(f"{flag} {err.value!r} has the wrong type: expected {err.allowed}")
     return UsageError(f"{flag} {err.value!r} is not allowed: {err.allowed}")
-
-
-def _json_safe(obj):
-    """Make ``obj`` strict JSON: tuples → lists, non-finite floats → None."""
-    if isinstance(obj, dict):
-        return {str(k): _json_safe(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_json_safe(v) for v in obj]
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    if hasattr(obj, "item") and not isinstance(obj, (str, bytes)):  # numpy scalars
-        try:
-            return _json_safe(obj.item())
-        except (TypeError, ValueError):
-            return repr(obj)
-    return obj
 
 
 def _fmt(value, unit: str) -> str:
@@ -159,7 +144,7 @@ def cmd_run(args) -> int:
         result.to_npz(out / "timeseries.npz"),
     ]
     metrics_path = out / "metrics.json"
-    metrics_path.write_text(json.dumps(_json_safe(record), indent=2, default=repr) + "\n", encoding="utf-8")
+    metrics_path.write_text(json.dumps(json_safe(record), indent=2, default=repr) + "\n", encoding="utf-8")
     written.append(metrics_path)
 
     name = getattr(ctrl, "name", args.controller)

@@ -6,7 +6,12 @@ import numpy as np
 
 from .errors import ParameterError
 
-__all__ = ["metrics"]
+__all__ = ["metrics", "steady_mask"]
+
+
+def steady_mask(result, steady_window: float) -> np.ndarray:
+    """Boolean mask of the samples in the final ``steady_window`` seconds of a run."""
+    return result.t >= result.t[-1] - steady_window + 0.5 * result.dt
 
 
 def metrics(result, steady_window: float = 5.0) -> dict:
@@ -40,14 +45,14 @@ def metrics(result, steady_window: float = 5.0) -> dict:
     t, e, u = result.t, result.error, result.u
     if t.size == 0:
         return {"status": result.status, "t_stop": result.t_stop, "completed": False}
-    steady = t >= t[-1] - steady_window + 0.5 * result.dt
+    steady = steady_mask(result, steady_window)
     span = max(t[-1] - t[0], result.dt)
     du = np.abs(np.diff(u))
     k_peak = int(np.argmax(np.abs(e)))
     e_steady = e[steady]
     out = {
         "max_abs_error": float(np.max(np.abs(e))),
-        "steady_max_abs_error": float(np.max(np.abs(e[steady]))),
+        "steady_max_abs_error": float(np.max(np.abs(e_steady))),
         "rms_error": float(np.sqrt(np.mean(e**2))),
         "final_abs_error": float(abs(e[-1])),
         "chattering_amplitude": float(0.5 * (e_steady.max() - e_steady.min())),

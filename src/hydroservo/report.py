@@ -31,9 +31,10 @@ from . import __version__
 from .analysis import pid_spectral_radius
 from .controllers import FOFA, LOFC, PID
 from .gains import check_gains
-from .metrics import metrics
+from .metrics import metrics, steady_mask
 from .plant import PlantParams
 from .references import reference
+from .results import json_safe
 from .scenarios import make_controller, run_scenario
 
 __all__ = [
@@ -377,27 +378,9 @@ class _Runner:
             "group": job.group, "case": job.case, "controller": job.controller,
             "configuration": job.configuration, "label": job.label, "noise_std": job.noise_std,
             "seed": 0, "duration": result.duration, "dt": result.dt,
-            "overrides": {k: _plain(v) for k, v in job.overrides.items()}, **job.info, "metrics": m,
+            "overrides": {k: json_safe(v) for k, v in job.overrides.items()}, **job.info, "metrics": m,
         })
         return result, m
-
-
-def _plain(obj):
-    """JSON-safe copy: tuples to lists, numpy scalars to Python, non-finite floats to None."""
-    if isinstance(obj, dict):
-        return {str(k): _plain(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_plain(v) for v in obj]
-    if isinstance(obj, (np.floating, float)):
-        v = float(obj)
-        return v if math.isfinite(v) else None
-    if isinstance(obj, (np.integer,)):
-        return int(obj)
-    if isinstance(obj, np.bool_):
-        return bool(obj)
-    if isinstance(obj, np.ndarray):
-        return _plain(obj.tolist())
-    return obj
 
 
 def _gamma_scale(default, printed) -> float | None:
@@ -737,7 +720,7 @@ def reproduce(out_dir="results", progress: bool = True, *, duration_scale: float
         "figures": figs,
         "runs": runner.records,
     }
-    (out / "metrics.json").write_text(json.dumps(_plain(data), indent=1, allow_nan=False) + "\n", encoding="utf-8")
+    (out / "metrics.json").write_text(json.dumps(json_safe(data), indent=1, allow_nan=False) + "\n", encoding="utf-8")
     if progress:
         print(f"wrote {report}", file=sys.stderr, flush=True)
     return report
@@ -773,7 +756,7 @@ def _convergence_findings(main: dict, main_m: dict) -> str:
         from scipy.ndimage import uniform_filter1d
 
         n = int(round(0.05 / r.dt))
-        steady = r.t >= r.t[-1] - STEADY_WINDOW + 0.5 * r.dt
+        steady = steady_mask(r, STEADY_WINDOW)
         x4 = uniform_filter1d(r.x_hat[:, 3], n, mode="nearest")[steady]
         de = uniform_filter1d(d_eff, n, mode="nearest")[steady]
         dd = r.x_ob[steady, 3]
@@ -997,7 +980,7 @@ def _markdown(*, main, main_m, scan_rows, omega_rows, noise_rows, disc, default_
                 cells += [format_cell(m, "max_abs_error"), format_cell(m, "steady_max_abs_error"),
                           format_value(obs[1] if obs else None)]
             r = disc[(case, ctrl, "taylor")]
-            steady = r.t >= r.t[-1] - STEADY_WINDOW + 0.5 * r.dt
+            steady = steady_mask(r, STEADY_WINDOW)
             lag = 0.5 * r.dt * float(np.sqrt(np.mean(r.x_ob[steady, 2] ** 2)))
             add(_row([DISPLAY[ctrl], case] + cells + [format_value(lag)]))
     add("")

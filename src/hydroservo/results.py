@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-__all__ = ["SimulationResult", "OpenLoopResult", "STATUS_NAMES"]
+__all__ = ["SimulationResult", "OpenLoopResult", "STATUS_NAMES", "json_safe"]
 
 #: Status names by kernel code.
 STATUS_NAMES = {0: "ok", 1: "pressure_limit", 2: "theta1_nonpositive", 3: "nonfinite", 4: "position_limit"}
@@ -21,6 +22,24 @@ _STATUS_TEXT = {
     "nonfinite": "a state or the control became non-finite; stopped",
     "position_limit": "|y| exceeded the position limit (diverged); stopped",
 }
+
+
+def json_safe(obj):
+    """Strict-JSON copy: tuples to lists, numpy scalars and arrays to Python, non-finite floats to None."""
+    if isinstance(obj, dict):
+        return {str(k): json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [json_safe(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return json_safe(obj.tolist())
+    if isinstance(obj, np.bool_):
+        return bool(obj)
+    if isinstance(obj, np.integer):
+        return int(obj)
+    if isinstance(obj, (np.floating, float)):
+        v = float(obj)
+        return v if math.isfinite(v) else None
+    return obj
 
 
 def _describe(status: str, t_stop: float) -> str:
