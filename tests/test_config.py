@@ -72,7 +72,7 @@ def test_allowed_keys_follow_the_dataclasses():
     assert allowed_keys("plant") == tuple(f.name for f in fields(PlantParams))
     assert allowed_keys("fofa") == tuple(f.name for f in fields(FOFA))
     assert "discretisation" in allowed_keys("lofc") and "omega0" in allowed_keys("lofc")
-    assert allowed_keys("pid") == ("kp", "ki", "kd", "tau_d")
+    assert allowed_keys("pid") == ("kp", "ki", "kd", "tau_d", "u_max")
     assert set(allowed_keys("simulation")) == {
         "dt", "duration", "noise_std", "pressure_noise_std", "seed", "substeps", "configuration", "disturbance",
     }

@@ -24,6 +24,7 @@ def synthetic(n=2001, dt=1e-3, seed=0, with_estimates=True, status="ok"):
         t=t, x=x, x_ref=x_ref, x_ob=x_ob, u=u, x_hat=x_hat, theta_hat=theta, dt=dt,
         plant=hs.PlantParams(), controller=hs.FOFA(),
         error=x[:, 0] - x_ref[:, 0], status=status, t_stop=float(t[-1]), ok=status == "ok",
+        duration=float(t[-1]), summary=None, steady_window=None, log_every=1,
     )
 
 

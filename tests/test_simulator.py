@@ -86,10 +86,20 @@ def test_initial_state_is_respected(plant):
 
 
 def test_closed_loop_voltage_is_saturated(plant):
-    p = plant.replace(u_max=0.2)
-    res = hs.simulate(p, hs.FOFA(), "sine1", duration=2.0)
+    """The controller clips its command to its own u_max."""
+    res = hs.simulate(plant, hs.FOFA(u_max=0.2), "sine1", duration=2.0)
     assert np.all(np.abs(res.u) <= 0.2)
     assert np.max(np.abs(res.u)) == 0.2
+
+
+def test_the_valve_clips_to_the_true_plants_u_max(plant):
+    """The plant's valve clips what reaches it, whatever the controller commands: a plant
+    with u_max = 0.2 moves exactly as the same plant driven by the clipped command."""
+    u = 5.0 * np.sin(np.arange(400) * 5e-4 * 20.0)
+    small = plant.replace(u_max=0.2)
+    a = hs.simulate_open_loop(small, u, duration=0.2)
+    b = hs.simulate_open_loop(plant, np.clip(u, -0.2, 0.2), duration=0.2)
+    np.testing.assert_array_equal(a.x, b.x)
 
 
 def test_closed_loop_plant_substeps_converge(plant):
@@ -304,35 +314,3 @@ def test_regressor_excitation_refuses_a_pid_run(plant):
 
     with pytest.raises(hs.ParameterError, match="result"):
         regressor_excitation(hs.simulate(plant, hs.PID(), "sine2", duration=1.0))
-
-
-def test_closed_loop_kernel_runs_inside_a_parallel_numba_loop(plant):
-    """The closed loop is a compiled function of plain arrays: a prange loop over seeds can call it,
-    and each run equals the one simulate() gives for that seed (the contract later sweeps rely on)."""
-    from numba import njit, prange
-
-    from hydroservo.simulator import closed_loop_kernel
-
-    ctrl, ref, n, dt = hs.FOFA(), hs.reference("sine2"), 2000, 5e-4
-    t = np.arange(n + 1) * dt
-    x_ref = ref.evaluate(t)
-    grid_t = np.arange(2 * n + 1) * (dt / 2)
-    force = np.zeros_like(grid_t)
-    flow = plant.flow_per_lumped_disturbance * 2.0 * np.sin(grid_t)
-    seeds = [0, 1, 2, 3]
-    noise = np.stack([1e-6 * np.random.default_rng(s).standard_normal(n + 1) for s in seeds])
-    zeros = np.zeros(n + 1)
-    cp, p, kind = ctrl.to_array(), plant.to_array(), ctrl.kind
-
-    @njit(parallel=True)
-    def sweep(noise):
-        out = np.empty((noise.shape[0], n + 1))
-        for i in prange(noise.shape[0]):
-            x = closed_loop_kernel(kind, cp, p, np.zeros(3), x_ref, force, flow, noise[i], zeros, dt, 1, 10.0)[0]
-            out[i] = x[:, 0]
-        return out
-
-    ys = sweep(noise)
-    for i, s in enumerate(seeds):
-        ref_run = hs.simulate(plant, ctrl, ref, duration=n * dt, noise_std=1e-6, seed=s)
-        np.testing.assert_array_equal(ys[i], ref_run.x[:, 0])

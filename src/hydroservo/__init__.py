@@ -1,23 +1,29 @@
 """hydroservo: finite-time output-feedback control with parameter adaptation (FOFA) for
 electro-hydraulic servo systems, with its LOFC and PID baselines (Machines 2021, 9(10), 214)."""
 
+from . import registry
+from .batch import BatchResult, simulate_batch
 from .controllers import FOFA, LOFC, PID
-from .disturbances import Disturbance, paper_disturbance
+from .disturbances import Disturbance, SineDisturbance, paper_disturbance
 from .errors import ConfigError, HydroservoError, ParameterError, ParameterTypeError
 from .metrics import metrics
 from .observers import levant_differentiator
 from .plant import PlantParams
+from .registry import register_controller, register_plant
 from .projection import project_rate, projected_update
 from .references import CallableReference, PointToPoint, SampledReference, Sine, reference
 from .results import OpenLoopResult, SimulationResult
 from .simulator import simulate, simulate_open_loop
+from .status import Status
+from .valve_plant import ServoValvePlantParams
 
 __version__ = "0.1.0"
 
 __all__ = [
-    "FOFA", "LOFC", "PID", "PlantParams", "Disturbance", "paper_disturbance",
+    "FOFA", "LOFC", "PID", "PlantParams", "ServoValvePlantParams", "Disturbance", "SineDisturbance",
+    "paper_disturbance", "Status", "registry", "register_controller", "register_plant",
     "reference", "Sine", "PointToPoint", "CallableReference", "SampledReference",
-    "simulate", "simulate_open_loop", "SimulationResult", "OpenLoopResult", "metrics",
+    "simulate", "simulate_open_loop", "simulate_batch", "BatchResult", "SimulationResult", "OpenLoopResult", "metrics",
     "levant_differentiator", "project_rate", "projected_update",
     "HydroservoError", "ParameterError", "ParameterTypeError", "ConfigError",
 ]

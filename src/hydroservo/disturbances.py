@@ -3,6 +3,9 @@
 The paper specifies its disturbance as the lumped term d(t) = 2 sin t of eq. (6). Eq. (7)
 maps physical inputs onto d; the map is inverted exactly by putting d on the flow error,
 ``Q_E = d · m V_t / (4 A β_e)`` with L = 0 (docs/interpretation.md, "Disturbance").
+
+A sinusoidal lumped disturbance (:class:`SineDisturbance`, the paper's) is evaluated inside
+the compiled loop; any other function of time is tabulated on the RK4 stage grid.
 """
 
 from __future__ import annotations
@@ -12,9 +15,27 @@ from typing import Callable
 
 import numpy as np
 
+from . import _validate as v
 from .errors import ParameterError, ParameterTypeError
 
-__all__ = ["Disturbance", "paper_disturbance", "PAPER_DISTURBANCE"]
+__all__ = ["Disturbance", "SineDisturbance", "paper_disturbance", "PAPER_DISTURBANCE"]
+
+
+@dataclass(frozen=True)
+class SineDisturbance:
+    """A lumped disturbance ``d(t) = amplitude·sin(omega·t + phase)`` [m/s³]; callable."""
+
+    amplitude: float = 2.0
+    omega: float = 1.0
+    phase: float = 0.0
+
+    def __post_init__(self):
+        object.__setattr__(self, "amplitude", v.real("SineDisturbance.amplitude", self.amplitude))
+        object.__setattr__(self, "omega", v.real("SineDisturbance.omega", self.omega))
+        object.__setattr__(self, "phase", v.real("SineDisturbance.phase", self.phase))
+
+    def __call__(self, t):
+        return self.amplitude * np.sin(self.omega * np.asarray(t, dtype=float) + self.phase)
 
 
 def paper_disturbance(t):
@@ -36,6 +57,9 @@ def evaluate_signal(name: str, func: Callable, t: np.ndarray) -> np.ndarray:
     return out
 
 
+_EMPTY = np.zeros(0)
+
+
 @dataclass(frozen=True)
 class Disturbance:
     """Inputs that act on the plant besides the valve.
@@ -44,6 +68,7 @@ class Disturbance:
     ----------
     lumped : callable, optional
         d(t) of eq. (6) [m/s³], realised as the flow error ``d·mV_t/(4Aβ_e)`` (eq. 7).
+        A :class:`SineDisturbance` is evaluated inside the compiled loop.
     force : callable, optional
         External force L(t) [N] of eq. (1).
     flow_error : callable, optional
@@ -54,8 +79,12 @@ class Disturbance:
     force: Callable | None = None
     flow_error: Callable | None = None
 
+    @property
+    def is_zero(self) -> bool:
+        return self.lumped is None and self.force is None and self.flow_error is None
+
     def grids(self, plant, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """L(t) and Q_E(t) on the times ``t``."""
+        """L(t) and Q_E(t) on the times ``t`` (every part, the analytic sine included)."""
         force = np.zeros_like(t) if self.force is None else evaluate_signal("disturbance.force", self.force, t)
         flow = np.zeros_like(t) if self.flow_error is None else evaluate_signal(
             "disturbance.flow_error", self.flow_error, t)
@@ -63,8 +92,34 @@ class Disturbance:
             flow = flow + plant.flow_per_lumped_disturbance * evaluate_signal("disturbance.lumped", self.lumped, t)
         return force, flow
 
+    def kernel_inputs(self, plant, n: int, dt: float, nsub: int):
+        """What the loop reads: ``dsin = (a, ω, φ)`` of an analytic flow error a·sin(ωt + φ),
+        and L, Q_E tabulated on the half-sub-step grid t = j·dt/(2·nsub) for the rest (empty
+        arrays when there is nothing to tabulate)."""
+        sine = self.lumped if isinstance(self.lumped, SineDisturbance) else None
+        dsin = np.zeros(3)
+        if sine is not None:
+            dsin[:] = (sine.amplitude * plant.flow_per_lumped_disturbance, sine.omega, sine.phase)
+        rest = Disturbance(None if sine is not None else self.lumped, self.force, self.flow_error)
+        if rest.is_zero:
+            return dsin, _EMPTY, _EMPTY
+        t_grid = np.arange(2 * n * nsub + 1) * (dt / (2 * nsub))
+        force, flow = rest.grids(plant, t_grid)
+        has_flow = rest.flow_error is not None or rest.lumped is not None
+        return dsin, (force if rest.force is not None else _EMPTY), (flow if has_flow else _EMPTY)
 
-PAPER_DISTURBANCE = Disturbance(lumped=paper_disturbance)
+    def at_samples(self, plant, t: np.ndarray, dt: float, nsub: int):
+        """L, L̇ and Q_E at the sample times ``t`` (for the true lumped d of eq. 7)."""
+        force, flow = self.grids(plant, t)
+        if self.force is None:
+            return force, np.zeros_like(t), flow
+        t_fine = np.arange(2 * (t.size - 1) * nsub + 1) * (dt / (2 * nsub))
+        f_fine = evaluate_signal("disturbance.force", self.force, t_fine)
+        rate = np.gradient(f_fine, t_fine)[:: 2 * nsub] if t.size > 1 else np.zeros_like(t)
+        return force, rate, flow
+
+
+PAPER_DISTURBANCE = Disturbance(lumped=SineDisturbance(2.0, 1.0, 0.0))
 
 
 def as_disturbance(value) -> Disturbance:
@@ -80,5 +135,3 @@ def as_disturbance(value) -> Disturbance:
     if callable(value):
         return Disturbance(lumped=value)
     raise ParameterTypeError("disturbance", value, "'paper', None, a callable d(t) or a Disturbance")
-
-

@@ -5,6 +5,10 @@ The paper writes the model in the states ``(y, ẏ, ÿ)`` (eq. 6), which is what
 see; the simulator integrates the physical form, which needs no derivative of the load force
 and makes the pressure bound of Assumption 4 visible.
 
+Every plant model (this one, :mod:`hydroservo.valve_plant`) keeps ``(y, ẏ, P_L)`` as its first
+three states and implements the plant interface of :mod:`hydroservo.dispatch`: a held-input
+sample step, the measured outputs and a divergence check.
+
 Everything numeric happens in the numba kernels below; :class:`PlantParams` validates,
 names the parameters and packs them into the plain array the kernels read.
 """
@@ -12,71 +16,36 @@ names the parameters and packs them into the plain array the kernels read.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from typing import NamedTuple
 
-import numpy as np
 from numba import njit
 
-from . import _validate as v
+from . import status as st
+from .fields import ParamSet, param, paramset
 
 __all__ = ["PlantParams"]
 
-# Layout of the packed parameter array read by the kernels.
-P_M, P_A, P_VT, P_BETA, P_CT, P_KT, P_PS, P_B, P_UMAX = range(9)
-N_PLANT_PARAMS = 9
 
-# Plant status codes returned by the kernels (0 means fine).
-PLANT_OK = 0
-PLANT_PRESSURE_LIMIT = 1
+@paramset
+class PlantParams(ParamSet):
+    """Physical parameters of the electro-hydraulic servo system (Section 4)."""
 
+    m: float = param(40.0, "positive", unit="kg", doc="Load mass. Paper: 40.")
+    A: float = param(2e-4, "positive", unit="m²", doc="Effective ram area of each chamber. Paper: 2e-4.")
+    Vt: float = param(2e-3, "positive", unit="m³", doc="Total control volume. Paper: 2e-3.")
+    beta_e: float = param(2e8, "positive", unit="Pa", doc="Effective bulk modulus. Paper: 200 MPa.")
+    Ct: float = param(7e-12, "nonnegative", unit="m⁵/(N·s)", doc="Internal leakage coefficient. Paper: 7e-12.")
+    kt: float = param(9.25e-8, "positive", unit="m⁴/(s·V·√N)",
+                      doc="Valve flow gain k_t = k_i k_q of eq. (5). Paper: 9.25e-8.")
+    Ps: float = param(7e6, "positive", unit="Pa", doc="Supply pressure relative to the return pressure. "
+                      "Paper: 7 MPa (Pr = 0).")
+    B: float = param(100.0, "nonnegative", unit="N·s/m", doc="Viscous friction coefficient. **Not printed in "
+                     "the paper**; the default 100 is the project's choice (docs/interpretation.md, \"B\").")
+    u_max: float = param(10.0, "positive", unit="V", doc="Valve input saturation: the voltage reaching the "
+                         "valve is clipped to [-u_max, u_max]. Not printed; ±10 V is the usual range.")
 
-@dataclass(frozen=True)
-class PlantParams:
-    """Physical parameters of the electro-hydraulic servo system (Section 4).
-
-    Parameters
-    ----------
-    m : float
-        Load mass [kg]. Paper: 40.
-    A : float
-        Effective ram area of each chamber [m²]. Paper: 2e-4.
-    Vt : float
-        Total control volume [m³]. Paper: 2e-3.
-    beta_e : float
-        Effective bulk modulus [Pa]. Paper: 200 MPa.
-    Ct : float
-        Internal leakage coefficient [m⁵/(N·s)]. Paper: 7e-12.
-    kt : float
-        Valve flow gain ``k_t = k_i k_q`` of eq. (5) [m⁴/(s·V·√N)]. Paper: 9.25e-8.
-    Ps : float
-        Supply pressure relative to the return pressure [Pa]. Paper: 7 MPa (Pr = 0).
-    B : float
-        Viscous friction coefficient [N·s/m]. **Not printed in the paper**; the default 100 is
-        the project's choice (docs/interpretation.md, "B").
-    u_max : float
-        Valve input saturation [V]: the applied voltage is clipped to ``[-u_max, u_max]``.
-        Not printed in the paper; ±10 V is the usual servo-valve range.
-    """
-
-    m: float = 40.0
-    A: float = 2e-4
-    Vt: float = 2e-3
-    beta_e: float = 2e8
-    Ct: float = 7e-12
-    kt: float = 9.25e-8
-    Ps: float = 7e6
-    B: float = 100.0
-    u_max: float = 10.0
-
-    def __post_init__(self) -> None:
-        for f in fields(self):
-            name = f"PlantParams.{f.name}"
-            value = getattr(self, f.name)
-            if f.name in ("B", "Ct"):
-                checked = v.nonnegative(name, value)
-            else:
-                checked = v.positive(name, value)
-            object.__setattr__(self, f.name, checked)
+    #: Names of the states of this plant model, in kernel order.
+    STATE_NAMES = ("y", "y_dot", "P_L")
 
     @property
     def theta(self) -> tuple[float, float, float]:
@@ -97,16 +66,12 @@ class PlantParams:
         """``m V_t / (4 A β_e)``: the flow error Q_E that produces d = 1 m/s³ in eq. (7)."""
         return self.m * self.Vt / (4.0 * self.A * self.beta_e)
 
-    def replace(self, **changes: float) -> "PlantParams":
-        """Return a copy with some fields changed (validated again)."""
-        return v.replace(self, **changes)
 
-    def to_array(self) -> np.ndarray:
-        """Pack into the float array read by the kernels (layout ``P_*``)."""
-        p = np.empty(N_PLANT_PARAMS)
-        p[P_M], p[P_A], p[P_VT], p[P_BETA] = self.m, self.A, self.Vt, self.beta_e
-        p[P_CT], p[P_KT], p[P_PS], p[P_B], p[P_UMAX] = self.Ct, self.kt, self.Ps, self.B, self.u_max
-        return p
+S = PlantParams.SLOTS
+
+
+class IdealValveTag(NamedTuple):
+    """Dispatch tag of this plant model in the compiled loop (:mod:`hydroservo.dispatch`)."""
 
 
 @njit(cache=True)
@@ -133,69 +98,114 @@ def valve_root(u, p_load, p_supply):
 
 
 @njit(cache=True)
-def plant_rhs(y, v, p_load, u, force, flow_error, p):
-    """Time derivative of the plant state ``(y, ẏ, P_L)``; returns (ẏ, ÿ, Ṗ_L, ok).
+def plant_rhs(y, v, p_load, opening, force, flow_error, p):
+    """Time derivative of ``(y, ẏ, P_L)``; returns (ẏ, ÿ, Ṗ_L, ok).
 
-    ``force`` is L(t) [N], ``flow_error`` is Q_E(t) [m³/s] and ``u`` the applied voltage.
+    ``opening`` is the valve opening in volts: the applied voltage for the ideal valve of the
+    paper, the spool position x_v for :mod:`hydroservo.valve_plant`. ``force`` is L(t) [N],
+    ``flow_error`` is Q_E(t) [m³/s].
     """
-    root, ok = valve_root(u, p_load, p[P_PS])
-    q_load = p[P_KT] * u * root  # eq. (5)
-    acc = (p[P_A] * p_load - p[P_B] * v + force) / p[P_M]  # eq. (1)
-    dp = 4.0 * p[P_BETA] / p[P_VT] * (-p[P_A] * v - p[P_CT] * p_load + flow_error + q_load)  # eq. (2)
+    root, ok = valve_root(opening, p_load, p[S.Ps])
+    q_load = p[S.kt] * opening * root  # eq. (5)
+    acc = (p[S.A] * p_load - p[S.B] * v + force) / p[S.m]  # eq. (1)
+    dp = 4.0 * p[S.beta_e] / p[S.Vt] * (-p[S.A] * v - p[S.Ct] * p_load + flow_error + q_load)  # eq. (2)
     return v, acc, dp, ok
 
 
 @njit(cache=True)
-def rk4_step(y, v, p_load, u, f0, fm, f1, q0, qm, q1, h, p):
-    """One classical RK4 step of length ``h`` with the voltage ``u`` held (zero-order hold).
+def rk4_step(y, v, p_load, a0, am, a1, f0, fm, f1, q0, qm, q1, h, p):
+    """One classical RK4 step of length ``h`` of eqs. (1), (2), (5).
 
-    ``f0, fm, f1`` and ``q0, qm, q1`` are L(t) and Q_E(t) at the start, middle and end of
-    the step. Returns the new (y, ẏ, P_L) and ok (False if any stage met the pressure bound).
+    ``a0, am, a1``, ``f0, fm, f1`` and ``q0, qm, q1`` are the valve opening, L(t) and Q_E(t)
+    at the start, middle and end of the step. Returns the new (y, ẏ, P_L) and ok (False if
+    any stage met the pressure bound).
     """
-    k1y, k1v, k1p, ok1 = plant_rhs(y, v, p_load, u, f0, q0, p)
+    k1y, k1v, k1p, ok1 = plant_rhs(y, v, p_load, a0, f0, q0, p)
     hh = 0.5 * h
-    k2y, k2v, k2p, ok2 = plant_rhs(y + hh * k1y, v + hh * k1v, p_load + hh * k1p, u, fm, qm, p)
-    k3y, k3v, k3p, ok3 = plant_rhs(y + hh * k2y, v + hh * k2v, p_load + hh * k2p, u, fm, qm, p)
-    k4y, k4v, k4p, ok4 = plant_rhs(y + h * k3y, v + h * k3v, p_load + h * k3p, u, f1, q1, p)
+    k2y, k2v, k2p, ok2 = plant_rhs(y + hh * k1y, v + hh * k1v, p_load + hh * k1p, am, fm, qm, p)
+    k3y, k3v, k3p, ok3 = plant_rhs(y + hh * k2y, v + hh * k2v, p_load + hh * k2p, am, fm, qm, p)
+    k4y, k4v, k4p, ok4 = plant_rhs(y + h * k3y, v + h * k3v, p_load + h * k3p, a1, f1, q1, p)
     s = h / 6.0
     y_new = y + s * (k1y + 2.0 * k2y + 2.0 * k3y + k4y)
     v_new = v + s * (k1v + 2.0 * k2v + 2.0 * k3v + k4v)
     p_new = p_load + s * (k1p + 2.0 * k2p + 2.0 * k3p + k4p)
-    ok = ok1 and ok2 and ok3 and ok4 and abs(p_new) < p[P_PS]
+    ok = ok1 and ok2 and ok3 and ok4 and abs(p_new) < p[S.Ps]
     return y_new, v_new, p_new, ok
 
 
 @njit(cache=True)
-def hold_sample(x, u, k, nsub, dt, force_grid, flow_grid, p):
-    """Integrate the plant over one sample period [t_k, t_k + dt] with ``u`` held.
+def inputs_at(g, hh, dsin, force_grid, flow_grid):
+    """L and Q_E at the half-sub-step grid point ``g`` (time ``g·hh``).
 
-    ``x`` (y, ẏ, P_L) is updated in place. ``force_grid`` and ``flow_grid`` hold L and Q_E
-    on the half-sub-step grid ``t = j·dt/(2·nsub)``. Returns a plant status code.
+    ``dsin = (a, ω, φ)`` adds an analytic flow error a·sin(ωt + φ) (the paper's d = 2 sin t,
+    realised by eq. 7), so that the common case needs no grid; ``force_grid`` and
+    ``flow_grid`` (empty when unused) hold any other L(t), Q_E(t) on the grid.
     """
+    force = force_grid[g] if force_grid.shape[0] > 0 else 0.0
+    flow = flow_grid[g] if flow_grid.shape[0] > 0 else 0.0
+    if dsin[0] != 0.0:
+        flow += dsin[0] * math.sin(dsin[1] * (g * hh) + dsin[2])
+    return force, flow
+
+
+@njit(cache=True)
+def saturate(u, u_max):
+    """Clip ``u`` to ``[-u_max, u_max]``."""
+    if u > u_max:
+        return u_max
+    if u < -u_max:
+        return -u_max
+    return u
+
+
+@njit(cache=True)
+def sample_step(x, u, k, nsub, dt, dsin, force_grid, flow_grid, p):
+    """Integrate over one sample period [t_k, t_k + dt] with the voltage ``u`` held.
+
+    The valve clips ``u`` to ±u_max of *this* plant. ``x`` is updated in place; returns a
+    status code. ``nsub`` RK4 steps; L and Q_E are taken at each RK4 stage time.
+    """
+    a = saturate(u, p[S.u_max])
     h = dt / nsub
+    hh = 0.5 * h
     y, vel, pl = x[0], x[1], x[2]
     for j in range(nsub):
         g = 2 * (k * nsub + j)
-        y, vel, pl, ok = rk4_step(
-            y, vel, pl, u,
-            force_grid[g], force_grid[g + 1], force_grid[g + 2],
-            flow_grid[g], flow_grid[g + 1], flow_grid[g + 2],
-            h, p,
-        )
+        f0, q0 = inputs_at(g, hh, dsin, force_grid, flow_grid)
+        fm, qm = inputs_at(g + 1, hh, dsin, force_grid, flow_grid)
+        f1, q1 = inputs_at(g + 2, hh, dsin, force_grid, flow_grid)
+        y, vel, pl, ok = rk4_step(y, vel, pl, a, a, a, f0, fm, f1, q0, qm, q1, h, p)
         if not ok:
-            return PLANT_PRESSURE_LIMIT
+            return st.PRESSURE_LIMIT
     x[0], x[1], x[2] = y, vel, pl
-    return PLANT_OK
+    return st.OK
+
+
+@njit(cache=True)
+def outputs(x):
+    """What the sensors see: position y and load pressure P_L (noise is added by the loop)."""
+    return x[0], x[2]
+
+
+@njit(cache=True)
+def check_state(x, position_limit):
+    """Divergence check after a sample: non-finite state or |y| beyond the limit."""
+    for i in range(x.shape[0]):
+        if not math.isfinite(x[i]):
+            return st.NONFINITE
+    if abs(x[0]) > position_limit:
+        return st.POSITION_LIMIT
+    return st.OK
 
 
 @njit(cache=True)
 def acceleration(v, p_load, force, p):
     """``ÿ`` from eq. (1): the state x3 of eq. (6) recovered from the physical state."""
-    return (p[P_A] * p_load - p[P_B] * v + force) / p[P_M]
+    return (p[S.A] * p_load - p[S.B] * v + force) / p[S.m]
 
 
 @njit(cache=True)
 def lumped_disturbance(force, force_rate, flow_error, p):
     """The lumped disturbance d(t) of eq. (7), last line."""
-    c = 4.0 * p[P_BETA] / (p[P_M] * p[P_VT])
-    return c * p[P_A] * flow_error + force_rate / p[P_M] + c * p[P_CT] * force
+    c = 4.0 * p[S.beta_e] / (p[S.m] * p[S.Vt])
+    return c * p[S.A] * flow_error + force_rate / p[S.m] + c * p[S.Ct] * force

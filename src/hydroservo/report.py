@@ -484,7 +484,8 @@ def _noise_findings(rows: list[dict]) -> str:
     """One generated sentence on where FOFA with and without adaptation stop coping with noise."""
     def worst(label, noise):
         ms = [r["metrics"] for r in rows if r["study_label"] == label and r["noise_std"] == noise]
-        return all(m["completed"] for m in ms), max(m["steady_max_abs_error"] for m in ms)
+        done = all(m["completed"] for m in ms)
+        return done, max(m["steady_max_abs_error"] for m in ms) if done else None
 
     parts = []
     adaptation_fails_first = False

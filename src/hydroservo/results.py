@@ -9,19 +9,12 @@ from pathlib import Path
 
 import numpy as np
 
+from .status import Status
+
 __all__ = ["SimulationResult", "OpenLoopResult", "STATUS_NAMES", "json_safe"]
 
-#: Status names by kernel code.
-STATUS_NAMES = {0: "ok", 1: "pressure_limit", 2: "theta1_nonpositive", 3: "nonfinite", 4: "position_limit"}
-
-_STATUS_TEXT = {
-    "ok": "completed",
-    "pressure_limit": "|P_L| reached the supply pressure Ps: the valve law of eq. (5) has no real root "
-                      "(Assumption 4 violated); stopped",
-    "theta1_nonpositive": "θ̂1 reached 0: the control law divides by θ̂1·R; stopped instead of dividing by it",
-    "nonfinite": "a state or the control became non-finite; stopped",
-    "position_limit": "|y| exceeded the position limit (diverged); stopped",
-}
+#: Status names by kernel code (derived from :class:`hydroservo.Status`).
+STATUS_NAMES = {st.code: st.value for st in Status}
 
 
 def json_safe(obj):
@@ -42,27 +35,21 @@ def json_safe(obj):
     return obj
 
 
-def _describe(status: str, t_stop: float) -> str:
-    if status == "ok":
-        return "completed"
-    return f"{_STATUS_TEXT[status]} at t = {t_stop:.4f} s"
-
-
 class _RunStatus:
     """``ok`` and ``message`` from the ``status`` and ``t_stop`` fields of a result."""
 
-    status: str
+    status: Status
     t_stop: float
 
     @property
     def ok(self) -> bool:
         """True if the run reached its full duration."""
-        return self.status == "ok"
+        return self.status == Status.OK
 
     @property
     def message(self) -> str:
         """A sentence saying how the run ended, and when."""
-        return _describe(self.status, self.t_stop)
+        return Status(self.status).describe(self.t_stop)
 
 
 @dataclass(frozen=True, eq=False)
@@ -73,7 +60,8 @@ class SimulationResult(_RunStatus):
     ----------
     t : (n,) sample times [s]
     x_ref : (n, 4) reference (x1d, ẋ1d, ẍ1d, x⃛1d)
-    x : (n, 3) plant state (y [m], ẏ [m/s], P_L [Pa])
+    x : (n, nx) plant state: (y [m], ẏ [m/s], P_L [Pa]) and any further states of the plant
+        model (``plant.STATE_NAMES``; the servo valve adds its spool x_v [V])
     x_ob : (n, 4) true states of eq. (8): (y, ẏ, ÿ, d)
     y_meas : (n,) measured position (with noise) [m]
     u : (n,) applied valve voltage [V], held until the next sample
@@ -86,11 +74,18 @@ class SimulationResult(_RunStatus):
     valve_root : (n,) or None
         R = √(Ps − sign(u)·P_L) as the controller evaluated it (measured P_L) [√Pa]; None for PID.
         With x_hat and u it gives the regressor Φ of eq. (16): see :meth:`regressor`.
-    status : str
-        ``"ok"`` or why the run stopped early (``"pressure_limit"``, ``"theta1_nonpositive"``,
-        ``"nonfinite"``, ``"position_limit"``); the arrays keep every sample computed.
+    status : Status
+        :class:`~hydroservo.Status` (a ``str``: ``"ok"`` or why the run stopped early,
+        ``"pressure_limit"``, ``"theta1_nonpositive"``, ``"nonfinite"``, ``"position_limit"``);
+        the arrays keep every sample computed.
     t_stop : float
         End time, or the sample time at which the run was stopped.
+    delay_samples : int
+        Computation delay of the run (0: the paper's timing; 1: u_k applied one sample later).
+    summary : ndarray or None
+        The run's metrics accumulator (:mod:`hydroservo.summary`), over ``steady_window``.
+    log_every : int
+        Decimation of the series (1: every sample).
     """
 
     t: np.ndarray
@@ -103,7 +98,7 @@ class SimulationResult(_RunStatus):
     theta_hat: np.ndarray | None
     aux: np.ndarray
     valve_root: np.ndarray | None
-    status: str
+    status: Status
     t_stop: float
     plant: object
     controller: object
@@ -115,6 +110,11 @@ class SimulationResult(_RunStatus):
     pressure_noise_std: float
     substeps: int
     disturbance: object = field(repr=False, default=None)
+    delay_samples: int = 0
+    summary: np.ndarray | None = field(repr=False, default=None)
+    steady_window: float = 5.0
+    log_every: int = 1
+    logged: np.ndarray | None = field(repr=False, default=None)
 
     @property
     def error(self) -> np.ndarray:
@@ -146,10 +146,12 @@ class SimulationResult(_RunStatus):
         """The time series as named 1-D columns."""
         cols = {
             "t": self.t, "x1d": self.x_ref[:, 0], "x1d_dot": self.x_ref[:, 1], "x1d_ddot": self.x_ref[:, 2],
-            "x1d_dddot": self.x_ref[:, 3], "y": self.x[:, 0], "y_dot": self.x[:, 1], "P_L": self.x[:, 2],
-            "y_ddot": self.x_ob[:, 2], "d": self.x_ob[:, 3], "y_meas": self.y_meas, "error": self.error,
-            "u": self.u, "aux": self.aux,
+            "x1d_dddot": self.x_ref[:, 3],
         }
+        for i, name in enumerate(self.plant.STATE_NAMES):
+            cols[name] = self.x[:, i]
+        cols.update({"y_ddot": self.x_ob[:, 2], "d": self.x_ob[:, 3], "y_meas": self.y_meas, "error": self.error,
+                     "u": self.u, "aux": self.aux})
         if self.x_hat is not None:
             for i in range(4):
                 cols[f"x{i + 1}_hat"] = self.x_hat[:, i]
@@ -178,9 +180,10 @@ class SimulationResult(_RunStatus):
             "plant_params": plain(self.plant),
             "theta_true": list(self.plant.theta),
             "reference": getattr(self.reference, "name", repr(self.reference)),
+            "plant_model": type(self.plant).__name__, "delay_samples": self.delay_samples,
             "dt": self.dt, "duration": self.duration, "substeps": self.substeps, "seed": self.seed,
             "noise_std": self.noise_std, "pressure_noise_std": self.pressure_noise_std,
-            "status": self.status, "t_stop": self.t_stop, "message": self.message,
+            "status": str(self.status), "t_stop": self.t_stop, "message": self.message,
         }
 
     def to_csv(self, path) -> Path:
@@ -226,6 +229,6 @@ class OpenLoopResult(_RunStatus):
     t: np.ndarray
     x: np.ndarray
     u: np.ndarray
-    status: str
+    status: Status
     t_stop: float
     plant: object

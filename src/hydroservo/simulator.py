@@ -1,16 +1,8 @@
 """Sampled-data simulation: a discrete controller with zero-order hold on the continuous plant.
 
-Order of operations in one sample ``k`` (t_k = k·dt), for k = 0 … N:
-
-1. **Measure.** ``y_k = y(t_k) + n_y[k]`` and ``P_L,k = P_L(t_k) + n_p[k]`` (seeded noise).
-2. **Log** the plant state x(t_k) and the controller's estimates x̂_k, θ̂_k *before* they are
-   updated with this sample.
-3. **Control.** The controller computes u_k from y_k, P_L,k, the reference at t_k and its
-   state, saturates it to ±u_max, then advances its observer, adaptation and integrators by
-   one explicit-Euler step of length dt (they use u_k, the voltage actually applied).
-4. **Hold and integrate.** u_k is held on [t_k, t_{k+1}) while the plant (eqs. 1, 2, 5) is
-   integrated by ``substeps`` classical RK4 steps; L(t) and Q_E(t) are evaluated at each
-   RK4 stage time. The last sample (k = N) is measured and controlled but not integrated.
+:func:`simulate` runs one closed loop, :func:`hydroservo.simulate_batch` many; both go through
+the same compiled loop (:mod:`hydroservo.loop`, whose docstring gives the order of operations
+inside a sample). :func:`simulate_open_loop` integrates the plant alone.
 
 A run stops early, keeping every sample computed so far, when |P_L| reaches Ps (the valve law
 has no real root, Assumption 4), when θ̂1 reaches 0 (the control law divides by it), when a
@@ -20,121 +12,39 @@ value becomes non-finite, or when |y| exceeds ``position_limit``; the result's `
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from numba import njit
 
 from . import _validate as v
-from .controllers import FOFA, LOFC, PID
-from .controllers._common import KIND_FOFA, KIND_LOFC, N_STATE, S_TH, S_XH
-from .controllers.fofa import fofa_init, fofa_step
-from .controllers.lofc import lofc_init, lofc_step
-from .controllers.pid import pid_init, pid_step
+from . import status as st
+from .dispatch import plant_sample
 from .disturbances import as_disturbance, evaluate_signal
+from .engine import Run, as_reference, check_seed, execute, initial_state
 from .errors import ParameterError, ParameterTypeError
-from .plant import P_PS, P_UMAX, PlantParams, acceleration, hold_sample, lumped_disturbance
-from .references import CallableReference, reference as named_reference
-from .results import OpenLoopResult, SimulationResult, STATUS_NAMES
+from .plant import PlantParams, acceleration, check_state, lumped_disturbance
+from .registry import entry_for_controller, entry_for_plant
+from .results import OpenLoopResult, SimulationResult
+from .status import Status
 
 __all__ = ["simulate", "simulate_open_loop"]
 
-ST_OK, ST_PRESSURE, ST_THETA1, ST_NONFINITE, ST_POSITION = 0, 1, 2, 3, 4
-
 
 @njit(cache=True)
-def _finite3(x):
-    return math.isfinite(x[0]) and math.isfinite(x[1]) and math.isfinite(x[2])
-
-
-@njit(cache=True)
-def closed_loop_kernel(kind, cp, p, x0, ref, force_grid, flow_grid, noise_y, noise_p, dt, nsub, position_limit):
-    """One closed-loop run on plain arrays (callable from a parallel loop).
-
-    Returns (x, y_meas, x_hat, theta_hat, u, aux, R, n_valid, status). Rows past ``n_valid``
-    are not filled.
-    """
-    n = ref.shape[0]
-    x_log = np.empty((n, 3))
-    y_log = np.empty(n)
-    xh_log = np.empty((n, 4))
-    th_log = np.empty((n, 3))
-    u_log = np.empty(n)
-    aux_log = np.empty(n)
-    root_log = np.empty(n)
-    st = np.zeros(N_STATE)
-    x = x0.copy()
-    p_supply, u_max = p[P_PS], p[P_UMAX]
-    status = ST_OK
-    n_valid = n
-    for k in range(n):
-        y_m = x[0] + noise_y[k]  # 1. measure
-        p_m = x[2] + noise_p[k]
-        if k == 0:
-            if kind == KIND_FOFA:
-                fofa_init(st, cp, y_m)
-            elif kind == KIND_LOFC:
-                lofc_init(st, cp, y_m)
-            else:
-                pid_init(st, cp, y_m)
-        x_log[k, 0], x_log[k, 1], x_log[k, 2] = x[0], x[1], x[2]  # 2. log
-        y_log[k] = y_m
-        for i in range(4):
-            xh_log[k, i] = st[S_XH + i]
-        for i in range(3):
-            th_log[k, i] = st[S_TH + i]
-        xd, xd1, xd2, xd3 = ref[k, 0], ref[k, 1], ref[k, 2], ref[k, 3]
-        if kind == KIND_FOFA:  # 3. control
-            u, aux, root, cstat = fofa_step(st, cp, xd, xd1, xd2, xd3, y_m, p_m, p_supply, u_max, dt)
-        elif kind == KIND_LOFC:
-            u, aux, root, cstat = lofc_step(st, cp, xd, xd1, xd2, xd3, y_m, p_m, p_supply, u_max, dt)
-        else:
-            u, aux, root, cstat = pid_step(st, cp, xd, y_m, u_max, dt)
-        if cstat != 0:
-            status, n_valid = cstat, k
-            break
-        if not (math.isfinite(u) and math.isfinite(aux)):
-            status, n_valid = ST_NONFINITE, k
-            break
-        u_log[k] = u
-        aux_log[k] = aux
-        root_log[k] = root
-        if k == n - 1:
-            break
-        pstat = hold_sample(x, u, k, nsub, dt, force_grid, flow_grid, p)  # 4. hold and integrate
-        if pstat != 0:
-            status, n_valid = ST_PRESSURE, k + 1
-            break
-        if not _finite3(x):
-            status, n_valid = ST_NONFINITE, k + 1
-            break
-        if abs(x[0]) > position_limit:
-            status, n_valid = ST_POSITION, k + 1
-            break
-    return x_log, y_log, xh_log, th_log, u_log, aux_log, root_log, n_valid, status
-
-
-@njit(cache=True)
-def open_loop_kernel(p, x0, u, force_grid, flow_grid, dt, nsub, position_limit):
-    """Integrate the plant with the held voltages ``u`` (saturated to ±u_max).
-
-    Returns (x, n_valid, status); x[k] is the state at t_k, for k = 0 … len(u).
-    """
+def open_loop_kernel(ptag, p, x0, u, dsin, force_grid, flow_grid, dt, nsub, position_limit):
+    """Integrate the plant with the held voltages ``u``; x[k] is the state at t_k."""
     n = u.shape[0]
-    x_log = np.empty((n + 1, 3))
+    x_log = np.empty((n + 1, x0.shape[0]))
     x = x0.copy()
-    x_log[0, 0], x_log[0, 1], x_log[0, 2] = x[0], x[1], x[2]
-    u_max = p[P_UMAX]
+    x_log[0] = x
     for k in range(n):
-        uk = min(max(u[k], -u_max), u_max)
-        if hold_sample(x, uk, k, nsub, dt, force_grid, flow_grid, p) != 0:
-            return x_log, k + 1, ST_PRESSURE
-        if not _finite3(x):
-            return x_log, k + 1, ST_NONFINITE
-        if abs(x[0]) > position_limit:
-            return x_log, k + 1, ST_POSITION
-        x_log[k + 1, 0], x_log[k + 1, 1], x_log[k + 1, 2] = x[0], x[1], x[2]
-    return x_log, n + 1, ST_OK
+        code = plant_sample(ptag, x, u[k], k, nsub, dt, dsin, force_grid, flow_grid, p)
+        if code != st.OK:
+            return x_log, k + 1, code
+        code = check_state(x, position_limit)
+        if code != st.OK:
+            return x_log, k + 1, code
+        x_log[k + 1] = x
+    return x_log, n + 1, st.OK
 
 
 @njit(cache=True)
@@ -153,44 +63,65 @@ def paper_states_kernel(x, force, force_rate, flow, p):
 # --------------------------------------------------------------------------- Python layer
 
 
-def _check_plant(plant) -> PlantParams:
+def check_plant(plant, field_name: str = "plant"):
+    """``plant`` if it is a registered plant model's parameters, else a clear error."""
     if not isinstance(plant, PlantParams):
-        raise ParameterTypeError("plant", plant, "a hydroservo.PlantParams")
+        raise ParameterTypeError(field_name, plant, "a hydroservo.PlantParams (or a registered plant model)")
+    entry_for_plant(plant)
     return plant
 
 
-def _initial_state(plant: PlantParams, x0) -> np.ndarray:
-    if x0 is None:
-        return np.zeros(3)
-    x = np.array(v.vector("x0", x0, 3))
-    if abs(x[2]) >= plant.Ps:
-        raise ParameterError("x0[2] (P_L)", float(x[2]), f"|P_L| < Ps = {plant.Ps} Pa (Assumption 4)")
-    return x
+def check_controller(controller, field_name: str = "controller"):
+    entry_for_controller(controller)
+    return controller
 
 
-def _input_grids(plant: PlantParams, disturbance, n: int, dt: float, nsub: int):
-    """L and Q_E on the half-sub-step grid, and L̇ at the sample times (for d of eq. 7)."""
-    dist = as_disturbance(disturbance)
-    t_grid = np.arange(2 * n * nsub + 1) * (dt / (2 * nsub))
-    force, flow = dist.grids(plant, t_grid)
-    stride = 2 * nsub
-    force_rate = np.gradient(force, t_grid)[::stride] if dist.force is not None else np.zeros(n + 1)
-    return dist, force, flow, force[::stride].copy(), force_rate, flow[::stride].copy()
+def run_options(*, duration, dt, substeps, position_limit, steady_window):
+    """Validate the options every run of a call shares; returns (n_intervals, nsub, ...)."""
+    n = v.sample_count(duration, dt)
+    nsub = v.integer("substeps", substeps, 1)
+    return n, nsub, v.positive("position_limit", position_limit), v.positive("steady_window", steady_window)
 
 
-def _as_reference(ref):
-    if isinstance(ref, str):
-        return named_reference(ref)
-    if hasattr(ref, "evaluate"):
-        return ref
-    if callable(ref):
-        return CallableReference(ref)
-    raise ParameterTypeError("reference", ref, "a name ('sine1', 'sine2', 'p2p'), a reference object or a callable")
+def check_delay(field_name: str, delay) -> int:
+    d = v.integer(field_name, delay, 0)
+    if d > 1:
+        raise ParameterError(field_name, delay, "0 (the paper's timing) or 1 (one sample of computation delay)")
+    return d
+
+
+def build_result(run: Run, raw, i: int, n: int, dt: float, nsub: int, steady_window: float) -> SimulationResult:
+    """The :class:`SimulationResult` of run ``i`` of an :func:`~hydroservo.engine.execute` call."""
+    every = raw.log_every
+    m_valid = int(raw.n_valid[i])
+    code = int(raw.status[i])
+    rows = -(-m_valid // every)  # logged rows that hold valid samples
+    t_all = np.arange(n) * dt
+    t = t_all[::every][:rows]
+    s = raw.series[i]
+    x = s["x"][:rows]
+    force, force_rate, flow = (a[::every][:rows] for a in run.disturbance.at_samples(run.plant, t_all, dt, nsub))
+    x_ob = paper_states_kernel(np.ascontiguousarray(x[:, :3]), force, force_rate, flow, run.plant.to_array())
+    ce = run.controller_entry
+    logged = s["logged"][:rows]
+    est = ce.has_estimates
+    status = Status.from_code(code)
+    return SimulationResult(
+        t=t, x_ref=raw.x_ref[i][::every][:rows], x=x, x_ob=x_ob, y_meas=s["y_meas"][:rows], u=s["u"][:rows],
+        x_hat=logged[:, :4] if est else None, theta_hat=logged[:, 4:7] if est else None,
+        aux=s["aux"][:rows], valve_root=s["valve_root"][:rows] if est else None,
+        status=status, t_stop=float(t_all[min(m_valid, n - 1)]) if status != Status.OK else float(t_all[-1]),
+        plant=run.plant, controller=run.controller, reference=run.reference, dt=float(dt),
+        duration=float(t_all[-1]), seed=run.seed, noise_std=run.noise_std,
+        pressure_noise_std=run.pressure_noise_std, substeps=nsub, disturbance=run.disturbance,
+        delay_samples=run.delay_samples, summary=raw.acc[i].copy(), steady_window=float(steady_window),
+        log_every=every, logged=logged if len(ce.logged) else None,
+    )
 
 
 def simulate(
     plant: PlantParams,
-    controller: FOFA | LOFC | PID,
+    controller,
     reference,
     duration: float | None = None,
     dt: float = 5e-4,
@@ -202,15 +133,21 @@ def simulate(
     substeps: int = 1,
     x0=None,
     position_limit: float = 10.0,
+    delay_samples: int = 0,
+    steady_window: float = 5.0,
 ) -> SimulationResult:
     """Simulate one closed loop: a sampled controller on the continuous plant.
+
+    The order of operations in a sample is documented in :mod:`hydroservo.loop`.
 
     Parameters
     ----------
     plant : PlantParams
-        The true plant.
-    controller : FOFA, LOFC or PID
-        The controller and its gains.
+        The true plant: :class:`~hydroservo.PlantParams` (the paper's ideal valve) or another
+        registered plant model such as :class:`~hydroservo.ServoValvePlantParams`.
+    controller : FOFA, LOFC, PID or another registered controller
+        The controller and its gains. It carries its own design knowledge (nominal Ps and
+        u_max); the simulator never passes it the true plant.
     reference : str, reference object or callable
         ``"sine1"``, ``"sine2"``, ``"p2p"``, an object with ``evaluate(t) -> (n, 4)``, or a
         callable ``f(t) -> (x, ẋ, ẍ, x⃛)``.
@@ -219,7 +156,7 @@ def simulate(
     dt : float
         Controller sampling period Ts [s]. Paper: 0.5 ms.
     seed : int or None
-        Seed of the measurement noise (one ``numpy.random.Generator`` per run).
+        Seed of the measurement noise (each run has its own generator, seeded from this).
     disturbance : "paper", None, callable or Disturbance
         ``"paper"`` (default) is d(t) = 2 sin t of Section 4; a callable is a lumped d(t).
     noise_std, pressure_noise_std : float
@@ -227,76 +164,34 @@ def simulate(
     substeps : int
         RK4 steps of the plant per sample.
     x0 : 3 floats, optional
-        Initial plant state (y, ẏ, P_L); rest by default.
+        Initial plant state (y, ẏ, P_L) (a servo valve's spool may follow); rest by default.
     position_limit : float
         |y| beyond which the run is declared diverged [m].
+    delay_samples : {0, 1}
+        0: u_k acts on [t_k, t_{k+1}) (the paper's timing); 1: on [t_{k+1}, t_{k+2}), as a
+        controller that needs one period to compute.
+    steady_window : float
+        Final window [s] of the steady-state metrics kept in ``result.summary``.
 
     Returns
     -------
     SimulationResult
         Time series, status and provenance of the run (see its docstring).
     """
-    plant = _check_plant(plant)
-    if not isinstance(controller, (FOFA, LOFC, PID)):
-        raise ParameterTypeError("controller", controller, "a hydroservo.FOFA, LOFC or PID")
-    ref = _as_reference(reference)
+    plant = check_plant(plant)
+    check_controller(controller)
+    ref = as_reference(reference)
     if duration is None:
         duration = ref.default_duration
-    n = v.sample_count(duration, dt)
-    nsub = v.integer("substeps", substeps, 1)
-    noise_std = v.nonnegative("noise_std", noise_std)
-    pressure_noise_std = v.nonnegative("pressure_noise_std", pressure_noise_std)
-    position_limit = v.positive("position_limit", position_limit)
-    if seed is not None:
-        seed = v.integer("seed", seed, 0)
-    x0 = _initial_state(plant, x0)
-
-    t = np.arange(n + 1) * dt
-    x_ref = np.ascontiguousarray(ref.evaluate(t), dtype=float)
-    if x_ref.shape != (n + 1, 4):
-        raise ParameterError("reference", f"evaluate() returned shape {x_ref.shape}", f"shape ({n + 1}, 4)")
-    if not np.all(np.isfinite(x_ref)):
-        bad = t[np.argmax(~np.all(np.isfinite(x_ref), axis=1))]
-        raise ParameterError("reference", f"NaN/inf at t = {bad} s", "finite values (x, ẋ, ẍ, x⃛) at every sample")
-    dist, force_grid, flow_grid, force_s, force_rate_s, flow_s = _input_grids(plant, disturbance, n, dt, nsub)
-
-    rng = np.random.default_rng(seed)
-    noise_y = noise_std * rng.standard_normal(n + 1)
-    noise_p = pressure_noise_std * rng.standard_normal(n + 1)
-
-    p = plant.to_array()
-    x, y_meas, x_hat, theta_hat, u, aux, root, n_valid, status = closed_loop_kernel(
-        controller.kind, controller.to_array(), p, x0, x_ref, force_grid, flow_grid,
-        noise_y, noise_p, dt, nsub, position_limit,
-    )
-    m = int(n_valid)
-    # Rows up to m hold plant samples; the controller's outputs exist for rows < m_u.
-    x_ob = paper_states_kernel(x[:m], force_s[:m], force_rate_s[:m], flow_s[:m], p)
-    model_based = not isinstance(controller, PID)
-    return SimulationResult(
-        t=t[:m],
-        x_ref=x_ref[:m],
-        x=x[:m],
-        x_ob=x_ob,
-        y_meas=y_meas[:m],
-        u=u[:m],
-        x_hat=x_hat[:m] if model_based else None,
-        theta_hat=theta_hat[:m] if model_based else None,
-        aux=aux[:m],
-        valve_root=root[:m] if model_based else None,
-        status=STATUS_NAMES[int(status)],
-        t_stop=float(t[min(m, n)]) if status != 0 else float(t[-1]),
-        plant=plant,
-        controller=controller,
-        reference=ref,
-        dt=float(dt),
-        duration=float(duration),
-        seed=seed,
-        noise_std=noise_std,
-        pressure_noise_std=pressure_noise_std,
-        substeps=nsub,
-        disturbance=dist,
-    )
+    n, nsub, position_limit, steady_window = run_options(duration=duration, dt=dt, substeps=substeps,
+                                                         position_limit=position_limit, steady_window=steady_window)
+    run = Run(plant, controller, ref, check_seed("seed", seed), v.nonnegative("noise_std", noise_std),
+              v.nonnegative("pressure_noise_std", pressure_noise_std), check_delay("delay_samples", delay_samples),
+              initial_state(plant, x0), as_disturbance(disturbance))
+    if run.seed is None:
+        run.seed = int(np.random.SeedSequence().entropy % (2**63))
+    raw = execute([run], n + 1, dt, nsub, position_limit, steady_window, keep_series=True)
+    return build_result(run, raw, 0, n + 1, dt, nsub, steady_window)
 
 
 def simulate_open_loop(
@@ -314,7 +209,7 @@ def simulate_open_loop(
 
     Parameters
     ----------
-    plant : PlantParams
+    plant : PlantParams or another registered plant model
     u : array_like of shape (N,) or callable
         One voltage per sample, held on [t_k, t_{k+1}), N = duration/dt; or ``u(t)``,
         evaluated at the sample times. Saturated to ±u_max like the real valve.
@@ -325,16 +220,17 @@ def simulate_open_loop(
     substeps : int
         RK4 steps per sample.
     x0 : 3 floats, optional
-        Initial (y, ẏ, P_L); rest by default.
+        Initial (y, ẏ, P_L) (a servo valve's spool may follow); rest by default.
     position_limit : float
         |y| beyond which the run stops [m].
 
     Returns
     -------
     OpenLoopResult
-        ``t`` (N+1,), ``x`` (N+1, 3) with x[k] the state at t[k], ``u``, ``status``.
+        ``t`` (N+1,), ``x`` (N+1, nx) with x[k] the state at t[k], ``u``, ``status``.
     """
-    plant = _check_plant(plant)
+    plant = check_plant(plant)
+    entry = entry_for_plant(plant)
     n = v.sample_count(duration, dt)
     nsub = v.integer("substeps", substeps, 1)
     t = np.arange(n + 1) * dt
@@ -351,13 +247,12 @@ def simulate_open_loop(
             raise ParameterError("u", f"shape {u_arr.shape}", f"one value per sample: shape ({n},) for duration/dt")
         if not np.all(np.isfinite(u_arr)):
             raise ParameterError("u", "contains NaN/inf", "finite voltages")
-    x0 = _initial_state(plant, x0)
-    _, force_grid, flow_grid, *_ = _input_grids(plant, disturbance, n, dt, nsub)
-    x, n_valid, status = open_loop_kernel(
-        plant.to_array(), x0, np.ascontiguousarray(u_arr), force_grid, flow_grid, dt, nsub,
-        v.positive("position_limit", position_limit),
-    )
+    x0 = initial_state(plant, x0)
+    dsin, force, flow = as_disturbance(disturbance).kernel_inputs(plant, n, dt, nsub)
+    x, n_valid, code = open_loop_kernel(entry.tag(), plant.to_array(), x0, np.ascontiguousarray(u_arr),
+                                        dsin, force, flow, dt, nsub, v.positive("position_limit", position_limit))
     m = int(n_valid)
+    status = Status.from_code(code)
     u_applied = np.clip(u_arr, -plant.u_max, plant.u_max)
-    return OpenLoopResult(t=t[:m], x=x[:m], u=u_applied[: max(m - 1, 0)], status=STATUS_NAMES[int(status)],
-                          t_stop=float(t[min(m, n)]) if status != 0 else float(t[-1]), plant=plant)
+    return OpenLoopResult(t=t[:m], x=x[:m], u=u_applied[: max(m - 1, 0)], status=status,
+                          t_stop=float(t[min(m, n)]) if status != Status.OK else float(t[-1]), plant=plant)

@@ -1,35 +1,88 @@
-"""Pieces shared by the model-based controllers (FOFA and LOFC): the error variables of
-eq. (17), the valve root R seen by the controller, and the shared parameter checks."""
+"""Pieces shared by the model-based controllers (FOFA and LOFC): the fields they share, the
+error variables of eq. (17), the valve root R seen by the controller, and their state layout.
+
+The controller interface (one for every controller, see :mod:`hydroservo.dispatch`)::
+
+    init(st, cp, y0)                                     # state from the first measurement
+    step(st, cp, y, p_meas, xd, xd1, xd2, xd3, dt) -> (u, aux, R, status)
+
+``st`` is the controller's own state (a float array it alone writes), ``cp`` its packed
+parameters (``Class.to_array()``), ``y`` and ``p_meas`` the measured position and load
+pressure, ``xd..xd3`` the reference sample and its three derivatives. ``u`` is the
+commanded voltage, ``aux`` a logged internal signal, ``R`` the valve root the law used
+(0 where there is none) and ``status`` a code of :class:`hydroservo.Status`.
+"""
 
 from __future__ import annotations
 
 import math
 
-import numpy as np
 from numba import njit
 
-from .. import _validate as v
-from ..errors import ParameterError, ParameterTypeError
+from ..errors import ParameterError
+from ..fields import ParamSet, param, paramset
+from ..observers import DISCRETISATIONS
 from ..plant import sign
 
-# Controller kinds understood by the closed-loop kernel.
-KIND_FOFA, KIND_LOFC, KIND_PID = 0, 1, 2
-
-# Controller state layout shared by FOFA and LOFC (PID uses its own, see pid.py).
+# State layout shared by FOFA and LOFC: the logged estimates first.
 S_XH = 0  # x̂1..x̂4 at 0..3
 S_TH = 4  # θ̂1..θ̂3 at 4..6
 S_UN = 7  # FOFA's super-twisting integral u_n
 S_WORK = 8  # scratch for the adaptation rate, 8..10
 S_INIT = 11  # 1.0 once initialised
 N_STATE = 12
-
-# Controller status codes (0 means fine); shared numbering with the simulator.
-CTRL_OK = 0
-CTRL_THETA1_NONPOSITIVE = 2
+#: Names of the logged state entries (st[0:7]) of a model-based controller.
+ESTIMATE_NAMES = ("x1_hat", "x2_hat", "x3_hat", "x4_hat", "theta1_hat", "theta2_hat", "theta3_hat")
 
 #: Smallest value of Ps − sign(u)·P_L that the controller's R may use, as a fraction of Ps:
 #: keeps 1/R finite when the *measured* pressure is at the supply pressure.
 R_FLOOR_FRACTION = 1e-6
+
+PAPER_THETA0 = (0.1, 200.0, 1.0)
+PAPER_THETA_MIN = (-1.0, 100.0, -10.0)
+PAPER_THETA_MAX = (10.0, 1e4, 100.0)
+
+
+@paramset
+class ModelBasedParams(ParamSet):
+    """Fields shared by the model-based controllers: adaptation, Ω_θ and the design plant."""
+
+    gamma: tuple = param((0.0, 0.0, 0.0), "nonnegative", size=3,
+                         doc="Diagonal of the adaptation rate Γ of eq. (14); 0 switches adaptation of that "
+                             "component off.")
+    theta0: tuple = param(PAPER_THETA0, "real", size=3, doc="Initial estimate θ̂(0) (eq. 12). Paper: (0.1, 200, 1).")
+    theta_min: tuple = param((0.01, 100.0, -10.0), "real", size=3,
+                             doc="Lower bounds of Ω_θ (eq. 12). Paper: (-1, 100, -10); θ1_min > 0 is the "
+                                 "project's (the law divides by θ̂1).")
+    theta_max: tuple = param(PAPER_THETA_MAX, "real", size=3, doc="Upper bounds of Ω_θ (eq. 12). Paper: (10, 1e4, 100).")
+    allow_nonpositive_theta1: bool = param(False, "boolean", packed=False,
+                                           doc="Accept theta_min[0] <= 0 (as printed). The run then stops with "
+                                               "status \"theta1_nonpositive\" when θ̂1 reaches 0.")
+    discretisation: str = param("taylor", "choice", choices=tuple(DISCRETISATIONS),
+                                doc="How the observer is advanced between samples (not printed): see "
+                                    ":func:`hydroservo.observers.observer_update`.")
+    Ps: float = param(7e6, "positive", unit="Pa",
+                      doc="Supply pressure the controller assumes in R = √(Ps − sign(u)·P_L) (its design "
+                          "plant; the true plant's may differ).")
+    u_max: float = param(10.0, "positive", unit="V", doc="Saturation of the commanded voltage.")
+
+    def _check(self) -> None:
+        owner = type(self).__name__
+        lo, hi, th0 = self.theta_min, self.theta_max, self.theta0
+        for i in range(3):
+            if lo[i] >= hi[i]:
+                raise ParameterError(f"{owner}.theta_min[{i}]", lo[i], f"less than theta_max[{i}] = {hi[i]}")
+            if not lo[i] <= th0[i] <= hi[i]:
+                raise ParameterError(f"{owner}.theta0[{i}]", th0[i],
+                                     f"inside [theta_min, theta_max] = [{lo[i]}, {hi[i]}]")
+        if lo[0] <= 0.0 and not self.allow_nonpositive_theta1:
+            raise ParameterError(
+                f"{owner}.theta_min[0]", lo[0],
+                "a value > 0: the control law divides by θ̂1 (pass allow_nonpositive_theta1=True "
+                "to run such bounds anyway; the run then stops when θ̂1 reaches 0)",
+            )
+        if th0[0] <= 0.0:
+            raise ParameterError(f"{owner}.theta0[0]", th0[0], "a value > 0: the control law divides by θ̂1")
 
 
 @njit(cache=True)
@@ -54,7 +107,8 @@ def backstepping_errors(x1h, x2h, x3h, r1, r2, xd, xd1, xd2, xd3, k1, k2):
 
 @njit(cache=True)
 def controller_root(numerator, p_meas, p_supply):
-    """R = √(Ps − sign(u)·P_L) as the controller evaluates it, with the measured P_L.
+    """R = √(Ps − sign(u)·P_L) as the controller evaluates it, with the measured P_L and its
+    own (nominal) Ps.
 
     sign(u) = sign(numerator) because θ̂1·R > 0 (docs/interpretation.md, "sign(u) in R").
     """
@@ -66,81 +120,18 @@ def controller_root(numerator, p_meas, p_supply):
 
 
 @njit(cache=True)
-def saturate(u, u_max):
-    if u > u_max:
-        return u_max
-    if u < -u_max:
-        return -u_max
-    return u
-
-
-def check_theta_bounds(owner: str, theta0, theta_min, theta_max, allow_nonpositive_theta1: bool):
-    """Validate the adaptation bounds; returns the three vectors as tuples."""
-    th0 = v.vector(f"{owner}.theta0", theta0, 3)
-    lo = v.vector(f"{owner}.theta_min", theta_min, 3)
-    hi = v.vector(f"{owner}.theta_max", theta_max, 3)
-    for i in range(3):
-        if lo[i] >= hi[i]:
-            raise ParameterError(
-                f"{owner}.theta_min[{i}]", lo[i], f"less than theta_max[{i}] = {hi[i]}"
-            )
-        if not lo[i] <= th0[i] <= hi[i]:
-            raise ParameterError(
-                f"{owner}.theta0[{i}]", th0[i], f"inside [theta_min, theta_max] = [{lo[i]}, {hi[i]}]"
-            )
-    if lo[0] <= 0.0 and not allow_nonpositive_theta1:
-        raise ParameterError(
-            f"{owner}.theta_min[0]",
-            lo[0],
-            "a value > 0: the control law divides by θ̂1 (pass allow_nonpositive_theta1=True "
-            "to run such bounds anyway; the run then stops when θ̂1 reaches 0)",
-        )
-    if th0[0] <= 0.0:
-        raise ParameterError(f"{owner}.theta0[0]", th0[0], "a value > 0: the control law divides by θ̂1")
-    return th0, lo, hi
+def regressor(root, u, x2h, x3h):
+    """Φ = (R·u, −x̂2, −x̂3) of eq. (16), with the applied u. The one place Φ is formed."""
+    return root * u, -x2h, -x3h
 
 
 @njit(cache=True)
-def init_estimates(st, cp, i_theta0, y0):
+def init_estimates(st, theta0_slot, cp, y0):
     """Observer at the first measurement with zero rates, x̂ = (y0, 0, 0, 0); θ̂ = θ0."""
     st[S_XH] = y0
     for i in range(1, 4):
         st[S_XH + i] = 0.0
     for i in range(3):
-        st[S_TH + i] = cp[i_theta0 + i]
+        st[S_TH + i] = cp[theta0_slot + i]
     st[S_UN] = 0.0
     st[S_INIT] = 1.0
-
-
-def validate_adaptive(ctrl, owner: str) -> None:
-    """Validate and normalise the fields FOFA and LOFC share: gamma, the θ bounds, the
-    θ1-sign flag and the observer discretisation (in place on the frozen dataclass)."""
-    gamma = v.vector(f"{owner}.gamma", ctrl.gamma, 3)
-    if any(g < 0.0 for g in gamma):
-        raise ParameterError(f"{owner}.gamma", ctrl.gamma, "3 numbers, each >= 0 (0 disables adaptation)")
-    allow = v.boolean(f"{owner}.allow_nonpositive_theta1", ctrl.allow_nonpositive_theta1)
-    check_discretisation(owner, ctrl.discretisation)
-    th0, lo, hi = check_theta_bounds(owner, ctrl.theta0, ctrl.theta_min, ctrl.theta_max, allow)
-    for name, value in (("gamma", gamma), ("allow_nonpositive_theta1", allow), ("theta0", th0),
-                        ("theta_min", lo), ("theta_max", hi)):
-        object.__setattr__(ctrl, name, value)
-
-
-def check_discretisation(owner: str, value) -> None:
-    from ..observers import DISCRETISATIONS
-
-    if not isinstance(value, str):
-        raise ParameterTypeError(f"{owner}.discretisation", value, f"one of {sorted(DISCRETISATIONS)}")
-    if value not in DISCRETISATIONS:
-        raise ParameterError(f"{owner}.discretisation", value, f"one of {sorted(DISCRETISATIONS)}")
-
-
-def pack(*parts) -> np.ndarray:
-    """Concatenate scalars and sequences into one float64 array."""
-    out: list[float] = []
-    for p in parts:
-        if isinstance(p, (tuple, list, np.ndarray)):
-            out.extend(float(x) for x in p)
-        else:
-            out.append(float(p))
-    return np.array(out, dtype=np.float64)

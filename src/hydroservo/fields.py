@@ -1,0 +1,160 @@
+"""One declaration per parameter field: name, default, check, unit, doc and kernel slot.
+
+A parameter set is a frozen dataclass decorated with :func:`paramset` whose fields are
+declared with :func:`param`. From that one declaration come
+
+* validation in ``__post_init__`` (a :class:`~hydroservo.errors.ParameterError` naming
+  ``Class.field``, the value and what is allowed),
+* the packed float array the kernels read (:meth:`ParamSet.to_array`) and its layout
+  (``Class.SLOTS``, a named tuple of start indices that kernels use as constants),
+* the keys of the TOML configuration (:mod:`hydroservo.config`),
+* the *Parameters* section of the class docstring and the CLI's ``--help`` key lists.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections import namedtuple
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from . import _validate as v
+from .errors import ParameterError, ParameterTypeError
+
+__all__ = ["param", "paramset", "ParamSet", "FieldSpec", "field_specs"]
+
+_CHECKS = ("real", "positive", "nonnegative", "boolean", "choice", "integer")
+
+
+@dataclass(frozen=True)
+class FieldSpec:
+    """What one parameter field is: read by validation, packing, config and docs."""
+
+    check: str
+    size: int | None = None  # None: a scalar; n: a vector of n numbers
+    unit: str = ""
+    doc: str = ""
+    choices: tuple = ()
+    optional: bool = False  # None allowed
+    pack: str | None = None  # pack this attribute (e.g. a derived property) instead of the value
+    packed: bool = True  # part of the kernel array
+
+    @property
+    def width(self) -> int:
+        return 1 if self.size is None else self.size
+
+    def allowed(self) -> str:
+        """What the field accepts, in words."""
+        base = {"real": "a real number", "positive": "a number > 0", "nonnegative": "a number >= 0",
+                "boolean": "True or False", "integer": "an integer >= 0",
+                "choice": "one of " + ", ".join(repr(c) for c in self.choices)}[self.check]
+        if self.size is not None:
+            base = f"{self.size} numbers, each {base.split(' ', 1)[1] if self.check != 'real' else 'real'}"
+        return base + (" or None" if self.optional else "")
+
+    def validate(self, name: str, value: Any):
+        """Return the normalised value or raise naming ``name``."""
+        if value is None and self.optional:
+            return None
+        if self.check == "boolean":
+            return v.boolean(name, value)
+        if self.check == "choice":
+            if not isinstance(value, str):
+                raise ParameterTypeError(name, value, self.allowed())
+            if value not in self.choices:
+                raise ParameterError(name, value, self.allowed())
+            return value
+        if self.check == "integer":
+            return v.integer(name, value, 0)
+        if self.size is not None:
+            vec = v.vector(name, value, self.size)
+            if self.check == "positive" and any(x <= 0.0 for x in vec):
+                raise ParameterError(name, value, self.allowed())
+            if self.check == "nonnegative" and any(x < 0.0 for x in vec):
+                raise ParameterError(name, value, self.allowed())
+            return vec
+        return getattr(v, self.check)(name, value)
+
+    def packed_values(self, value) -> list[float]:
+        if self.check == "choice":
+            return [float(self.choices.index(value))]
+        if self.size is None:
+            return [float(value)]
+        return [float(x) for x in value]
+
+
+def param(default, check: str = "real", *, size: int | None = None, unit: str = "", doc: str = "",
+          choices=(), optional: bool = False, pack: str | None = None, packed: bool = True):
+    """Declare a parameter field (use as the default value in a :func:`paramset` class)."""
+    if check not in _CHECKS:
+        raise ValueError(f"check = {check!r}: one of {_CHECKS}")
+    spec = FieldSpec(check, size, unit, doc, tuple(choices), optional, pack, packed)
+    return dataclasses.field(default=default, metadata={"spec": spec})
+
+
+def field_specs(cls) -> dict[str, FieldSpec]:
+    """``{name: FieldSpec}`` of a parameter-set class, in declaration order."""
+    return {f.name: f.metadata["spec"] for f in dataclasses.fields(cls) if "spec" in f.metadata}
+
+
+class ParamSet:
+    """Base of the frozen parameter dataclasses (use with :func:`paramset`)."""
+
+    SLOTS = ()
+    N_PACKED = 0
+
+    def __post_init__(self) -> None:
+        owner = type(self).__name__
+        for name, spec in field_specs(type(self)).items():
+            object.__setattr__(self, name, spec.validate(f"{owner}.{name}", getattr(self, name)))
+        self._check()
+
+    def _check(self) -> None:
+        """Cross-field checks of a subclass (after each field has been validated)."""
+
+    def replace(self, **changes):
+        """Return a copy with some fields changed (validated again)."""
+        return v.replace(self, **changes)
+
+    def to_array(self) -> np.ndarray:
+        """Pack into the float array read by the kernels (layout ``SLOTS``)."""
+        out: list[float] = []
+        for name, spec in field_specs(type(self)).items():
+            if spec.packed:
+                out.extend(spec.packed_values(getattr(self, spec.pack or name)))
+        return np.array(out, dtype=np.float64)
+
+    def as_dict(self) -> dict:
+        """The fields and their values (JSON-friendly: tuples stay tuples)."""
+        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+
+
+def _parameters_doc(cls) -> str:
+    lines = ["", "    Parameters", "    ----------"]
+    for name, spec in field_specs(cls).items():
+        kind = {"boolean": "bool", "choice": "{" + ", ".join(repr(c) for c in spec.choices) + "}",
+                "integer": "int"}.get(spec.check, "float" if spec.size is None else f"{spec.size} floats")
+        if spec.optional:
+            kind += " or None"
+        unit = f" [{spec.unit}]" if spec.unit else ""
+        default = getattr(cls, name, None) if not isinstance(getattr(cls, name, None), dataclasses.Field) else None
+        lines.append(f"    {name} : {kind}")
+        lines.append(f"        {spec.doc}{unit} Default: {default!r}.")
+    return "\n".join(lines) + "\n"
+
+
+def paramset(cls):
+    """Class decorator: a frozen dataclass whose layout and docs come from its :func:`param` fields."""
+    cls = dataclass(frozen=True)(cls)
+    names, starts, pos = [], [], 0
+    for name, spec in field_specs(cls).items():
+        if spec.packed:
+            names.append(name)
+            starts.append(pos)
+            pos += spec.width
+    cls.SLOTS = namedtuple(f"{cls.__name__}Slots", names)(*starts)
+    cls.N_PACKED = pos
+    cls.__doc__ = (cls.__doc__ or "").rstrip() + "\n" + _parameters_doc(cls)
+    return cls
