@@ -11,6 +11,7 @@ from .projection import project_rate, projected_update
 from .references import CallableReference, PointToPoint, SampledReference, Sine, reference
 from .results import OpenLoopResult, SimulationResult
 from .simulator import simulate, simulate_open_loop
+from .verdict import RunWarning, assess
 
 __version__ = "0.1.0"
 
@@ -18,6 +19,7 @@ __all__ = [
     "FOFA", "LOFC", "PID", "PlantParams", "Disturbance", "paper_disturbance",
     "reference", "Sine", "PointToPoint", "CallableReference", "SampledReference",
     "simulate", "simulate_open_loop", "SimulationResult", "OpenLoopResult", "metrics",
+    "assess", "RunWarning",
     "levant_differentiator", "project_rate", "projected_update",
     "HydroservoError", "ParameterError", "ParameterTypeError", "ConfigError",
 ]
