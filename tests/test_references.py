@@ -144,27 +144,124 @@ def test_simulate_accepts_a_plain_callable(plant):
     np.testing.assert_allclose(res.x_ref, np.column_stack(f(res.t)))
 
 
-def write_csv(path, t, x, header=True, comment=False):
+def write_csv(path, t, x, header="time,position", comment=False):
     lines = []
     if comment:
-        lines.append("# a comment line")
-    if header:
-        lines.append("time,position")
+        lines += ["# a comment line", ""]
+    if header is not None:
+        lines.append(header)
     lines += [f"{a:.12g},{b:.12g}" for a, b in zip(t, x)]
     path.write_text("\n".join(lines) + "\n")
     return path
 
 
-@pytest.mark.parametrize("header, comment", [(True, False), (False, False), (True, True)])
+@pytest.mark.parametrize("header, comment", [("time,position", False), ("t,x", True), (" T , X ", False),
+                                             ("Time,Position", True)])
 def test_sampled_reference_from_csv_noise_free(tmp_path, header, comment):
     t = np.arange(0, 10.0 + 1e-12, 1e-3)
     path = write_csv(tmp_path / "ref.csv", t + 5.0, true_sine(t)[:, 0], header, comment)  # time offset
     ref = hs.SampledReference.from_csv(path)
-    np.testing.assert_allclose(ref.t, t, atol=1e-9)  # shifted to start at 0
+    np.testing.assert_allclose(ref.t, t, atol=1e-9)  # shifted to start at 0, as documented
+    assert ref.t_offset == pytest.approx(5.0)
     assert ref.default_duration == pytest.approx(10.0)
     inner = (t > 0.5) & (t < 9.5)
     err = np.abs(ref.evaluate(t) - true_sine(t))[inner].max(axis=0) / np.abs(true_sine(t)).max(axis=0)
     assert np.all(err < [1e-6, 1e-5, 1e-4, 1e-3])
+
+
+def test_time_unit_ms_reads_the_same_reference(tmp_path):
+    t = np.arange(0, 2.0 + 1e-12, 5e-4)
+    x = true_sine(t)[:, 0]
+    in_s = hs.SampledReference.from_csv(write_csv(tmp_path / "s.csv", t, x))
+    in_ms = hs.SampledReference.from_csv(write_csv(tmp_path / "ms.csv", 1e3 * t, x), time_unit="ms")
+    np.testing.assert_allclose(in_ms.t, in_s.t, atol=1e-12)
+    np.testing.assert_allclose(in_ms.evaluate(t[::50]), in_s.evaluate(t[::50]), rtol=1e-9, atol=1e-9)
+
+
+def test_max_duration_raises_the_limit(tmp_path):
+    t = np.arange(0.0, 700.0 + 1e-9, 0.5)
+    path = write_csv(tmp_path / "long.csv", t, 0.1 * np.sin(0.01 * t))
+    with pytest.raises(ParameterError, match=r"long\.csv: duration = '700 s' .*at most max_duration = 600 s"):
+        hs.SampledReference.from_csv(path)
+    assert hs.SampledReference.from_csv(path, max_duration=800.0).default_duration == pytest.approx(700.0)
+
+
+def rows(times, header="t,x", extra=""):
+    """CSV text: a header and one row (t, 0.1·t[, extra]) per time."""
+    return header + "\n" + "".join(f"{a:.12g},{0.1 * a:.12g}{extra}\n" for a in times)
+
+
+STEPS = np.arange(50) * 1e-3  # 50 samples 1 ms apart
+
+
+@pytest.mark.parametrize(
+    "text, kwargs, match",
+    [
+        # issue 8: the header x,t ran with the columns swapped
+        pytest.param(rows(STEPS, "x,t"), {}, r"line 1 \(header\), column 1 = 'x' .*swapped", id="swapped"),
+        # issue 8: a third column was ignored
+        pytest.param(rows(STEPS, "t,x,force", ",1"), {}, r"column 3 = 'force' .*no other column", id="third column"),
+        pytest.param(rows(STEPS, "t,x,velocity", ",0.1"), {}, r"column 3 = 'velocity' .*derivative columns are not read",
+                     id="derivative column"),
+        pytest.param(rows(STEPS, "t,t"), {}, r"column 2 = 't' .*one time column only", id="two time columns"),
+        pytest.param("t\n" + "".join(f"{a}\n" for a in STEPS), {},
+                     r"= 't' .*the position column \(x or position\) is missing", id="no position column"),
+        pytest.param("x\n" + "".join(f"{a}\n" for a in STEPS), {},
+                     r"= 'x' .*the time column \(t or time\) is missing", id="no time column"),
+        pytest.param(rows(STEPS, "time,y"), {}, r"column 2 = 'y' ", id="unknown column"),
+        pytest.param(rows(STEPS, "t [s],x [m]"), {}, r"column 1 = 't \[s\]' ", id="units in the header"),
+        pytest.param("".join(f"{a},{0.1 * a}\n" for a in STEPS), {},
+                     r"line 1 \(header\) = '0\.0,0\.0' .*header is required", id="no header"),
+        # issue 8: fewer than six rows got 'reference samples = ((5,), (5,))'
+        pytest.param(rows(STEPS[:5]), {}, r"data rows = 5 .*needs at least 6 data rows.*got 5", id="5 rows"),
+        pytest.param("t,x\n", {}, r"data rows = 0 .*got 0", id="header only"),
+        pytest.param("# nothing\n\n", {}, r"= 'an empty file' ", id="empty"),
+        pytest.param("t,x\n0,0\n0.1,0.2\n0.2,oops\n", {}, r"line 4, column x = 'oops' is not allowed: a number",
+                     id="not a number"),
+        pytest.param("t,x\n0,0\n0.1,nan\n", {}, r"line 3, column x = 'nan' .*finite", id="nan"),
+        pytest.param("t,x\n0,0\n0.1,0.2,3\n", {}, r"line 3 = \['0\.1', '0\.2', '3'\] .*2 fields.*got 3",
+                     id="extra field"),
+        pytest.param(rows([0, 0.1, 0.2, 0.2, 0.3, 0.4, 0.5]), {},
+                     r"line 5, column t = 0\.2 .*strictly increasing: after 0\.2 on line 4", id="repeated time"),
+        pytest.param(rows([0, 0.1, 0.2, 0.15, 0.3, 0.4, 0.5]), {}, r"line 5, column t = 0\.15 ", id="time backwards"),
+        # issue 8: time in ms read as seconds: 1 ms steps read as 1 s, a 3.5 s file at 0.5 ms as 3,500 s
+        pytest.param(rows(range(3500)), {}, r"sample spacing = '1 s \(line 2 to 3\)' .*milliseconds",
+                     id="ms as s, spacing"),
+        pytest.param(rows(np.arange(7001) * 0.5), {}, r"duration = '3500 s' .*--max-duration.*milliseconds",
+                     id="ms as s, duration"),
+        pytest.param("t,x\n0,0\n", {"time_unit": "us"}, r"time_unit = 'us' .*'s' or 'ms'", id="time unit"),
+        pytest.param("t,x\n0,0\n", {"max_duration": -1.0}, r"max_duration = -1\.0 .*> 0", id="max_duration"),
+    ],
+)
+def test_bad_csv_is_refused_naming_what_is_wrong(tmp_path, text, kwargs, match):
+    path = tmp_path / "ref.csv"
+    path.write_text(text)
+    with pytest.raises(ParameterError, match=match):
+        hs.SampledReference.from_csv(path, **kwargs)
+
+
+def test_ms_file_is_read_with_its_unit(tmp_path):
+    path = tmp_path / "ms.csv"
+    path.write_text(rows(np.arange(7001) * 0.5))  # 3.5 s at 0.5 ms, in ms
+    ref = hs.SampledReference.from_csv(path, time_unit="ms")
+    assert ref.default_duration == pytest.approx(3.5)
+    np.testing.assert_allclose(ref.evaluate([1.0])[0, :2], [0.1 * 1000.0, 0.1 * 1000.0])  # x = 0.1·t_ms
+
+
+def test_an_8_row_ramp_gives_no_library_warning(tmp_path, recwarn):
+    t = np.linspace(0.0, 0.7, 8)
+    ref = hs.SampledReference.from_csv(write_csv(tmp_path / "ramp.csv", t, 0.1 * t))
+    assert len(recwarn) == 0, [str(w.message) for w in recwarn]
+    assert ref.smoothing_used == 0.0  # noise-free: interpolated
+    np.testing.assert_allclose(ref.evaluate([0.05, 0.35])[:, :2], [[0.005, 0.1], [0.035, 0.1]], atol=1e-12)
+
+
+def test_a_smoothing_fitpack_cannot_meet_is_our_warning():
+    t = np.linspace(0.0, 1.0, 50)
+    x = np.sin(3 * t) + 1e-3 * np.random.default_rng(0).standard_normal(t.size)
+    with pytest.warns(hs.ReferenceWarning, match=r"smoothing s = 1e-30 m² .*50 samples") as record:
+        hs.SampledReference(t, x, smoothing=1e-30)
+    assert all(issubclass(w.category, hs.ReferenceWarning) for w in record)  # no raw SciPy warning
 
 
 def test_sampled_reference_from_csv_with_noise(tmp_path):
@@ -189,14 +286,3 @@ def test_sampled_reference_drives_a_simulation(plant, tmp_path):
     assert res.duration == pytest.approx(2.0) and res.status == "ok"
     inner = (res.t > 0.5) & (res.t < 1.5)
     np.testing.assert_allclose(res.x_ref[inner, 1], true_sine(res.t)[inner, 1], atol=1e-5)
-
-
-def test_csv_with_a_bad_row_is_refused(tmp_path):
-    path = tmp_path / "bad.csv"
-    path.write_text("t,x\n0,0\n0.1,0.2\n0.2,oops\n")
-    with pytest.raises(ParameterError, match=r"bad\.csv: line 4 = \['0\.2', 'oops'\]"):
-        hs.SampledReference.from_csv(path)
-    empty = tmp_path / "empty.csv"
-    empty.write_text("t,x\n")
-    with pytest.raises(ParameterError, match=r"empty\.csv = 'no data rows'"):
-        hs.SampledReference.from_csv(empty)

@@ -3,12 +3,12 @@ electro-hydraulic servo systems, with its LOFC and PID baselines (Machines 2021,
 
 from .controllers import FOFA, LOFC, PID
 from .disturbances import Disturbance, paper_disturbance
-from .errors import ConfigError, HydroservoError, ParameterError, ParameterTypeError
+from .errors import ConfigError, HydroservoError, HydroservoWarning, ParameterError, ParameterTypeError
 from .metrics import metrics
 from .observers import levant_differentiator
 from .plant import PlantParams
 from .projection import project_rate, projected_update
-from .references import CallableReference, PointToPoint, SampledReference, Sine, reference
+from .references import CallableReference, PointToPoint, ReferenceWarning, SampledReference, Sine, reference
 from .results import OpenLoopResult, SimulationResult
 from .simulator import simulate, simulate_open_loop
 from .verdict import RunWarning, assess
@@ -18,8 +18,10 @@ __version__ = "0.1.0"
 __all__ = [
     "FOFA", "LOFC", "PID", "PlantParams", "Disturbance", "paper_disturbance",
     "reference", "Sine", "PointToPoint", "CallableReference", "SampledReference",
+    "ReferenceWarning",
     "simulate", "simulate_open_loop", "SimulationResult", "OpenLoopResult", "metrics",
     "assess", "RunWarning",
     "levant_differentiator", "project_rate", "projected_update",
     "HydroservoError", "ParameterError", "ParameterTypeError", "ConfigError",
+    "HydroservoWarning",
 ]

@@ -6,7 +6,7 @@ and names the offending field, the value given and what is allowed.
 
 from __future__ import annotations
 
-__all__ = ["HydroservoError", "ParameterError", "ParameterTypeError", "ConfigError"]
+__all__ = ["HydroservoError", "ParameterError", "ParameterTypeError", "ConfigError", "HydroservoWarning"]
 
 
 class HydroservoError(Exception):
@@ -45,3 +45,7 @@ class ParameterTypeError(HydroservoError, TypeError):
 
 class ConfigError(HydroservoError, ValueError):
     """A configuration file has an unknown key or a bad value."""
+
+
+class HydroservoWarning(UserWarning):
+    """Base class of the warnings hydroservo emits (the CLI prints them as one line each)."""
