@@ -49,9 +49,11 @@ def test_run_writes_data_and_the_report_metrics(tmp_path, capsys):
     assert record["info"]["controller"] == "FOFA" and record["info"]["duration"] == 2.0
     assert record["run"]["case"] == "sine2" and record["run"]["configuration"] == "default"
 
+    assert record["warnings"] == []  # a good FOFA run
     captured = capsys.readouterr()
     assert "max |e|" in captured.out and "steady max |e|" in captured.out
     assert "rms e" in captured.out and "max |u|" in captured.out
+    assert "warnings        none" in captured.out
     assert captured.err == ""
 
     header = (out / "timeseries.csv").read_text().splitlines()[0].split(",")
@@ -91,11 +93,25 @@ def test_run_that_stops_early_exits_1_and_still_writes(tmp_path, capsys):
     assert "Traceback" not in err
 
 
-def test_run_default_out_dir(tmp_path, monkeypatch):
+def test_run_default_out_dir_names_the_configuration(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
-    assert main(["run", "--case", "p2p", "--controller", "pid", "--duration", "0.5", "--no-figures"]) == 0
-    for name in DATA_FILES:
-        assert (tmp_path / "results" / "run-p2p-pid" / name).is_file()
+    (tmp_path / "my.toml").write_text("[pid]\nkp = 12.0\n")
+    base = ["run", "--case", "p2p", "--controller", "pid", "--duration", "0.5", "--no-figures"]
+    runs = {
+        "run-p2p-pid-default": [],
+        "run-p2p-pid-paper": ["--configuration", "paper"],
+        "run-p2p-pid-default-my": ["--config", "my.toml"],
+    }
+    for folder, extra in runs.items():
+        assert main(base + extra) == 0
+    # three folders, none overwriting another: each holds its own configuration
+    assert sorted(p.name for p in (tmp_path / "results").iterdir()) == sorted(runs)
+    for folder, extra in runs.items():
+        for name in DATA_FILES:
+            assert (tmp_path / "results" / folder / name).is_file()
+        run = strict_json(tmp_path / "results" / folder / "metrics.json")["run"]
+        assert run["configuration"] == ("paper" if "paper" in extra else "default")
+        assert run["config_file"] == ("my.toml" if "my.toml" in extra else None)
 
 
 def test_flags_override_the_config_file(tmp_path):
@@ -140,11 +156,97 @@ def test_run_reference_csv(tmp_path, capsys):
     assert "ignored" in capsys.readouterr().err
 
 
+def write_reference(path, t, x, header="t,x", extra=""):
+    path.write_text(header + "\n" + "".join(f"{a:.12g},{b:.12g}{extra}\n" for a, b in zip(t, x)))
+    return path
+
+
+T35 = np.arange(7001) * 5e-4  # 3.5 s at 0.5 ms
+X35 = 0.1 * np.sin(np.pi * T35 / 3.5) ** 2
+
+
+@pytest.mark.parametrize(
+    "name, write, needle",
+    [
+        ("swapped", lambda p: write_reference(p, X35, T35, "x,t"), "column 1 = 'x'"),
+        ("in-ms", lambda p: write_reference(p, 1e3 * T35, X35), "duration = '3500 s'"),
+        ("third-column", lambda p: write_reference(p, T35, X35, "t,x,force", ",1"), "column 3 = 'force'"),
+        ("five-rows", lambda p: write_reference(p, T35[:5], X35[:5]), "needs at least 6 data rows, got 5"),
+        ("no-header", lambda p: p.write_text("".join(f"{a},{b}\n" for a, b in zip(T35, X35))), "header is required"),
+    ],
+)
+def test_bad_reference_csv_exits_2_with_one_line(name, write, needle, tmp_path, capsys):
+    path = tmp_path / f"{name}.csv"
+    write(path)
+    out = tmp_path / "out"
+    assert main(["run", "--reference-csv", str(path), "--controller", "fofa", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1, err
+    assert err.startswith("hydroservo run: error: ") and str(path) in err and needle in err
+    assert not out.exists()  # refused before anything is run or written
+
+
+def test_reference_csv_in_ms_with_time_unit(tmp_path, capsys):
+    in_ms = write_reference(tmp_path / "ms.csv", 1e3 * T35, X35)
+    in_s = write_reference(tmp_path / "s.csv", T35, X35)
+    base = ["--controller", "fofa", "--no-figures"]
+    assert main(["run", "--reference-csv", str(in_ms), "--time-unit", "ms", "--out", str(tmp_path / "a"), *base]) == 0
+    assert main(["run", "--reference-csv", str(in_s), "--out", str(tmp_path / "b"), *base]) == 0
+    a, b = (strict_json(tmp_path / d / "metrics.json") for d in "ab")
+    assert a["info"]["duration"] == b["info"]["duration"] == 3.5
+    assert a["max_abs_error"] == pytest.approx(b["max_abs_error"], rel=1e-6)
+    assert a["run"]["time_unit"] == "ms" and b["run"]["time_unit"] == "s"
+    assert capsys.readouterr().err == ""
+
+
+def test_max_duration_flag_raises_the_limit(tmp_path, capsys):
+    t = np.arange(0.0, 700.0 + 1e-9, 0.25)
+    path = write_reference(tmp_path / "long.csv", t, 0.05 * np.sin(0.05 * t))
+    argv = ["run", "--reference-csv", str(path), "--controller", "pid", "--duration", "1", "--no-figures",
+            "--out", str(tmp_path / "o")]
+    assert main(argv) == 2
+    assert "at most max_duration = 600 s (--max-duration raises it)" in capsys.readouterr().err
+    assert main(argv + ["--max-duration", "800"]) == 0
+    assert main(argv + ["--max-duration", "-5"]) == 2
+    assert "--max-duration -5.0 is not allowed" in capsys.readouterr().err
+
+
+def test_late_start_is_shifted_with_a_note(tmp_path, capsys):
+    path = write_reference(tmp_path / "late.csv", T35 + 5.0, X35)
+    assert main(["run", "--reference-csv", str(path), "--controller", "fofa", "--no-figures",
+                 "--out", str(tmp_path / "o")]) == 0
+    err = capsys.readouterr().err
+    assert err.strip().splitlines() == [f"hydroservo run: note: {path} starts at t = 5 s; its times are shifted "
+                                        "to start at 0"]
+    assert strict_json(tmp_path / "o" / "metrics.json")["info"]["duration"] == 3.5
+    with pytest.raises(SystemExit):
+        main(["run", "--help"])
+    assert "A first time other than 0 is\n  shifted to 0" in capsys.readouterr().out
+
+
+def test_library_warnings_become_one_note_line(tmp_path, capsys):
+    ramp = write_reference(tmp_path / "ramp8.csv", np.linspace(0, 0.7, 8), 0.1 * np.linspace(0, 0.7, 8))
+    assert main(["run", "--reference-csv", str(ramp), "--controller", "fofa", "--no-figures",
+                 "--out", str(tmp_path / "r")]) == 0
+    assert capsys.readouterr().err == ""  # issue 8: this printed SciPy's UserWarning and its source line
+    t = np.linspace(0.0, 1.0, 50)
+    noisy = write_reference(tmp_path / "noisy.csv", t, 0.01 * np.sin(3 * t)
+                            + 1e-4 * np.random.default_rng(0).standard_normal(t.size))
+    assert main(["run", "--reference-csv", str(noisy), "--smoothing", "1e-30", "--controller", "pid",
+                 "--no-figures", "--out", str(tmp_path / "n")]) == 0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("hydroservo run: note: SampledReference: the quintic spline "
+                                               "could not be fitted with smoothing s = 1e-30")
+    assert "UserWarning" not in err[0] and "references.py" not in err[0]
+
+
 @pytest.mark.parametrize(
     "argv, needle",
     [
         (["run", "--controller", "fofa"], "--case"),
         (["run", "--case", "sine1", "--controller", "fofa", "--smoothing", "1"], "--smoothing"),
+        (["run", "--case", "sine1", "--controller", "fofa", "--time-unit", "ms"], "--time-unit"),
+        (["run", "--case", "sine1", "--controller", "fofa", "--max-duration", "10"], "--max-duration"),
         (["run", "--case", "sine1", "--controller", "fofa", "--dt", "-1"], "--dt"),
         (["run", "--case", "sine1", "--controller", "fofa", "--duration", "1.0001"], "--duration"),
         (["run", "--case", "sine1", "--controller", "fofa", "--seed", "-3"], "--seed"),
@@ -161,6 +263,56 @@ def test_user_errors_exit_2_with_one_line(argv, needle, tmp_path, capsys, monkey
     assert len(captured.err.strip().splitlines()) == 1, captured.err
     assert "Traceback" not in captured.err
     assert not (tmp_path / "results").exists()
+
+
+@pytest.mark.parametrize(
+    "argv, codes",
+    [
+        # the runs of issue 8 that printed "ok" and exited 0
+        (["--case", "sine2", "--controller", "lofc", "--noise", "3e-6"],
+         ["u_saturated", "theta_at_bound", "large_steady_error"]),
+        (["--case", "sine1", "--controller", "pid", "--configuration", "paper", "--duration", "1"],
+         ["u_saturated"]),
+    ],
+)
+def test_run_prints_the_warnings_and_strict_exits_1(argv, codes, tmp_path, capsys):
+    out = tmp_path / "w"
+    assert main(["run", *argv, "--out", str(out), "--no-figures"]) == 0  # warnings alone: still 0
+    printed = capsys.readouterr()
+    lines = printed.out.splitlines()
+    at = lines.index(f"  warnings        {len(codes)}")
+    assert at > [i for i, line in enumerate(lines) if line.startswith("  max |u|")][0]  # after the summary
+    assert [line.split(":")[0].strip() for line in lines[at + 1:at + 1 + len(codes)]] == codes
+    assert printed.err == ""
+    record = strict_json(out / "metrics.json")
+    assert [w["code"] for w in record["warnings"]] == codes
+    for w in record["warnings"]:
+        assert w["value"] > w["threshold"] and w["message"] in printed.out
+
+    assert main(["run", *argv, "--out", str(out), "--no-figures", "--strict"]) == 1
+    err = capsys.readouterr().err
+    assert err.strip().splitlines() == [f"hydroservo run: --strict: {len(codes)} warning"
+                                        f"{'s' if len(codes) > 1 else ''} ({', '.join(codes)})"]
+    assert strict_json(out / "metrics.json")["run"]["strict"] is True
+
+
+def test_strict_passes_a_run_without_warnings(tmp_path, capsys):
+    assert main(["run", "--case", "sine2", "--controller", "fofa", "--duration", "2", "--strict",
+                 "--out", str(tmp_path / "ok"), "--no-figures"]) == 0
+    assert capsys.readouterr().err == ""
+
+
+def test_summary_names_the_config_file_noise_and_seed(tmp_path, capsys):
+    cfg = tmp_path / "cfg.toml"
+    cfg.write_text("[simulation]\nnoise_std = 2e-6\nseed = 7\n")
+    base = ["run", "--case", "sine2", "--controller", "fofa", "--duration", "1", "--no-figures"]
+    assert main(base + ["--config", str(cfg), "--out", str(tmp_path / "a")]) == 0
+    first = capsys.readouterr().out.splitlines()[0]
+    assert first.startswith(f"FOFA on sine2 (default configuration + {cfg}, noise 2e-06 m, seed 7): ok")
+    assert main(base + ["--configuration", "paper", "--noise", "1e-6", "--seed", "3",
+                        "--out", str(tmp_path / "b")]) in (0, 1)
+    first = capsys.readouterr().out.splitlines()[0]
+    assert first.startswith("FOFA on sine2 (paper configuration, noise 1e-06 m, seed 3): ")
 
 
 def test_bad_config_exits_2_naming_the_key(tmp_path, capsys):
@@ -224,6 +376,22 @@ def test_help(argv, capsys):
     out = capsys.readouterr().out
     assert out.startswith("usage: hydroservo")
     assert "examples:" in out
+
+
+def test_run_help_lists_the_keys_of_every_table(capsys):
+    from hydroservo.config import TABLES, allowed_keys
+
+    with pytest.raises(SystemExit):
+        main(["run", "--help"])
+    out = capsys.readouterr().out
+    section = out[out.index("config file"):]
+    for table in TABLES:
+        start = section.index(f"[{table}]")
+        nxt = [section.index(f"[{t}]") for t in TABLES if section.index(f"[{t}]") > start]
+        block = " ".join(section[start:min(nxt, default=len(section))].split())
+        for key in allowed_keys(table):
+            assert key in block.replace(",", " ").split(), (table, key)
+    assert {"[lofc]", "[pid]"} <= set(section.split())
 
 
 def test_version(capsys):

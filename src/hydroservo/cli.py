@@ -1,7 +1,8 @@
 """Command-line interface: ``hydroservo reproduce | run | check-gains``.
 
-Exit codes: 0 success; 1 a run stopped early (its data are still written) or a gain
-condition fails; 2 a usage or configuration error (one line on stderr, no traceback).
+Exit codes: 0 success; 1 a run stopped early (its data are still written), a warning fired
+under ``run --strict``, or a gain condition fails; 2 a usage, configuration or input-file error
+(one line on stderr, no traceback).
 """
 
 from __future__ import annotations
@@ -10,10 +11,13 @@ import argparse
 import json
 import math
 import sys
+import warnings
 from pathlib import Path
 
 from . import __version__
-from .errors import ConfigError, ParameterError, ParameterTypeError
+from .config import TABLES, allowed_keys
+from .errors import ConfigError, HydroservoWarning, ParameterError, ParameterTypeError
+from .references import CSV_MAX_DURATION, CSV_MAX_SAMPLE_SPACING, CSV_TIME_UNITS
 from .results import json_safe
 
 __all__ = ["main", "build_parser"]
@@ -73,6 +77,44 @@ def _fmt(value, unit: str) -> str:
     return "n/a" if value is None else f"{value:.4g} {unit}"
 
 
+def _configuration_text(cfg, config_file) -> str:
+    """How the run was configured, for the summary: the gain set, the file, if any."""
+    if config_file is None:
+        return f"{cfg.configuration} configuration"
+    return f"{cfg.configuration} configuration + {config_file}"
+
+
+def _default_out(case: str, controller: str, cfg, config_file) -> Path:
+    """results/run-CASE-CONTROLLER-CONFIGURATION[-FILESTEM]: runs that differ in configuration
+    do not overwrite each other."""
+    name = f"run-{case}-{controller}-{cfg.configuration}"
+    if config_file is not None:
+        name += f"-{Path(config_file).stem}"
+    return Path("results") / name
+
+
+def _read_reference(args):
+    """The --reference-csv reference; a library warning becomes one 'note:' line on stderr."""
+    from .references import SampledReference
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", HydroservoWarning)
+        try:
+            ref = SampledReference.from_csv(args.reference_csv, args.smoothing, time_unit=args.time_unit,
+                                            max_duration=args.max_duration)
+        except OSError as err:
+            raise UsageError(f"--reference-csv {args.reference_csv}: {err.strerror or err}") from None
+    for w in caught:
+        if issubclass(w.category, HydroservoWarning):
+            print(f"{PROG} run: note: {w.message}", file=sys.stderr)
+        else:  # not ours: pass it on unchanged
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+    if ref.t_offset != 0.0:
+        print(f"{PROG} run: note: {args.reference_csv} starts at t = {ref.t_offset:g} s; its times are "
+              f"shifted to start at 0", file=sys.stderr)
+    return ref
+
+
 # --------------------------------------------------------------------------- commands
 
 
@@ -86,14 +128,22 @@ def cmd_reproduce(args) -> int:
 
 def cmd_run(args) -> int:
     from .metrics import metrics
-    from .references import SampledReference
     from .scenarios import run_scenario
     from .simulator import simulate
+    from .verdict import assess
 
     if args.reference_csv is None and args.case is None:
         raise UsageError("run needs --case (sine1, sine2 or p2p) or --reference-csv FILE")
-    if args.smoothing is not None and args.reference_csv is None:
-        raise UsageError("--smoothing applies to --reference-csv only")
+    for flag, value in (("--smoothing", args.smoothing), ("--time-unit", args.time_unit),
+                        ("--max-duration", args.max_duration)):
+        if value is not None and args.reference_csv is None:
+            raise UsageError(f"{flag} applies to --reference-csv only")
+    if args.time_unit is None:
+        args.time_unit = "s"
+    if args.max_duration is None:
+        args.max_duration = CSV_MAX_DURATION
+    elif not (math.isfinite(args.max_duration) and args.max_duration > 0):
+        raise UsageError(f"--max-duration {args.max_duration!r} is not allowed: a number of seconds > 0")
     if args.reference_csv is not None and args.case is not None:
         print(f"{PROG} run: note: --case {args.case} is ignored: the reference is read from "
               f"{args.reference_csv}", file=sys.stderr)
@@ -103,10 +153,7 @@ def cmd_run(args) -> int:
     sim = cfg.simulation.simulate_kwargs()
 
     if args.reference_csv is not None:
-        try:
-            ref = SampledReference.from_csv(args.reference_csv, args.smoothing)
-        except OSError as err:
-            raise UsageError(f"--reference-csv {args.reference_csv}: {err.strerror or err}") from None
+        ref = _read_reference(args)
         if sim["duration"] is None:  # the samples' span, rounded down to whole samples
             sim["duration"] = math.floor(ref.default_duration / sim["dt"] + 1e-9) * sim["dt"]
             if sim["duration"] <= 0:
@@ -120,14 +167,16 @@ def cmd_run(args) -> int:
         case = args.case
         result = run_scenario(case, ctrl, plant=cfg.plant, **sim)
 
-    out = Path(args.out) if args.out is not None else Path("results") / f"run-{case}-{args.controller}"
+    out = Path(args.out) if args.out is not None else _default_out(case, args.controller, cfg, args.config)
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as err:
         raise UsageError(f"--out {out}: cannot create the directory: {err.strerror or err}") from None
 
     summary = metrics(result)
+    verdict = assess(result, summary)
     record = dict(summary)
+    record["warnings"] = [w.to_dict() for w in verdict]
     record["info"] = result.info()
     record["run"] = {
         "hydroservo_version": __version__,
@@ -137,6 +186,8 @@ def cmd_run(args) -> int:
         "config_file": None if args.config is None else str(args.config),
         "reference_csv": None if args.reference_csv is None else str(args.reference_csv),
         "smoothing": args.smoothing,
+        "time_unit": args.time_unit if args.reference_csv is not None else None,
+        "strict": args.strict,
         "disturbance": cfg.simulation.disturbance,
     }
     written = [
@@ -148,16 +199,27 @@ def cmd_run(args) -> int:
     written.append(metrics_path)
 
     name = getattr(ctrl, "name", args.controller)
-    print(f"{name} on {case} ({cfg.configuration} configuration): {result.status}, "
-          f"{result.t_stop:g} of {result.duration:g} s at dt = {result.dt:g} s")
+    print(f"{name} on {case} ({_configuration_text(cfg, args.config)}, noise {result.noise_std:g} m, "
+          f"seed {result.seed}): {result.status}, {result.t_stop:g} of {result.duration:g} s "
+          f"at dt = {result.dt:g} s")
     print(f"  max |e|         {_fmt(summary.get('max_abs_error'), 'm')}")
     window = min(summary.get("steady_window", 5.0), result.t_stop)
     print(f"  steady max |e|  {_fmt(summary.get('steady_max_abs_error'), 'm')} (last {window:g} s)")
     print(f"  rms e           {_fmt(summary.get('rms_error'), 'm')}")
     print(f"  max |u|         {_fmt(summary.get('max_abs_u'), 'V')}")
+    if verdict:
+        print(f"  warnings        {len(verdict)}")
+        for w in verdict:
+            print(f"    {w}")
+    else:
+        print("  warnings        none")
     if not result.ok:
         print(f"{PROG} run: the run stopped early: {result.message}", file=sys.stderr)
     code = EXIT_OK if result.ok else EXIT_FAILED
+    if verdict and args.strict:
+        print(f"{PROG} run: --strict: {len(verdict)} warning{'s' if len(verdict) > 1 else ''} "
+              f"({', '.join(w.code for w in verdict)})", file=sys.stderr)
+        code = EXIT_FAILED
 
     if not args.no_figures:
         try:
@@ -194,6 +256,20 @@ def cmd_check_gains(args) -> int:
 # --------------------------------------------------------------------------- parser
 
 
+def _config_keys_text(width: int = 92) -> str:
+    """The keys of every config table, from :func:`hydroservo.config.allowed_keys` (the
+    declaration that validates them), one block per table, wrapped."""
+    import textwrap
+
+    lines = []
+    for table in TABLES:
+        label = f"  [{table}]".ljust(15)
+        body = textwrap.wrap(", ".join(allowed_keys(table)), width=width - len(label))
+        lines.append(label + body[0])
+        lines.extend(" " * len(label) + more for more in body[1:])
+    return "\n".join(lines)
+
+
 def _add_config_options(p) -> None:
     p.add_argument("--config", metavar="FILE.toml", default=None,
                    help="TOML configuration file with [plant], [fofa], [lofc], [pid] and [simulation] "
@@ -221,8 +297,8 @@ def build_parser() -> argparse.ArgumentParser:
             "  hydroservo run --case sine1 --controller fofa\n"
             "  hydroservo check-gains --configuration paper\n"
             "\n"
-            "exit codes: 0 success, 1 a run stopped early or a gain condition fails,\n"
-            "2 a usage or configuration error.\n"
+            "exit codes: 0 success, 1 a run stopped early, a warning fired under run --strict\n"
+            "or a gain condition fails, 2 a usage, configuration or input-file error.\n"
             "Run 'hydroservo COMMAND --help' for the options of a command."
         ),
     )
@@ -257,9 +333,12 @@ def build_parser() -> argparse.ArgumentParser:
             "  timeseries.csv, timeseries.npz   the time series (the .npz also holds the provenance)\n"
             "  metrics.json                     tracking/control metrics and the run's provenance\n"
             "  tracking.png (+ parameters.png, observer.png for fofa/lofc)\n"
-            "A short summary is printed. If the run stops early (e.g. θ̂1 reaches 0 or |P_L|\n"
-            "reaches Ps), everything computed is still written, the reason goes to stderr and\n"
-            "the exit code is 1."
+            "A short summary is printed, then the warnings of hydroservo.assess: a run can\n"
+            "complete and still not track (u_saturated, theta_at_bound, large_steady_error,\n"
+            "not_settled, initial_offset; metrics.json lists them under \"warnings\"). With\n"
+            "--strict any warning makes the exit code 1. If the run stops early (e.g. θ̂1\n"
+            "reaches 0 or |P_L| reaches Ps), everything computed is still written, the reason\n"
+            "goes to stderr and the exit code is 1."
         ),
         epilog=(
             "examples:\n"
@@ -268,12 +347,21 @@ def build_parser() -> argparse.ArgumentParser:
             "  hydroservo run --case sine1 --controller fofa --configuration paper\n"
             "  hydroservo run --case sine2 --controller pid --config my.toml --duration 10\n"
             "  hydroservo run --reference-csv path.csv --controller fofa --smoothing 0\n"
+            "  hydroservo run --reference-csv log_ms.csv --time-unit ms --controller fofa --strict\n"
             "\n"
-            "config file (all tables optional; keys are the dataclass fields):\n"
-            "  [plant]       m, A, Vt, beta_e, Ct, kt, Ps, B, u_max\n"
-            "  [fofa]        k1, k2, c1, c2, gamma = [g1, g2, g3], L, beta1, ...\n"
-            "  [simulation]  dt, duration, noise_std, pressure_noise_std, seed, substeps,\n"
-            "                configuration = \"default\"|\"paper\", disturbance = \"paper\"|\"none\""
+            "reference CSV (--reference-csv):\n"
+            "  # comment lines and blank lines are skipped\n"
+            "  t,x              a header is required: t or time, then x or position (any case)\n"
+            "  0.000,0.0000     one row per sample: time [s, or ms with --time-unit ms], x [m]\n"
+            "  0.001,0.0001     at least 6 rows, times strictly increasing, less than\n"
+            f"  ...              {CSV_MAX_SAMPLE_SPACING:g} s apart, spanning at most --max-duration "
+            f"({CSV_MAX_DURATION:g} s)\n"
+            "  Any other column is refused, derivative columns (x_dot, velocity, ...) too: the\n"
+            "  derivatives are those of the spline fitted to x. A first time other than 0 is\n"
+            "  shifted to 0 (a note on stderr says so).\n"
+            "\n"
+            "config file (all tables optional; the keys of each table):\n"
+            + _config_keys_text()
         ),
     )
     p.add_argument("--case", choices=("sine1", "sine2", "p2p"), default=None,
@@ -292,15 +380,24 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, metavar="N", default=None,
                    help="seed of the measurement noise (default: the file's value, else 0)")
     p.add_argument("--reference-csv", metavar="FILE", default=None,
-                   help="track a reference read from a CSV with columns t [s], x [m] (a non-numeric "
-                        "first row is a header), smoothed by a quintic spline; --case is then ignored")
+                   help="track a reference read from a CSV with a header and columns t, x [m] (format "
+                        "below), smoothed by a quintic spline; its times are shifted to start at 0; "
+                        "--case is then ignored")
+    p.add_argument("--time-unit", choices=tuple(CSV_TIME_UNITS), default=None,
+                   help="unit of the time column of --reference-csv (default: s)")
+    p.add_argument("--max-duration", type=float, metavar="S", default=None,
+                   help=f"longest span of --reference-csv accepted [s] (default: {CSV_MAX_DURATION:g}); "
+                        "a longer file is refused, as a time in ms read as seconds would be")
     p.add_argument("--smoothing", type=float, metavar="S", default=None,
                    help="smoothing factor of the spline fitted to --reference-csv (sum of squared "
                         "residuals allowed, m²; 0 interpolates; default: estimated from the data's noise)")
     p.add_argument("--out", metavar="DIR", default=None,
-                   help="output directory (default: results/run-CASE-CONTROLLER, with CASE = csv for "
-                        "--reference-csv)")
+                   help="output directory (default: results/run-CASE-CONTROLLER-CONFIGURATION, with "
+                        "CASE = csv for --reference-csv and -STEM of the --config file appended, e.g. "
+                        "results/run-sine2-fofa-paper, results/run-csv-pid-default-my)")
     p.add_argument("--no-figures", action="store_true", help="write the data files only, no PNG figures")
+    p.add_argument("--strict", action="store_true",
+                   help="exit with code 1 if any warning fires (the files are still written)")
     p.set_defaults(func=cmd_run)
 
     p = sub.add_parser(
