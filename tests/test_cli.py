@@ -310,7 +310,7 @@ def test_summary_names_the_config_file_noise_and_seed(tmp_path, capsys):
     first = capsys.readouterr().out.splitlines()[0]
     assert first.startswith(f"FOFA on sine2 (default configuration + {cfg}, noise 2e-06 m, seed 7): ok")
     assert main(base + ["--configuration", "paper", "--noise", "1e-6", "--seed", "3",
-                        "--out", str(tmp_path / "b")]) in (0, 1)
+                        "--out", str(tmp_path / "b")]) == 1  # the printed gains stop it: θ̂1 → 0
     first = capsys.readouterr().out.splitlines()[0]
     assert first.startswith("FOFA on sine2 (paper configuration, noise 1e-06 m, seed 3): ")
 
