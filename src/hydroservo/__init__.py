@@ -5,25 +5,27 @@ from . import registry
 from .batch import BatchResult, simulate_batch
 from .controllers import FOFA, LOFC, PID
 from .disturbances import Disturbance, SineDisturbance, paper_disturbance
-from .errors import ConfigError, HydroservoError, ParameterError, ParameterTypeError
+from .errors import ConfigError, HydroservoError, HydroservoWarning, ParameterError, ParameterTypeError
 from .metrics import metrics
 from .observers import levant_differentiator
 from .plant import PlantParams
-from .registry import register_controller, register_plant
 from .projection import project_rate, projected_update
-from .references import CallableReference, PointToPoint, SampledReference, Sine, reference
+from .references import CallableReference, PointToPoint, ReferenceWarning, SampledReference, Sine, reference
+from .registry import register_controller, register_plant
 from .results import OpenLoopResult, SimulationResult
 from .simulator import simulate, simulate_open_loop
 from .status import Status
 from .valve_plant import ServoValvePlantParams
+from .verdict import RunWarning, assess
 
 __version__ = "0.1.0"
 
 __all__ = [
     "FOFA", "LOFC", "PID", "PlantParams", "ServoValvePlantParams", "Disturbance", "SineDisturbance",
     "paper_disturbance", "Status", "registry", "register_controller", "register_plant",
-    "reference", "Sine", "PointToPoint", "CallableReference", "SampledReference",
-    "simulate", "simulate_open_loop", "simulate_batch", "BatchResult", "SimulationResult", "OpenLoopResult", "metrics",
+    "reference", "Sine", "PointToPoint", "CallableReference", "SampledReference", "ReferenceWarning",
+    "simulate", "simulate_open_loop", "simulate_batch", "BatchResult", "SimulationResult", "OpenLoopResult",
+    "metrics", "assess", "RunWarning",
     "levant_differentiator", "project_rate", "projected_update",
-    "HydroservoError", "ParameterError", "ParameterTypeError", "ConfigError",
+    "HydroservoError", "ParameterError", "ParameterTypeError", "ConfigError", "HydroservoWarning",
 ]
