@@ -23,7 +23,8 @@ def csv_offset_run():
 
 RUNS = {
     # the issue's runs, at their full length: a 20 s run costs ~15 ms once compiled
-    "lofc sine2 noise 3e-6": lambda: run_scenario("sine2", "lofc", noise_std=3e-6, seed=0),
+    # the noise cliff of the default LOFC: at 3e-6 m some realisations fall off it, at 4e-6 m every seed tried
+    "lofc sine2 noise 4e-6": lambda: run_scenario("sine2", "lofc", noise_std=4e-6, seed=0),
     "paper pid sine1": lambda: run_scenario("sine1", "pid", "paper"),
     "paper pid sine2, 1 s": lambda: run_scenario("sine2", "pid", "paper", duration=1.0),
     "csv 10 cm from the plant": csv_offset_run,
@@ -40,7 +41,7 @@ def run(name):
 @pytest.mark.parametrize(
     "name, codes",
     [
-        ("lofc sine2 noise 3e-6", {"u_saturated", "theta_at_bound", "large_steady_error"}),
+        ("lofc sine2 noise 4e-6", {"u_saturated", "theta_at_bound", "large_steady_error"}),
         ("paper pid sine1", {"u_saturated"}),
         ("paper pid sine2, 1 s", {"u_saturated"}),
         ("csv 10 cm from the plant", {"large_steady_error", "not_settled", "initial_offset"}),
@@ -63,7 +64,7 @@ def test_the_issue_runs_get_their_warnings(name, codes):
 
 
 def test_the_figures_of_the_issue_runs_agree_with_metrics():
-    lofc = run("lofc sine2 noise 3e-6")
+    lofc = run("lofc sine2 noise 4e-6")
     m = hs.metrics(lofc)
     by_code = {w.code: w for w in hs.assess(lofc, m)}
     assert by_code["u_saturated"].value == pytest.approx(m["u_saturated_fraction"])
@@ -97,7 +98,9 @@ def base():
 
 
 def edited(**arrays):
-    return dataclasses.replace(base(), **arrays)
+    """The base run with some series replaced (its online summary dropped, so that the metrics
+    are those of the edited series)."""
+    return dataclasses.replace(base(), summary=None, **arrays)
 
 
 def codes(res):
