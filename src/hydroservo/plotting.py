@@ -11,6 +11,7 @@ A run that stopped early (``result.status != "ok"``) is marked with a vertical l
 
 from __future__ import annotations
 
+import re
 import textwrap
 from pathlib import Path
 
@@ -109,12 +110,41 @@ def _mark_stop(ax, result, color="tab:red", prefix: str = "", text: bool = True,
         return
     ax.axvline(result.t_stop, color=color, ls="-.", lw=1.2)
     if text:
-        msg = textwrap.fill(f"{prefix}{result.message}", 48)
+        msg = _wrap(f"{prefix}{result.message}", 48)
         trans = blended_transform_factory(ax.transData, ax.transAxes)
         right = xmax is not None and result.t_stop > 0.55 * xmax
         ax.text(result.t_stop, 0.96 - 0.3 * slot, msg, transform=trans, fontsize=6.5, va="top",
                 ha="right" if right else "left", color=color,
                 bbox=dict(boxstyle="round,pad=0.25", fc="white", ec=color, alpha=0.85))
+
+
+#: Phrases that must not be split over lines: "t = 0.3440 s", "x = 3", "0.5 ms".
+_UNBREAKABLE = re.compile(r"\S+ = \S+(?: (?:s|ms|µs|m|V|Pa|rad/s)\b)?|\d\S* (?:s|ms|µs|m|V|Pa|rad/s)\b")
+_GLUE = "\x00"
+
+
+def _wrap(text: str, width: int) -> str:
+    """``textwrap.fill`` that keeps each :data:`_UNBREAKABLE` phrase on one line.
+
+    Only spaces become line breaks, so ``_wrap(s, w).replace("\\n", " ") == s`` for a text
+    with single spaces.
+    """
+    glued = _UNBREAKABLE.sub(lambda m: m.group(0).replace(" ", _GLUE), text)
+    return textwrap.fill(glued, width, break_long_words=False, break_on_hyphens=False).replace(_GLUE, " ")
+
+
+def _tex_number(value: float, digits: int = 2) -> str:
+    """``value`` in mathtext: ``0``, ``$10^{-6}$``, ``$2.1\\times10^{-5}$``, or plain for 0.01 to 1e4."""
+    if value == 0 or not np.isfinite(value):
+        return f"{value:g}"
+    if 1e-2 <= abs(value) < 1e4:
+        return f"{value:.{digits + 2}g}"
+    exp = int(np.floor(np.log10(abs(value))))
+    mant = float(f"{value / 10.0 ** exp:.{digits}g}")
+    if abs(mant) >= 10:
+        mant, exp = mant / 10, exp + 1
+    head = "" if mant == 1 else ("-" if mant == -1 else f"{mant:g}\\times")
+    return f"${head}10^{{{exp}}}$"
 
 
 def _thin(t: np.ndarray, y: np.ndarray, window: tuple | None = None, bins: int = 2000):
@@ -262,64 +292,164 @@ def plot_parameters(result, path=None, *, title: str | None = None) -> Figure:
     return _save(fig, path)
 
 
-def plot_observer(result, path=None, *, title: str | None = None, smooth: float = 0.05) -> Figure:
-    """Observer estimates against the true states of eq. (8): Fig. 4.
+#: Wide band of d + (θ − θ̂)ᵀΦ in the observer figure (a second truth, beneath the estimate).
+_EFFECTIVE_COLOR = "#cdb8e8"
+_LETTERS = "abcdefghijklmnopqrstuvwxyz"
 
-    (a) the position estimation error x̂1 − y (the curves themselves overlap); (b) ẏ and x̂2;
-    (c) ÿ and x̂3; (d) the lumped disturbance d(t) and x̂4, with a ``smooth``-second moving
-    average of x̂4 (the sign term of eq. (16), line 4, makes x̂4 chatter sample to sample).
+#: The states of eq. (8): (symbol of the truth, unit, what it is).
+_OBSERVER_STATES = (
+    (r"y", "m", "position"),
+    (r"\dot y", "m/s", "velocity"),
+    (r"\ddot y", r"m/s$^2$", "acceleration"),
+    (r"d", r"m/s$^3$", "lumped disturbance"),
+)
+
+
+#: About this many samples are drawn as dots by :func:`_every`.
+DOTS = 3000
+
+
+def _stride(n: int) -> int:
+    return max(1, n // DOTS)
+
+
+def _every(t: np.ndarray, y: np.ndarray):
+    """Every k-th sample (k = :func:`_stride`), about :data:`DOTS` of them: a decimation that keeps
+    a scatter readable (unlike :func:`_thin`, which keeps each chunk's extremes and draws a band)."""
+    k = _stride(t.size)
+    return t[::k], y[::k]
+
+
+def _every_label(n: int) -> str:
+    k = _stride(n)
+    return "every sample" if k == 1 else f"1 sample in {k}"
+
+
+def _moving_average(values: np.ndarray, dt: float, window: float) -> np.ndarray:
+    """Centred moving average of ``values`` over ``window`` seconds."""
+    n = max(1, min(int(round(window / dt)), values.size))
+    return uniform_filter1d(values, n, mode="nearest")
+
+
+def _truth_beneath(ax, t, truth, estimate, color, truth_label, estimate_label) -> None:
+    """The truth as a wide grey band underneath, the estimate as a thin dashed line on top."""
+    ax.plot(*_thin(t, truth), color="0.6", lw=3.2, zorder=1, solid_capstyle="butt", label=truth_label)
+    ax.plot(*_thin(t, estimate), color=color, lw=1.0, ls=(0, (5, 2)), zorder=3, label=estimate_label)
+
+
+def _log_abs(ax, t, values, dt, envelope, color, label, *, dots_label=None, ls="-") -> np.ndarray:
+    """|values| on a log axis: its running maximum over ``envelope`` seconds (a line) and,
+    given ``dots_label``, a decimated scatter of the samples beneath it. Returns the envelope."""
+    a = np.abs(values)
+    env = _envelope(a, dt, envelope)
+    if dots_label is not None:
+        td, ad = _every(t, a)
+        ax.plot(td, _pos(ad), ls="", marker=".", ms=1.6, mew=0, color=color, alpha=0.35, zorder=2,
+                label=dots_label)
+    ax.plot(*_thin(t, env), color=color, lw=1.5, ls=ls, zorder=3, label=label)
+    ax.set_yscale("log")
+    return env
+
+
+def _log_limits(ax, samples: list, envelopes: list) -> None:
+    """A log y-range from 1/3 of the samples' 1st percentile to twice the envelopes' maximum."""
+    pos = np.concatenate([a[np.isfinite(a) & (a > 0)] for a in samples] or [np.array([])])
+    top = max((float(np.nanmax(e)) for e in envelopes if e.size and np.isfinite(e).any()), default=0.0)
+    if pos.size and top > 0:
+        ax.set_ylim(min(float(np.percentile(pos, 1.0)) / 3.0, top / 10.0), 2.0 * top)
+
+
+def plot_observer(result, path=None, *, title: str | None = None, smooth: float = 0.05,
+                  envelope: float = 0.1) -> Figure:
+    """Observer estimates x̂1…x̂4 against the true states (y, ẏ, ÿ, d) of eq. (8): Fig. 4.
+
+    One row per state. Left: the truth (wide grey, beneath) and the estimate (thin, dashed).
+    Right: the estimation error |x̂i − xi| on a log axis, every k-th sample as dots and the
+    running maximum over ``envelope`` seconds as a line.
+
+    The sign term of eq. (16), line 4, makes x̂4 chatter from sample to sample, so the last row
+    uses ⟨x̂4⟩, its ``smooth``-second moving average; for an adaptive controller it also shows
+    d + (θ − θ̂)ᵀΦ, the input that x̂4 converges to while θ̂ ≠ θ.
+
+    Parameters
+    ----------
+    result : SimulationResult
+        A run of a controller with an observer (``result.x_hat`` not None).
+    path : str or Path, optional
+        Where to write the PNG.
+    title : str, optional
+    smooth : float
+        Averaging window of x̂4 [s].
+    envelope : float
+        Window of the running maximum of the errors [s]; at most 1/50 of the time shown.
     """
     if result.x_hat is None:
         raise ValueError(f"{_name(result)} has no observer estimates to plot")
-    fig, axes = _figure(2, 2, figsize=(10.0, 6.4), sharex=True)
-    axes = axes.ravel()
-    t, xo, xh = result.t, result.x_ob, result.x_hat
+    fig, axes = _figure(4, 2, figsize=(11.0, 10.0), sharex=True)
+    t, xo, xh, dt = result.t, result.x_ob, result.x_hat, result.dt
     color = _color(_name(result), 0)
-    ax = axes[0]
-    ax.plot(*_thin(t, xh[:, 0] - xo[:, 0]), color=color, lw=0.8)
-    ax.axhline(0.0, color="k", lw=0.5)
-    ax.set_ylabel(r"$\hat x_1 - y$ [m]")
-    ax.set_title("(a) position estimation error", fontsize=10)
-    _sci(ax)
-    specs = [
-        (1, r"velocity $\dot y$, $\hat x_2$ [m/s]", "(b) velocity", r"true $\dot y$", r"$\hat x_2$"),
-        (2, r"acceleration $\ddot y$, $\hat x_3$ [m/s$^2$]", "(c) acceleration", r"true $\ddot y$", r"$\hat x_3$"),
-        (3, "lumped disturbance d(t) [m/s³]", "(d) lumped disturbance", "true d(t)", r"$\hat x_4$"),
-    ]
-    for ax, (i, ylabel, ttl, lt, le) in zip(axes[1:], specs):
-        if i == 3:
-            n = max(1, min(int(round(smooth / result.dt)), xh.shape[0]))
-            avg = uniform_filter1d(xh[:, i], n, mode="nearest")
-            ax.plot(*_thin(t, xh[:, i]), color=color, lw=0.5, alpha=0.25, label=le + " (per sample)")
-            ax.plot(*_thin(t, avg), color=color, lw=1.4, label=le + f" ({smooth * 1e3:g} ms moving average)")
-            shown = [avg, xo[:, i]]
-            d_eff = effective_disturbance(result)
-            if d_eff is not None:
-                d_avg = uniform_filter1d(d_eff, n, mode="nearest")
-                ax.plot(*_thin(t, d_avg), color="k", ls=":", lw=1.3,
-                        label=r"$d + (\theta-\hat\theta)^T\Phi$" + f" ({smooth * 1e3:g} ms avg): what "
-                        + r"$\hat x_4$ estimates while $\hat\theta \neq \theta$")
-                shown.append(d_avg)
-            ax.plot(*_thin(t, xo[:, i]), color="k", ls="--", lw=1.2, label=lt)
-            vals = np.concatenate([v[np.isfinite(v)] for v in shown])
-            if vals.size:
-                lo_, hi_ = float(vals.min()), float(vals.max())
-                pad = 0.15 * max(hi_ - lo_, 1.0)
-                ax.set_ylim(lo_ - pad, hi_ + 2.5 * pad)
+    xmax = _xlim(result)[1]
+    envelope = max(min(envelope, xmax / 50.0), dt)  # a short (stopped) run gets a shorter window
+    for i, (sym, unit, what) in enumerate(_OBSERVER_STATES):
+        ax_s, ax_e = axes[i]
+        est = rf"$\hat x_{i + 1}$"
+        if i < 3:
+            _truth_beneath(ax_s, t, xo[:, i], xh[:, i], color, f"true ${sym}$", f"estimate {est}")
+            err = xh[:, i] - xo[:, i]
+            env = _log_abs(ax_e, t, err, dt, envelope, color, f"running max over {envelope * 1e3:g} ms",
+                           dots_label=_every_label(t.size))
+            _log_limits(ax_e, [np.abs(err)], [env])
+            ax_s.set_ylabel(f"${sym}$, {est} [{unit}]")
+            ax_e.set_ylabel(rf"$|\hat x_{i + 1} - {sym}|$ [{unit}]")
+            ax_s.set_title(f"({_LETTERS[2 * i]}) {what}: true ${sym}$ and {est}", fontsize=10)
+            ax_e.set_title(f"({_LETTERS[2 * i + 1]}) {what} estimation error", fontsize=10)
         else:
-            ax.plot(*_thin(t, xo[:, i]), color="k", lw=1.6, label=lt)
-            ax.plot(*_thin(t, xh[:, i]), color=color, ls="--", lw=1.0, label=le)
-        ax.set_ylabel(ylabel)
-        ax.set_title(ttl, fontsize=10)
-        ax.legend(loc="upper right", fontsize=7.5)
-    for k, ax in enumerate(axes):
-        ax.grid(alpha=0.3)
-        _mark_stop(ax, result, text=k == 0, xmax=_xlim(result)[1])
-    for ax in axes[2:]:
+            _observer_disturbance_row(ax_s, ax_e, result, color, smooth, envelope)
+            ax_s.set_title(rf"({_LETTERS[2 * i]}) {what}: true $d$ and $\hat x_4$", fontsize=10)
+            ax_e.set_title(f"({_LETTERS[2 * i + 1]}) {what} estimation error, {smooth * 1e3:g} ms means",
+                           fontsize=10)
+        ax_s.legend(loc="upper left", fontsize=7)
+        ax_e.legend(loc="lower right", fontsize=7, framealpha=0.9)
+    for k, ax in enumerate(axes.ravel()):
+        ax.grid(alpha=0.3, which="both")
+        _mark_stop(ax, result, text=k == 1, xmax=xmax)
+    for ax in axes[-1]:
         ax.set_xlabel("time t [s]")
-    axes[-1].set_xlim(*_xlim(result))
+    axes[-1, 0].set_xlim(*_xlim(result))
     fig.suptitle(title or _default_title(result, "observer estimates (cf. paper Fig. 4)"))
     return _save(fig, path)
+
+
+def _observer_disturbance_row(ax_s, ax_e, result, color, smooth: float, envelope: float) -> None:
+    """Last row of :func:`plot_observer`: d, x̂4, ⟨x̂4⟩ and the effective input; their errors."""
+    t, dt = result.t, result.dt
+    d, x4 = result.x_ob[:, 3], result.x_hat[:, 3]
+    avg = _moving_average(x4, dt, smooth)
+    mean = rf"$\langle\hat x_4\rangle$ ({smooth * 1e3:g} ms mean)"
+    ax_s.plot(*_thin(t, d), color="0.6", lw=3.2, zorder=1.5, solid_capstyle="butt", label="true $d$")
+    ax_s.plot(*_every(t, x4), ls="", marker=".", ms=1.2, mew=0, color=color, alpha=0.25, zorder=2,
+              label=rf"$\hat x_4$, {_every_label(t.size)}")
+    ax_s.plot(*_thin(t, avg), color=color, lw=1.0, ls=(0, (5, 2)), zorder=3, label=mean)
+    shown = [avg, d]
+    errors = [(avg - d, "--", r"$|\langle\hat x_4\rangle - d|$")]
+    d_eff = effective_disturbance(result)
+    if d_eff is not None:
+        eff = r"d + (\theta-\hat\theta)^T\Phi"
+        d_avg = _moving_average(d_eff, dt, smooth)
+        ax_s.plot(*_thin(t, d_avg), color=_EFFECTIVE_COLOR, lw=4.5, zorder=1, solid_capstyle="butt",
+                  label=rf"$\langle {eff}\rangle$: what $\hat x_4$ estimates while $\hat\theta \neq \theta$")
+        shown.append(d_avg)
+        errors.insert(0, (avg - d_avg, "-", rf"$|\langle\hat x_4\rangle - \langle {eff}\rangle|$"))
+    vals = np.concatenate([v[np.isfinite(v)] for v in shown])
+    if vals.size:
+        lo, hi = float(vals.min()), float(vals.max())
+        pad = 0.15 * max(hi - lo, 1.0)
+        ax_s.set_ylim(lo - pad, hi + 3.0 * pad)
+    ax_s.set_ylabel(r"$d$, $\hat x_4$ [m/s$^3$]")
+    envs = [_log_abs(ax_e, t, e, dt, envelope, color, f"{lab}, running max over {envelope * 1e3:g} ms", ls=ls)
+            for e, ls, lab in errors]
+    _log_limits(ax_e, [np.abs(e) for e, *_ in errors], envs)
+    ax_e.set_ylabel(r"$|\langle\hat x_4\rangle - d|$ [m/s$^3$]")
 
 
 # --------------------------------------------------------------------------- comparisons
