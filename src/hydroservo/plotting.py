@@ -792,6 +792,11 @@ def plot_gamma_scan(rows, path=None, *, title: str | None = None, default_scale:
     return _save(fig, path)
 
 
+def _radius_at(dts: np.ndarray, rho: np.ndarray, dt: float) -> float:
+    """ρ at ``dt``, interpolated linearly in log(dt) between the sampled periods."""
+    return float(np.interp(np.log(dt), np.log(dts), rho))
+
+
 def plot_pid_stability(dts, radius: dict, path=None, *, title: str | None = None,
                        mark_dt: float | None = None, marks: dict | None = None) -> Figure:
     """Spectral radius ρ of the linearised sampled PID loop against the sampling period.
@@ -799,44 +804,66 @@ def plot_pid_stability(dts, radius: dict, path=None, *, title: str | None = None
     Parameters
     ----------
     dts : array_like
-        Sampling periods [s].
+        Sampling periods [s], increasing.
     radius : dict of label -> array_like
         ρ(dt) for each gain set.
+    path : str or Path, optional
+        Where to write the PNG.
+    title : str, optional
     mark_dt : float, optional
-        Sampling period to mark (the paper's 0.5 ms).
+        Sampling period to mark (the paper's 0.5 ms), with each set's ρ there (interpolated).
     marks : dict of label -> float, optional
         Further sampling periods to mark, e.g. where a gain set becomes stable.
 
-    The top panel shows ρ (stable iff < 1); the bottom one ln(ρ)/dt [1/s], the equivalent
-    continuous-time growth rate of the slowest-decaying mode (stable iff < 0), which stays
-    readable where ρ is within 1e-6 of 1.
+    The top panel shows the margin |ρ − 1| on a log axis, filled where ρ < 1 (stable) and open
+    where ρ > 1, so that ρ = 0.9995 is told from 1; the bottom one ln(ρ)/Ts [1/s], the
+    equivalent continuous-time growth rate of the slowest-decaying mode (stable iff < 0).
     """
     dts = np.asarray(dts, dtype=float)
-    fig, (ax1, ax2) = _figure(2, 1, figsize=(8.0, 6.4), sharex=True)
+    fig, (ax1, ax2) = _figure(2, 1, figsize=(8.0, 6.8), sharex=True)
+    handles, labels = [], []
     for i, (key, rho) in enumerate(radius.items()):
         rho = np.asarray(rho, dtype=float)
         c = _CYCLE[(i + 3) % len(_CYCLE)]
-        ax1.semilogx(dts, rho, color=c, lw=1.4, marker=".", ms=3, label=key)
-        ax2.semilogx(dts, np.log(rho) / dts, color=c, lw=1.4, marker=".", ms=3, label=key)
-    ax1.axhline(1.0, color="k", ls="--", lw=0.9, label="stability limit ρ = 1")
-    ax2.axhline(0.0, color="k", ls="--", lw=0.9, label="stability limit")
+        margin = np.abs(rho - 1.0)
+        stable = rho < 1.0
+        ax1.loglog(dts, _pos(margin), color=c, lw=1.3)
+        ax1.plot(dts[stable], _pos(margin[stable]), "o", color=c, ms=4)
+        ax1.plot(dts[~stable], _pos(margin[~stable]), "^", color=c, mfc="white", ms=5, mew=1.1)
+        ax2.semilogx(dts, np.log(rho) / dts, color=c, lw=1.4, marker=".", ms=3)
+        handles.append(Line2D([], [], color=c, lw=1.4))
+        labels.append(key)
+        if mark_dt is not None:
+            r = _radius_at(dts, rho, mark_dt)
+            side = r"1 - \rho" if r < 1 else r"\rho - 1"
+            ax1.annotate(rf"$\rho \approx$ {r:.6g}" + "\n" + rf"(${side} \approx$ {_tex_number(abs(r - 1.0))})", (mark_dt, abs(r - 1.0)),
+                         xytext=(-8, 0), textcoords="offset points", ha="right", va="center", fontsize=7.5,
+                         color=c, bbox=dict(boxstyle="round,pad=0.2", fc="white", ec=c, alpha=0.85))
+    handles += [Line2D([], [], color="0.3", ls="", marker="o", ms=4),
+                Line2D([], [], color="0.3", ls="", marker="^", mfc="white", ms=5)]
+    labels += [r"$\rho < 1$: stable (margin $1 - \rho$)", r"$\rho > 1$: unstable (excess $\rho - 1$)"]
+    ax2.axhline(0.0, color="k", ls="--", lw=0.9)
+    handles.append(Line2D([], [], color="k", ls="--", lw=0.9))
+    labels.append(r"stability limit $\ln\rho = 0$ in (b)")
     ax2.set_yscale("symlog", linthresh=1.0)
     if mark_dt is not None:
         for ax in (ax1, ax2):
             ax.axvline(mark_dt, color="0.4", ls=":", lw=1.0)
-        trans = blended_transform_factory(ax1.transData, ax1.transAxes)
-        ax1.text(mark_dt, 0.97, f" Ts = {mark_dt * 1e3:g} ms", transform=trans, fontsize=8, va="top", ha="right")
+        trans = blended_transform_factory(ax2.transData, ax2.transAxes)
+        ax2.text(mark_dt, 0.97, f" $T_s$ = {mark_dt * 1e3:g} ms", transform=trans, fontsize=8, va="top", ha="left")
     for label, value in (marks or {}).items():
         for ax in (ax1, ax2):
             ax.axvline(value, color="tab:red", ls=":", lw=1.0)
         trans = blended_transform_factory(ax2.transData, ax2.transAxes)
         ax2.text(value, 0.05, f" {label}", transform=trans, fontsize=8, va="bottom", ha="left", color="tab:red")
-    ax1.set_ylabel("spectral radius ρ")
-    ax2.set_ylabel("ln(ρ)/Ts [1/s]")
-    ax2.set_xlabel("sampling period Ts [s]")
+    ax1.set_ylabel(r"margin $|\rho - 1|$ [-]")
+    ax1.set_title(r"(a) distance of the spectral radius $\rho$ from 1", fontsize=10)
+    ax2.set_ylabel(r"$\ln(\rho)/T_s$ [1/s]")
+    ax2.set_title("(b) equivalent continuous-time growth rate of the slowest mode", fontsize=10)
+    ax2.set_xlabel("sampling period $T_s$ [s]")
     for ax in (ax1, ax2):
         ax.grid(alpha=0.3, which="both")
-        ax.legend(fontsize=8, loc="upper left")
+    fig.legend(handles, labels, loc="outside lower center", fontsize=8, ncol=2)
     fig.suptitle(title or "linearised sampled PID loop: stability against the sampling period")
     return _save(fig, path)
 
