@@ -20,7 +20,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
-from matplotlib.ticker import MaxNLocator
+from matplotlib.ticker import MaxNLocator, NullLocator
 from matplotlib.transforms import blended_transform_factory
 from scipy.ndimage import maximum_filter1d, uniform_filter1d
 
@@ -34,6 +34,7 @@ __all__ = [
     "plot_error_comparison",
     "plot_control",
     "plot_gamma_scan",
+    "plot_noise_study",
     "plot_pid_stability",
     "plot_discretisation",
 ]
@@ -55,11 +56,11 @@ _THETA_LABELS = (
 # --------------------------------------------------------------------------- helpers
 
 
-def _figure(nrows: int = 1, ncols: int = 1, *, figsize=(8.0, 5.0), sharex=False, squeeze=True,
+def _figure(nrows: int = 1, ncols: int = 1, *, figsize=(8.0, 5.0), sharex=False, sharey=False, squeeze=True,
             width_ratios=None):
     fig = Figure(figsize=figsize, dpi=DPI, layout="constrained")
     FigureCanvasAgg(fig)
-    axes = fig.subplots(nrows, ncols, sharex=sharex, squeeze=squeeze, width_ratios=width_ratios)
+    axes = fig.subplots(nrows, ncols, sharex=sharex, sharey=sharey, squeeze=squeeze, width_ratios=width_ratios)
     return fig, axes
 
 
@@ -710,11 +711,32 @@ def plot_control(results, path=None, *, title: str | None = None, zoom: tuple | 
 
 # --------------------------------------------------------------------------- studies
 
-_STATUS_MARKERS = {"ok": "o", "at_floor": "s", "theta1_nonpositive": "x", "pressure_limit": "v", "nonfinite": "s",
+#: Marker of a run's outcome in the study figures (open, except "ok").
+_STATUS_MARKERS = {"ok": "o", "at_floor": "s", "theta1_nonpositive": "x", "pressure_limit": "v", "nonfinite": "P",
                    "position_limit": "D"}
-_STATUS_WORDS = {"ok": "completed", "at_floor": "completed, θ̂1 at its lower bound", "theta1_nonpositive": "stopped: θ̂1 → 0",
-                 "pressure_limit": "stopped: |P_L| → Ps", "nonfinite": "stopped: non-finite",
-                 "position_limit": "stopped: diverged"}
+_STATUS_WORDS = {"ok": "completed", "at_floor": r"completed, $\hat\theta_1$ at its lower bound",
+                 "theta1_nonpositive": r"stopped: $\hat\theta_1 \to 0$", "pressure_limit": r"stopped: $|P_L| \to P_s$",
+                 "nonfinite": "stopped: non-finite", "position_limit": "stopped: diverged"}
+
+
+def _outcome(status: str, at_floor=False) -> str:
+    """Key of :data:`_STATUS_MARKERS`: the status, or ``"at_floor"`` for a completed run whose
+    θ̂1 reached its lower bound."""
+    return "at_floor" if status == "ok" and at_floor else status
+
+
+def _outcome_marker(ax, x, y, outcome: str, color) -> None:
+    """One point with the marker of ``outcome``: filled for a clean completion, open otherwise."""
+    style = dict(color=color) if outcome == "ok" else dict(color=color, mfc="none")
+    ax.plot(x, y, _STATUS_MARKERS.get(outcome, "*"), ms=5 if outcome == "ok" else 7, mew=1.4, **style)
+
+
+def _outcome_legend(outcomes) -> tuple[list, list]:
+    """Legend handles and labels of the outcomes seen, in a fixed order."""
+    order = [o for o in _STATUS_MARKERS if o in outcomes] + sorted(set(outcomes) - set(_STATUS_MARKERS))
+    handles = [Line2D([], [], color="k", ls="", marker=_STATUS_MARKERS.get(o, "*"), mfc="k" if o == "ok" else "none")
+               for o in order]
+    return handles, [_STATUS_WORDS.get(o, o) for o in order]
 
 
 def plot_gamma_scan(rows, path=None, *, title: str | None = None, default_scale: float | None = None) -> Figure:
@@ -756,14 +778,12 @@ def plot_gamma_scan(rows, path=None, *, title: str | None = None, default_scale:
                 ax_e.loglog(x, err, color=c, ls=ls, lw=1.1)
                 ax_t.loglog(x, ts, color=c, ls=ls, lw=1.1)
                 for r, xi, ei, ti in zip(sel, x, err, ts):
-                    st = "at_floor" if r["status"] == "ok" and r.get("at_floor") else r["status"]
+                    st = _outcome(r["status"], r.get("at_floor"))
                     statuses_seen.add(st)
-                    m = _STATUS_MARKERS.get(st, "*")
-                    filled = dict(color=c) if st == "ok" else dict(color=c, mfc="none")
                     if r["status"] == "ok":
-                        ax_e.plot(xi, ei, m, ms=5 if st == "ok" else 7, mew=1.3, **filled)
+                        _outcome_marker(ax_e, xi, ei, st, c)
                     else:
-                        ax_t.plot(xi, ti, m, ms=7, mew=1.5, **filled)
+                        _outcome_marker(ax_t, xi, ti, st, c)
         for ax in (ax_e, ax_t):
             ax.grid(alpha=0.3, which="both")
             if default_scale is not None:
@@ -771,10 +791,10 @@ def plot_gamma_scan(rows, path=None, *, title: str | None = None, default_scale:
         if default_scale is not None:
             trans = blended_transform_factory(ax_e.transData, ax_e.transAxes)
             ax_e.text(default_scale, 0.97, " project default", transform=trans, fontsize=7.5, va="top")
-        ax_e.set_title(f"measurement noise σ = {noise:g} m", fontsize=10)
+        ax_e.set_title(rf"measurement noise $\sigma$ = {_tex_number(noise)} m", fontsize=10)
         ax_e.set_ylabel("steady max |e| (final 5 s) [m]\ncompleted runs")
         ax_t.set_ylabel("time of stop [s]\nstopped runs")
-        ax_t.set_xlabel("factor applied to the printed Γ")
+        ax_t.set_xlabel("factor applied to the printed Γ [-]")
         if not np.any([r["status"] != "ok" and r["noise_std"] == noise for r in rows]):
             ax_t.text(0.5, 0.5, "no run stopped", transform=ax_t.transAxes, ha="center", va="center")
     handles = [Line2D([], [], color=_CYCLE[ci % len(_CYCLE)], lw=1.5) for ci in range(len(cases))]
@@ -783,12 +803,83 @@ def plot_gamma_scan(rows, path=None, *, title: str | None = None, default_scale:
         for bi, base in enumerate(bases):
             handles.append(Line2D([], [], color="k", ls=styles[bi % len(styles)]))
             labels.append(f"Γ put into: {base}")
-    for st in sorted(statuses_seen):
-        handles.append(Line2D([], [], color="k", ls="", marker=_STATUS_MARKERS.get(st, "*"),
-                              mfc="k" if st == "ok" else "none"))
-        labels.append(_STATUS_WORDS.get(st, st))
+    more_handles, more_labels = _outcome_legend(statuses_seen)
+    handles += more_handles
+    labels += more_labels
     fig.legend(handles, labels, loc="outside lower center", ncol=min(len(labels), 5), fontsize=8)
     fig.suptitle(title or "Γ-scaling study")
+    return _save(fig, path)
+
+
+def _noise_positions(noises: list[float]) -> tuple[dict, float | None]:
+    """x position of each σ on a log axis: itself, and σ = 0 one decade below the smallest
+    positive σ. Returns the map and the position of 0 (None without a σ = 0)."""
+    positive = [n for n in noises if n > 0]
+    zero = 0.1 * min(positive) if positive else 1.0
+    pos = {n: (n if n > 0 else zero) for n in noises}
+    return pos, (zero if 0.0 in noises else None)
+
+
+def plot_noise_study(rows, path=None, *, title: str | None = None) -> Figure:
+    """Measurement-noise study: steady error against the noise σ, one line per controller, one
+    panel per case (log-log; σ = 0 is drawn one decade left of the smallest σ, joined dotted).
+
+    Parameters
+    ----------
+    rows : iterable of dict
+        Records of the report's noise study, each with ``case``, ``noise_std`` [m],
+        ``study_label`` (the controller's label) and ``metrics``, a dict with
+        ``steady_max_abs_error`` [m], ``status`` and optionally ``theta1_hat_at_floor`` and
+        ``steady_window`` [s]. A run that stopped is drawn with an open marker of its status at
+        the error it had before the stop; a completed run with θ̂1 at its bound, an open square.
+    path : str or Path, optional
+        Where to write the PNG.
+    title : str, optional
+    """
+    rows = list(rows)
+    if not rows:
+        raise ValueError("rows is empty")
+    cases = list(dict.fromkeys(r["case"] for r in rows))
+    controllers = list(dict.fromkeys(r["study_label"] for r in rows))
+    pos, zero = _noise_positions(sorted({float(r["noise_std"]) for r in rows}))
+    window = next((r["metrics"]["steady_window"] for r in rows if "steady_window" in r["metrics"]), None)
+    fig, axes = _figure(1, len(cases), figsize=(4.4 * len(cases) + 0.8, 4.6), sharey=True, squeeze=False)
+    styles, used, outcomes = {}, {}, set()
+    for i, label in enumerate(controllers):  # a second label of one colour (a variant) gets dashes
+        c = _color(label, i)
+        styles[label] = (c, ["-", "--", "-.", ":"][used.get(c, 0) % 4])
+        used[c] = used.get(c, 0) + 1
+    for ax, case in zip(axes[0], cases):
+        for label in controllers:
+            sel = sorted((r for r in rows if r["case"] == case and r["study_label"] == label),
+                         key=lambda r: r["noise_std"])
+            if not sel:
+                continue
+            c, ls = styles[label]
+            x = np.array([pos[float(r["noise_std"])] for r in sel])
+            y = np.array([r["metrics"].get("steady_max_abs_error", np.nan) for r in sel], dtype=float)
+            y = np.where(np.isfinite(y) & (y > 0), y, np.nan)
+            first = 1 if zero is not None and sel[0]["noise_std"] == 0 else 0
+            ax.loglog(x[first:], y[first:], color=c, ls=ls, lw=1.3)
+            if first:
+                ax.loglog(x[:2], y[:2], color=c, ls=":", lw=1.0)
+            for r, xi, yi in zip(sel, x, y):
+                o = _outcome(r["metrics"]["status"], r["metrics"].get("theta1_hat_at_floor"))
+                outcomes.add(o)
+                _outcome_marker(ax, xi, yi, o, c)
+        ticks = sorted(set(pos.values()))
+        ax.set_xticks(ticks, [("0" if t == zero else _tex_number(t)) for t in ticks])
+        ax.xaxis.set_minor_locator(NullLocator())
+        ax.set_xlim(ticks[0] / 2.5, ticks[-1] * 2.5)
+        ax.set_title(case, fontsize=10)
+        ax.set_xlabel(r"measurement noise $\sigma$ [m]")
+        ax.set_ylabel("steady max |e|" + (f" (final {window:g} s)" if window else "") + " [m]")
+        ax.grid(alpha=0.3, which="both")
+    handles = [Line2D([], [], color=styles[k][0], ls=styles[k][1], lw=1.5) for k in controllers]
+    more_handles, more_labels = _outcome_legend(outcomes)
+    labels = controllers + more_labels
+    fig.legend(handles + more_handles, labels, loc="outside lower center", fontsize=8, ncol=min(len(labels), 4))
+    fig.suptitle(title or r"measurement-noise study: steady error against the noise $\sigma$")
     return _save(fig, path)
 
 
