@@ -22,7 +22,7 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 from matplotlib.ticker import MaxNLocator, NullLocator
 from matplotlib.transforms import blended_transform_factory
-from scipy.ndimage import maximum_filter1d, uniform_filter1d
+from scipy.ndimage import maximum_filter1d
 
 from .analysis import effective_disturbance
 
@@ -239,7 +239,7 @@ def plot_tracking(result, path=None, *, title: str | None = None, error_scale: s
         ax2.set_ylabel(r"$|y - x_{1d}|$ [m]")
         ax2.legend(loc="upper right", fontsize=8)
     else:
-        ax2.plot(*_thin(t, e), color=color, lw=0.8, label="e = y − x1d")
+        ax2.plot(*_thin(t, e), color=color, lw=0.8, label=r"$e = y - x_{1d}$")
         ax2.axhline(0.0, color="k", lw=0.5)
         ax2.set_ylabel(r"tracking error $y - x_{1d}$ [m]")
         _sci(ax2)
@@ -286,7 +286,7 @@ def plot_parameters(result, path=None, *, title: str | None = None) -> Figure:
         ax.grid(alpha=0.3)
         handles, labels = ax.get_legend_handles_labels()
         handles.append(Patch(color="0.6", alpha=0.25))
-        labels.append(f"outside Ω_θ = [{lo[i]:g}, {hi[i]:g}]")
+        labels.append(rf"outside $\Omega_\theta$ = [{lo[i]:g}, {hi[i]:g}]")
         ax.legend(handles, labels, loc="best", fontsize=7.5)
         _mark_stop(ax, result, text=i == 0, xmax=_xlim(result)[1])
     axes[-1].set_xlabel("time t [s]")
@@ -329,9 +329,13 @@ def _every_label(n: int) -> str:
 
 
 def _moving_average(values: np.ndarray, dt: float, window: float) -> np.ndarray:
-    """Centred moving average of ``values`` over ``window`` seconds."""
+    """Centred moving average of ``values`` over ``window`` seconds; near the ends, over the
+    samples the window holds (no padding, which would weigh the first and last sample)."""
     n = max(1, min(int(round(window / dt)), values.size))
-    return uniform_filter1d(values, n, mode="nearest")
+    csum = np.concatenate([[0.0], np.cumsum(values, dtype=float)])
+    first = np.arange(values.size) - n // 2
+    start, stop = np.maximum(first, 0), np.minimum(first + n, values.size)
+    return (csum[stop] - csum[start]) / (stop - start)
 
 
 def _truth_beneath(ax, t, truth, estimate, color, truth_label, estimate_label) -> None:
@@ -695,11 +699,10 @@ def plot_control(results, path=None, *, title: str | None = None, zoom: tuple | 
         ax_z.set_title(_zoom_title(*window), fontsize=9)
         ax_z.xaxis.set_major_locator(MaxNLocator(4))
         ax_z.ticklabel_format(axis="x", useOffset=False)
-        for ax in (ax_o, ax_z):
+        for ax in (ax_o, ax_z):  # rows have time ranges of their own: each axis is labelled
+            ax.set_xlabel("time t [s]")
             ax.set_ylabel("valve input u [V]")
             ax.grid(alpha=0.3)
-    for ax in axes[-1]:
-        ax.set_xlabel("time t [s]")
     if saturation_drawn:
         u_max = max(r.plant.u_max for r in results.values())
         handles.append(Line2D([], [], color="k", ls=":", lw=0.9))
