@@ -652,6 +652,8 @@ def reproduce(out_dir="results", progress: bool = True, *, duration_scale: float
         save(f"paper_sine1_{ctrl}_parameters.png", P.plot_parameters, r,
              title=f"{DISPLAY[ctrl]} on sine1, printed configuration: parameter adaptation")
 
+    save("noise_study.png", P.plot_noise_study, noise_rows)
+
     # --- Γ scan
     f_scale = _gamma_scale(FOFA(), FOFA.paper_literal())
     l_scale = _gamma_scale(LOFC(), LOFC.paper_literal())
@@ -664,7 +666,7 @@ def reproduce(out_dir="results", progress: bool = True, *, duration_scale: float
                      at_floor=bool(r["metrics"].get("theta1_hat_at_floor")), base=CONFIG_TITLES[r["base"]] + " (other fields)")
                 for r in scan_rows if r["controller"] == ctrl]
         save(f"gamma_scan_{ctrl}.png", P.plot_gamma_scan, rows, default_scale=sc,
-             title=f"{DISPLAY[ctrl]}: printed Γ scaled by 10^-k, three cases")
+             title=f"{DISPLAY[ctrl]}: printed Γ scaled by $10^{{-k}}$, three cases")
 
     # --- discretisation
     for case in CASES:
@@ -924,6 +926,8 @@ def _markdown(*, main, main_m, scan_rows, omega_rows, noise_rows, disc, default_
     add("")
     add(_noise_findings(noise_rows))
     add("")
+    add(_fig("noise_study.png", "Steady max |e| against the measurement noise σ (σ = 0 at the left; open markers: "
+                                "stopped, or θ̂1 at its bound)."))
 
     add("## 3. Project defaults that differ from the print\n")
     add("Found by comparing the fields of `FOFA()` with `FOFA.paper_literal()`, the same for `LOFC` and `PID`, "
@@ -1004,8 +1008,9 @@ def _markdown(*, main, main_m, scan_rows, omega_rows, noise_rows, disc, default_
         f"because the valve saturates: u sits at ±{r_pid.plant.u_max:g} V in "
         + ", ".join(f"{100 * m['u_saturated_fraction']:.1f} % ({c})" for c, m in m_pid.items())
         + " of the samples.\n")
-    add(_fig("pid_stability.png", "Spectral radius of the linearised sampled PID loop against the sampling period."))
-    add(_fig("pid_printed_control.png", "Printed PID on sine1: u(t) is a ±10 V limit cycle (bottom: 50 ms zoom)."))
+    add(_fig("pid_stability.png", "Linearised sampled PID loop against the sampling period: distance of the "
+                                  "spectral radius from 1 (top), equivalent growth rate (bottom)."))
+    add(_fig("pid_printed_control.png", "Printed PID on sine1: u(t) is a ±10 V limit cycle (right: 50 ms zoom)."))
 
     add("### ESO bandwidth\n")
     add(f"The LOFC's ESO gains are not printed; all four poles are put at −ω0. Steady max |e| [m] of LOFC "
