@@ -11,6 +11,7 @@ A run that stopped early (``result.status != "ok"``) is marked with a vertical l
 
 from __future__ import annotations
 
+import re
 import textwrap
 from pathlib import Path
 
@@ -19,8 +20,9 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
+from matplotlib.ticker import MaxNLocator, NullLocator
 from matplotlib.transforms import blended_transform_factory
-from scipy.ndimage import maximum_filter1d, uniform_filter1d
+from scipy.ndimage import maximum_filter1d
 
 from .analysis import effective_disturbance
 
@@ -32,6 +34,7 @@ __all__ = [
     "plot_error_comparison",
     "plot_control",
     "plot_gamma_scan",
+    "plot_noise_study",
     "plot_pid_stability",
     "plot_discretisation",
 ]
@@ -53,10 +56,11 @@ _THETA_LABELS = (
 # --------------------------------------------------------------------------- helpers
 
 
-def _figure(nrows: int = 1, ncols: int = 1, *, figsize=(8.0, 5.0), sharex=False, squeeze=True):
+def _figure(nrows: int = 1, ncols: int = 1, *, figsize=(8.0, 5.0), sharex=False, sharey=False, squeeze=True,
+            width_ratios=None):
     fig = Figure(figsize=figsize, dpi=DPI, layout="constrained")
     FigureCanvasAgg(fig)
-    axes = fig.subplots(nrows, ncols, sharex=sharex, squeeze=squeeze)
+    axes = fig.subplots(nrows, ncols, sharex=sharex, sharey=sharey, squeeze=squeeze, width_ratios=width_ratios)
     return fig, axes
 
 
@@ -109,12 +113,41 @@ def _mark_stop(ax, result, color="tab:red", prefix: str = "", text: bool = True,
         return
     ax.axvline(result.t_stop, color=color, ls="-.", lw=1.2)
     if text:
-        msg = textwrap.fill(f"{prefix}{result.message}", 48)
+        msg = _wrap(f"{prefix}{result.message}", 48)
         trans = blended_transform_factory(ax.transData, ax.transAxes)
         right = xmax is not None and result.t_stop > 0.55 * xmax
         ax.text(result.t_stop, 0.96 - 0.3 * slot, msg, transform=trans, fontsize=6.5, va="top",
                 ha="right" if right else "left", color=color,
                 bbox=dict(boxstyle="round,pad=0.25", fc="white", ec=color, alpha=0.85))
+
+
+#: Phrases that must not be split over lines: "t = 0.3440 s", "x = 3", "0.5 ms".
+_UNBREAKABLE = re.compile(r"\S+ = \S+(?: (?:s|ms|µs|m|V|Pa|rad/s)\b)?|\d\S* (?:s|ms|µs|m|V|Pa|rad/s)\b")
+_GLUE = "\x00"
+
+
+def _wrap(text: str, width: int) -> str:
+    """``textwrap.fill`` that keeps each :data:`_UNBREAKABLE` phrase on one line.
+
+    Only spaces become line breaks, so ``_wrap(s, w).replace("\\n", " ") == s`` for a text
+    with single spaces.
+    """
+    glued = _UNBREAKABLE.sub(lambda m: m.group(0).replace(" ", _GLUE), text)
+    return textwrap.fill(glued, width, break_long_words=False, break_on_hyphens=False).replace(_GLUE, " ")
+
+
+def _tex_number(value: float, digits: int = 2) -> str:
+    """``value`` in mathtext: ``0``, ``$10^{-6}$``, ``$2.1\\times10^{-5}$``, or plain for 0.01 to 1e4."""
+    if value == 0 or not np.isfinite(value):
+        return f"{value:g}"
+    if 1e-2 <= abs(value) < 1e4:
+        return f"{value:.{digits + 2}g}"
+    exp = int(np.floor(np.log10(abs(value))))
+    mant = float(f"{value / 10.0 ** exp:.{digits}g}")
+    if abs(mant) >= 10:
+        mant, exp = mant / 10, exp + 1
+    head = "" if mant == 1 else ("-" if mant == -1 else f"{mant:g}\\times")
+    return f"${head}10^{{{exp}}}$"
 
 
 def _thin(t: np.ndarray, y: np.ndarray, window: tuple | None = None, bins: int = 2000):
@@ -206,7 +239,7 @@ def plot_tracking(result, path=None, *, title: str | None = None, error_scale: s
         ax2.set_ylabel(r"$|y - x_{1d}|$ [m]")
         ax2.legend(loc="upper right", fontsize=8)
     else:
-        ax2.plot(*_thin(t, e), color=color, lw=0.8, label="e = y − x1d")
+        ax2.plot(*_thin(t, e), color=color, lw=0.8, label=r"$e = y - x_{1d}$")
         ax2.axhline(0.0, color="k", lw=0.5)
         ax2.set_ylabel(r"tracking error $y - x_{1d}$ [m]")
         _sci(ax2)
@@ -253,7 +286,7 @@ def plot_parameters(result, path=None, *, title: str | None = None) -> Figure:
         ax.grid(alpha=0.3)
         handles, labels = ax.get_legend_handles_labels()
         handles.append(Patch(color="0.6", alpha=0.25))
-        labels.append(f"outside Ω_θ = [{lo[i]:g}, {hi[i]:g}]")
+        labels.append(rf"outside $\Omega_\theta$ = [{lo[i]:g}, {hi[i]:g}]")
         ax.legend(handles, labels, loc="best", fontsize=7.5)
         _mark_stop(ax, result, text=i == 0, xmax=_xlim(result)[1])
     axes[-1].set_xlabel("time t [s]")
@@ -262,64 +295,168 @@ def plot_parameters(result, path=None, *, title: str | None = None) -> Figure:
     return _save(fig, path)
 
 
-def plot_observer(result, path=None, *, title: str | None = None, smooth: float = 0.05) -> Figure:
-    """Observer estimates against the true states of eq. (8): Fig. 4.
+#: Wide band of d + (θ − θ̂)ᵀΦ in the observer figure (a second truth, beneath the estimate).
+_EFFECTIVE_COLOR = "#cdb8e8"
+_LETTERS = "abcdefghijklmnopqrstuvwxyz"
 
-    (a) the position estimation error x̂1 − y (the curves themselves overlap); (b) ẏ and x̂2;
-    (c) ÿ and x̂3; (d) the lumped disturbance d(t) and x̂4, with a ``smooth``-second moving
-    average of x̂4 (the sign term of eq. (16), line 4, makes x̂4 chatter sample to sample).
+#: The states of eq. (8): (symbol of the truth, unit, what it is).
+_OBSERVER_STATES = (
+    (r"y", "m", "position"),
+    (r"\dot y", "m/s", "velocity"),
+    (r"\ddot y", r"m/s$^2$", "acceleration"),
+    (r"d", r"m/s$^3$", "lumped disturbance"),
+)
+
+
+#: About this many samples are drawn as dots by :func:`_every`.
+DOTS = 3000
+
+
+def _stride(n: int) -> int:
+    return max(1, n // DOTS)
+
+
+def _every(t: np.ndarray, y: np.ndarray):
+    """Every k-th sample (k = :func:`_stride`), about :data:`DOTS` of them: a decimation that keeps
+    a scatter readable (unlike :func:`_thin`, which keeps each chunk's extremes and draws a band)."""
+    k = _stride(t.size)
+    return t[::k], y[::k]
+
+
+def _every_label(n: int) -> str:
+    k = _stride(n)
+    return "every sample" if k == 1 else f"1 sample in {k}"
+
+
+def _moving_average(values: np.ndarray, dt: float, window: float) -> np.ndarray:
+    """Centred moving average of ``values`` over ``window`` seconds; near the ends, over the
+    samples the window holds (no padding, which would weigh the first and last sample)."""
+    n = max(1, min(int(round(window / dt)), values.size))
+    csum = np.concatenate([[0.0], np.cumsum(values, dtype=float)])
+    first = np.arange(values.size) - n // 2
+    start, stop = np.maximum(first, 0), np.minimum(first + n, values.size)
+    return (csum[stop] - csum[start]) / (stop - start)
+
+
+def _truth_beneath(ax, t, truth, estimate, color, truth_label, estimate_label) -> None:
+    """The truth as a wide grey band underneath, the estimate as a thin dashed line on top."""
+    ax.plot(*_thin(t, truth), color="0.6", lw=3.2, zorder=1, solid_capstyle="butt", label=truth_label)
+    ax.plot(*_thin(t, estimate), color=color, lw=1.0, ls=(0, (5, 2)), zorder=3, label=estimate_label)
+
+
+def _log_abs(ax, t, values, dt, envelope, color, label, *, dots_label=None, ls="-") -> np.ndarray:
+    """|values| on a log axis: its running maximum over ``envelope`` seconds (a line) and,
+    given ``dots_label``, a decimated scatter of the samples beneath it. Returns the envelope."""
+    a = np.abs(values)
+    env = _envelope(a, dt, envelope)
+    if dots_label is not None:
+        td, ad = _every(t, a)
+        ax.plot(td, _pos(ad), ls="", marker=".", ms=1.6, mew=0, color=color, alpha=0.35, zorder=2,
+                label=dots_label)
+    ax.plot(*_thin(t, env), color=color, lw=1.5, ls=ls, zorder=3, label=label)
+    ax.set_yscale("log")
+    return env
+
+
+def _log_limits(ax, samples: list, envelopes: list) -> None:
+    """A log y-range from 1/3 of the samples' 1st percentile to twice the envelopes' maximum."""
+    pos = np.concatenate([a[np.isfinite(a) & (a > 0)] for a in samples] or [np.array([])])
+    top = max((float(np.nanmax(e)) for e in envelopes if e.size and np.isfinite(e).any()), default=0.0)
+    if pos.size and top > 0:
+        ax.set_ylim(min(float(np.percentile(pos, 1.0)) / 3.0, top / 10.0), 2.0 * top)
+
+
+def plot_observer(result, path=None, *, title: str | None = None, smooth: float = 0.05,
+                  envelope: float = 0.1) -> Figure:
+    """Observer estimates x̂1…x̂4 against the true states (y, ẏ, ÿ, d) of eq. (8): Fig. 4.
+
+    One row per state. Left: the truth (wide grey, beneath) and the estimate (thin, dashed).
+    Right: the estimation error |x̂i − xi| on a log axis, every k-th sample as dots and the
+    running maximum over ``envelope`` seconds as a line.
+
+    The sign term of eq. (16), line 4, makes x̂4 chatter from sample to sample, so the last row
+    uses ⟨x̂4⟩, its ``smooth``-second moving average; for an adaptive controller it also shows
+    d + (θ − θ̂)ᵀΦ, the input that x̂4 converges to while θ̂ ≠ θ.
+
+    Parameters
+    ----------
+    result : SimulationResult
+        A run of a controller with an observer (``result.x_hat`` not None).
+    path : str or Path, optional
+        Where to write the PNG.
+    title : str, optional
+    smooth : float
+        Averaging window of x̂4 [s].
+    envelope : float
+        Window of the running maximum of the errors [s]; at most 1/50 of the time shown.
     """
     if result.x_hat is None:
         raise ValueError(f"{_name(result)} has no observer estimates to plot")
-    fig, axes = _figure(2, 2, figsize=(10.0, 6.4), sharex=True)
-    axes = axes.ravel()
-    t, xo, xh = result.t, result.x_ob, result.x_hat
+    fig, axes = _figure(4, 2, figsize=(11.0, 10.0), sharex=True)
+    t, xo, xh, dt = result.t, result.x_ob, result.x_hat, result.dt
     color = _color(_name(result), 0)
-    ax = axes[0]
-    ax.plot(*_thin(t, xh[:, 0] - xo[:, 0]), color=color, lw=0.8)
-    ax.axhline(0.0, color="k", lw=0.5)
-    ax.set_ylabel(r"$\hat x_1 - y$ [m]")
-    ax.set_title("(a) position estimation error", fontsize=10)
-    _sci(ax)
-    specs = [
-        (1, r"velocity $\dot y$, $\hat x_2$ [m/s]", "(b) velocity", r"true $\dot y$", r"$\hat x_2$"),
-        (2, r"acceleration $\ddot y$, $\hat x_3$ [m/s$^2$]", "(c) acceleration", r"true $\ddot y$", r"$\hat x_3$"),
-        (3, "lumped disturbance d(t) [m/s³]", "(d) lumped disturbance", "true d(t)", r"$\hat x_4$"),
-    ]
-    for ax, (i, ylabel, ttl, lt, le) in zip(axes[1:], specs):
-        if i == 3:
-            n = max(1, min(int(round(smooth / result.dt)), xh.shape[0]))
-            avg = uniform_filter1d(xh[:, i], n, mode="nearest")
-            ax.plot(*_thin(t, xh[:, i]), color=color, lw=0.5, alpha=0.25, label=le + " (per sample)")
-            ax.plot(*_thin(t, avg), color=color, lw=1.4, label=le + f" ({smooth * 1e3:g} ms moving average)")
-            shown = [avg, xo[:, i]]
-            d_eff = effective_disturbance(result)
-            if d_eff is not None:
-                d_avg = uniform_filter1d(d_eff, n, mode="nearest")
-                ax.plot(*_thin(t, d_avg), color="k", ls=":", lw=1.3,
-                        label=r"$d + (\theta-\hat\theta)^T\Phi$" + f" ({smooth * 1e3:g} ms avg): what "
-                        + r"$\hat x_4$ estimates while $\hat\theta \neq \theta$")
-                shown.append(d_avg)
-            ax.plot(*_thin(t, xo[:, i]), color="k", ls="--", lw=1.2, label=lt)
-            vals = np.concatenate([v[np.isfinite(v)] for v in shown])
-            if vals.size:
-                lo_, hi_ = float(vals.min()), float(vals.max())
-                pad = 0.15 * max(hi_ - lo_, 1.0)
-                ax.set_ylim(lo_ - pad, hi_ + 2.5 * pad)
+    xmax = _xlim(result)[1]
+    envelope = max(min(envelope, xmax / 50.0), dt)  # a short (stopped) run gets a shorter window
+    for i, (sym, unit, what) in enumerate(_OBSERVER_STATES):
+        ax_s, ax_e = axes[i]
+        est = rf"$\hat x_{i + 1}$"
+        if i < 3:
+            _truth_beneath(ax_s, t, xo[:, i], xh[:, i], color, f"true ${sym}$", f"estimate {est}")
+            err = xh[:, i] - xo[:, i]
+            env = _log_abs(ax_e, t, err, dt, envelope, color, f"running max over {envelope * 1e3:g} ms",
+                           dots_label=_every_label(t.size))
+            _log_limits(ax_e, [np.abs(err)], [env])
+            ax_s.set_ylabel(f"${sym}$, {est} [{unit}]")
+            ax_e.set_ylabel(rf"$|\hat x_{i + 1} - {sym}|$ [{unit}]")
+            ax_s.set_title(f"({_LETTERS[2 * i]}) {what}: true ${sym}$ and {est}", fontsize=10)
+            ax_e.set_title(f"({_LETTERS[2 * i + 1]}) {what} estimation error", fontsize=10)
         else:
-            ax.plot(*_thin(t, xo[:, i]), color="k", lw=1.6, label=lt)
-            ax.plot(*_thin(t, xh[:, i]), color=color, ls="--", lw=1.0, label=le)
-        ax.set_ylabel(ylabel)
-        ax.set_title(ttl, fontsize=10)
-        ax.legend(loc="upper right", fontsize=7.5)
-    for k, ax in enumerate(axes):
-        ax.grid(alpha=0.3)
-        _mark_stop(ax, result, text=k == 0, xmax=_xlim(result)[1])
-    for ax in axes[2:]:
+            _observer_disturbance_row(ax_s, ax_e, result, color, smooth, envelope)
+            ax_s.set_title(rf"({_LETTERS[2 * i]}) {what}: true $d$ and $\hat x_4$", fontsize=10)
+            ax_e.set_title(f"({_LETTERS[2 * i + 1]}) {what} estimation error, {smooth * 1e3:g} ms means",
+                           fontsize=10)
+        ax_s.legend(loc="upper left", fontsize=7)
+        ax_e.legend(loc="lower right", fontsize=7, framealpha=0.9)
+    for k, ax in enumerate(axes.ravel()):
+        ax.grid(alpha=0.3, which="both")
+        _mark_stop(ax, result, text=k == 1, xmax=xmax)
+    for ax in axes[-1]:
         ax.set_xlabel("time t [s]")
-    axes[-1].set_xlim(*_xlim(result))
+    axes[-1, 0].set_xlim(*_xlim(result))
     fig.suptitle(title or _default_title(result, "observer estimates (cf. paper Fig. 4)"))
     return _save(fig, path)
+
+
+def _observer_disturbance_row(ax_s, ax_e, result, color, smooth: float, envelope: float) -> None:
+    """Last row of :func:`plot_observer`: d, x̂4, ⟨x̂4⟩ and the effective input; their errors."""
+    t, dt = result.t, result.dt
+    d, x4 = result.x_ob[:, 3], result.x_hat[:, 3]
+    avg = _moving_average(x4, dt, smooth)
+    mean = rf"$\langle\hat x_4\rangle$ ({smooth * 1e3:g} ms mean)"
+    ax_s.plot(*_thin(t, d), color="0.6", lw=3.2, zorder=1.5, solid_capstyle="butt", label="true $d$")
+    ax_s.plot(*_every(t, x4), ls="", marker=".", ms=1.2, mew=0, color=color, alpha=0.25, zorder=2,
+              label=rf"$\hat x_4$, {_every_label(t.size)}")
+    ax_s.plot(*_thin(t, avg), color=color, lw=1.0, ls=(0, (5, 2)), zorder=3, label=mean)
+    shown = [avg, d]
+    errors = [(avg - d, "--", r"$|\langle\hat x_4\rangle - d|$")]
+    d_eff = effective_disturbance(result)
+    if d_eff is not None:
+        eff = r"d + (\theta-\hat\theta)^T\Phi"
+        d_avg = _moving_average(d_eff, dt, smooth)
+        ax_s.plot(*_thin(t, d_avg), color=_EFFECTIVE_COLOR, lw=4.5, zorder=1, solid_capstyle="butt",
+                  label=rf"$\langle {eff}\rangle$: what $\hat x_4$ estimates while $\hat\theta \neq \theta$")
+        shown.append(d_avg)
+        errors.insert(0, (avg - d_avg, "-", rf"$|\langle\hat x_4\rangle - \langle {eff}\rangle|$"))
+    vals = np.concatenate([v[np.isfinite(v)] for v in shown])
+    if vals.size:
+        lo, hi = float(vals.min()), float(vals.max())
+        pad = 0.15 * max(hi - lo, 1.0)
+        ax_s.set_ylim(lo - pad, hi + 3.0 * pad)
+    ax_s.set_ylabel(r"$d$, $\hat x_4$ [m/s$^3$]")
+    envs = [_log_abs(ax_e, t, e, dt, envelope, color, f"{lab}, running max over {envelope * 1e3:g} ms", ls=ls)
+            for e, ls, lab in errors]
+    _log_limits(ax_e, [np.abs(e) for e, *_ in errors], envs)
+    ax_e.set_ylabel(r"$|\langle\hat x_4\rangle - d|$ [m/s$^3$]")
 
 
 # --------------------------------------------------------------------------- comparisons
@@ -425,51 +562,184 @@ def plot_error_comparison(results: dict, paper_values: dict | None = None, path=
     return _save(fig, path)
 
 
+#: A run whose u sits at ±u_max in more than this share of its samples (a saturated limit
+#: cycle, as the printed PID's) gets a row of its own in :func:`plot_control`.
+SATURATED_SHARE = 0.05
+#: Width of :func:`plot_control`'s automatic zoom window, in sampling periods: a few periods of
+#: FOFA's switching.
+ZOOM_SAMPLES = 60
+
+
+def _saturated_share(result) -> float:
+    """Share of the samples with u at ±u_max."""
+    if result.u.size == 0:
+        return 0.0
+    return float(np.mean(np.abs(result.u) >= result.plant.u_max * (1.0 - 1e-9)))
+
+
+def _end(result) -> float:
+    """Time up to which a run has samples."""
+    return result.t_stop if _stopped(result) else result.duration
+
+
+def _control_rows(results: dict) -> list[list[str]]:
+    """Labels grouped into rows of :func:`plot_control`: the runs that are not saturated
+    together, each saturated one on its own row (its ±u_max block would cover the others)."""
+    calm = [k for k, r in results.items() if _saturated_share(r) <= SATURATED_SHARE]
+    return ([calm] if calm else []) + [[k] for k in results if k not in calm]
+
+
+def _overview_end(runs: list) -> float:
+    """Right end of an overview: the full duration, or a window around the stops when every run
+    of the row ended in its first half (as :func:`_xlim` does for one run)."""
+    if all(_stopped(r) and r.t_stop < 0.5 * r.duration for r in runs):
+        return max(1.25 * max(r.t_stop for r in runs), 20 * min(r.dt for r in runs))
+    return max(r.duration for r in runs)
+
+
+def _auto_zoom(runs: list) -> tuple[float, float]:
+    """:data:`ZOOM_SAMPLES` sampling periods centred in the life of the row's longest run."""
+    end = max(_end(r) for r in runs)
+    width = min(ZOOM_SAMPLES * max(r.dt for r in runs), end)
+    t0 = max(0.0, 0.5 * (end - width))
+    return t0, t0 + width
+
+
+def _fit_ylim(ax, values: list, floor: float = 1e-6) -> tuple[float, float]:
+    """Set a y-range that fits ``values`` (arrays) with a margin; returns it."""
+    vals = np.concatenate([v[np.isfinite(v)] for v in values] or [np.array([])])
+    if vals.size == 0:
+        return ax.get_ylim()
+    lo, hi = float(vals.min()), float(vals.max())
+    pad = 0.08 * max(hi - lo, floor)
+    ax.set_ylim(lo - pad, hi + pad)
+    return lo - pad, hi + pad
+
+
+def _window(t: np.ndarray, y: np.ndarray, t0: float, t1: float) -> np.ndarray:
+    return y[(t >= t0) & (t <= t1)]
+
+
+def _zoom_title(t0: float, t1: float) -> str:
+    """"zoom: 9.985 s to 10.015 s (30 ms)", with as many decimals as the width needs."""
+    width = t1 - t0
+    decimals = max(0, int(np.ceil(-np.log10(width / 10.0)))) if width > 0 else 3
+    return f"zoom: {t0:.{decimals}f} s to {t1:.{decimals}f} s ({width * 1e3:.3g} ms)"
+
+
+def _control_label(key: str, r) -> str:
+    parts = [key]
+    share = _saturated_share(r)
+    if share > SATURATED_SHARE:
+        parts.append(f"(u at ±{r.plant.u_max:g} V in {100 * share:.0f} % of the samples)")
+    if _stopped(r):
+        parts.append(f"(stopped at {r.t_stop:.3g} s)")
+    return " ".join(parts)
+
+
 def plot_control(results, path=None, *, title: str | None = None, zoom: tuple | None = None) -> Figure:
-    """Control input u(t) of one or several runs; with ``zoom=(t0, t1)`` a second panel
-    shows that window (to make a limit cycle or chattering visible)."""
+    """Control input u(t): an overview (left) and a zoom on a few sampling periods (right).
+
+    The zoom is where FOFA's switching (the sign terms of its law) is visible; the y-ranges
+    fit the signals. A run saturated in more than :data:`SATURATED_SHARE` of its samples gets
+    a row of its own, drawn thin, with the ±u_max lines, so that it hides none of the others.
+    In a row, the run with the most switching is drawn first (underneath).
+
+    Parameters
+    ----------
+    results : SimulationResult or dict of label -> SimulationResult
+    path : str or Path, optional
+        Where to write the PNG.
+    title : str, optional
+    zoom : (float, float), optional
+        The zoom window [s] of every row; by default :data:`ZOOM_SAMPLES` sampling periods in the
+        middle of each row's longest run.
+    """
     if not isinstance(results, dict):
         results = {_name(results): results}
     if not results:
         raise ValueError("results is empty")
-    fig, axes = _figure(2 if zoom else 1, 1, figsize=(9.0, 6.4 if zoom else 4.0), squeeze=False)
-    axes = axes[:, 0]
-    u_max = max(r.plant.u_max for r in results.values())
-    for ax_i, ax in enumerate(axes):
-        slot = 0
-        for i, (key, r) in enumerate(results.items()):
-            c = _color(key, i)
-            ax.step(*_thin(r.t, r.u, zoom if ax_i == 1 else None), where="post", color=c, lw=0.7 if ax_i == 0 else 1.0,
-                    alpha=0.85, label=key if ax_i == 0 else None)
-            if _stopped(r):
-                _mark_stop(ax, r, color=c, prefix=f"{key}: ", text=ax_i == 0, slot=slot,
-                           xmax=max(q.duration for q in results.values()))
-                slot += 1
-        for s in (-1, 1):
-            ax.axhline(s * u_max, color="k", ls=":", lw=0.9)
-        ax.set_ylabel("valve input u [V]")
-        ax.set_xlabel("time t [s]")
-        ax.grid(alpha=0.3)
-    axes[0].plot([], [], color="k", ls=":", lw=0.9, label=f"saturation ±{u_max:g} V")
-    axes[0].legend(loc="upper right", fontsize=8)
-    axes[0].set_xlim(0.0, max(r.duration for r in results.values()))
-    axes[0].set_ylim(-1.15 * u_max, 1.15 * u_max)
-    if zoom:
-        axes[1].set_xlim(*zoom)
-        axes[1].set_ylim(-1.15 * u_max, 1.15 * u_max)
-        axes[1].set_title(f"zoom: {zoom[0]:g} s to {zoom[1]:g} s", fontsize=9)
-        axes[0].axvspan(*zoom, color="0.5", alpha=0.2, lw=0)
+    rows = _control_rows(results)
+    fig, axes = _figure(len(rows), 2, figsize=(11.0, 3.2 * len(rows) + 1.0), squeeze=False,
+                        width_ratios=(2.2, 1.0))
+    colors = {k: _color(k, i) for i, k in enumerate(results)}
+    handles, labels, saturation_drawn = [], [], False
+    for row, (ax_o, ax_z) in zip(rows, axes):
+        runs = [results[k] for k in row]
+        xmax = _overview_end(runs)
+        window = zoom or _auto_zoom(runs)
+        saturated = len(row) == 1 and _saturated_share(runs[0]) > SATURATED_SHARE
+        lw, alpha = (0.5, 0.6) if saturated else (0.8, 0.9)
+        # most switching first, so that the smoother inputs stay visible on top of it
+        order = sorted(row, key=lambda k: -float(np.sum(np.abs(np.diff(results[k].u)))))
+        for z, key in enumerate(order):
+            r, c = results[key], colors[key]
+            ax_o.step(*_thin(r.t, r.u, (0.0, xmax)), where="post", color=c, lw=lw, alpha=alpha, zorder=2 + z)
+            ax_z.step(*_thin(r.t, r.u, window), where="post", color=c, lw=1.1, alpha=0.9, zorder=2 + z,
+                      marker="." if not saturated else None, ms=3)
+        for slot, key in enumerate(k for k in row if _stopped(results[k])):
+            r = results[key]
+            _mark_stop(ax_o, r, color=colors[key], prefix=f"{key}: ", slot=slot, xmax=xmax)
+            if window[0] <= r.t_stop <= window[1]:
+                _mark_stop(ax_z, r, color=colors[key], text=False)
+        handles += [Line2D([], [], color=colors[k], lw=1.5) for k in row]
+        labels += [_control_label(k, results[k]) for k in row]
+        ylims = [_fit_ylim(ax_o, [_window(r.t, r.u, 0.0, xmax) for r in runs]),
+                 _fit_ylim(ax_z, [_window(r.t, r.u, *window) for r in runs])]
+        u_max = max(r.plant.u_max for r in runs)
+        for ax, (lo, hi) in zip((ax_o, ax_z), ylims):
+            for sgn in (-1.0, 1.0):
+                if lo <= sgn * u_max <= hi:
+                    ax.axhline(sgn * u_max, color="k", ls=":", lw=0.9)
+                    saturation_drawn = True
+        ax_o.axvspan(*window, color="0.5", alpha=0.3, lw=0.8, ec="0.3", zorder=1)
+        ax_o.set_xlim(0.0, xmax)
+        ax_z.set_xlim(*window)
+        ax_o.set_title("overview (shaded: the zoom window)", fontsize=9)
+        ax_z.set_title(_zoom_title(*window), fontsize=9)
+        ax_z.xaxis.set_major_locator(MaxNLocator(4))
+        ax_z.ticklabel_format(axis="x", useOffset=False)
+        for ax in (ax_o, ax_z):  # rows have time ranges of their own: each axis is labelled
+            ax.set_xlabel("time t [s]")
+            ax.set_ylabel("valve input u [V]")
+            ax.grid(alpha=0.3)
+    if saturation_drawn:
+        u_max = max(r.plant.u_max for r in results.values())
+        handles.append(Line2D([], [], color="k", ls=":", lw=0.9))
+        labels.append(f"saturation ±{u_max:g} V")
+    fig.legend(handles, labels, loc="outside lower center", fontsize=8, ncol=min(len(labels), 4))
     fig.suptitle(title or "control input u(t)")
     return _save(fig, path)
 
 
 # --------------------------------------------------------------------------- studies
 
-_STATUS_MARKERS = {"ok": "o", "at_floor": "s", "theta1_nonpositive": "x", "pressure_limit": "v", "nonfinite": "s",
+#: Marker of a run's outcome in the study figures (open, except "ok").
+_STATUS_MARKERS = {"ok": "o", "at_floor": "s", "theta1_nonpositive": "x", "pressure_limit": "v", "nonfinite": "P",
                    "position_limit": "D"}
-_STATUS_WORDS = {"ok": "completed", "at_floor": "completed, θ̂1 at its lower bound", "theta1_nonpositive": "stopped: θ̂1 → 0",
-                 "pressure_limit": "stopped: |P_L| → Ps", "nonfinite": "stopped: non-finite",
-                 "position_limit": "stopped: diverged"}
+_STATUS_WORDS = {"ok": "completed", "at_floor": r"completed, $\hat\theta_1$ at its lower bound",
+                 "theta1_nonpositive": r"stopped: $\hat\theta_1 \to 0$", "pressure_limit": r"stopped: $|P_L| \to P_s$",
+                 "nonfinite": "stopped: non-finite", "position_limit": "stopped: diverged"}
+
+
+def _outcome(status: str, at_floor=False) -> str:
+    """Key of :data:`_STATUS_MARKERS`: the status, or ``"at_floor"`` for a completed run whose
+    θ̂1 reached its lower bound."""
+    return "at_floor" if status == "ok" and at_floor else status
+
+
+def _outcome_marker(ax, x, y, outcome: str, color) -> None:
+    """One point with the marker of ``outcome``: filled for a clean completion, open otherwise."""
+    style = dict(color=color) if outcome == "ok" else dict(color=color, mfc="none")
+    ax.plot(x, y, _STATUS_MARKERS.get(outcome, "*"), ms=5 if outcome == "ok" else 7, mew=1.4, **style)
+
+
+def _outcome_legend(outcomes) -> tuple[list, list]:
+    """Legend handles and labels of the outcomes seen, in a fixed order."""
+    order = [o for o in _STATUS_MARKERS if o in outcomes] + sorted(set(outcomes) - set(_STATUS_MARKERS))
+    handles = [Line2D([], [], color="k", ls="", marker=_STATUS_MARKERS.get(o, "*"), mfc="k" if o == "ok" else "none")
+               for o in order]
+    return handles, [_STATUS_WORDS.get(o, o) for o in order]
 
 
 def plot_gamma_scan(rows, path=None, *, title: str | None = None, default_scale: float | None = None) -> Figure:
@@ -511,14 +781,12 @@ def plot_gamma_scan(rows, path=None, *, title: str | None = None, default_scale:
                 ax_e.loglog(x, err, color=c, ls=ls, lw=1.1)
                 ax_t.loglog(x, ts, color=c, ls=ls, lw=1.1)
                 for r, xi, ei, ti in zip(sel, x, err, ts):
-                    st = "at_floor" if r["status"] == "ok" and r.get("at_floor") else r["status"]
+                    st = _outcome(r["status"], r.get("at_floor"))
                     statuses_seen.add(st)
-                    m = _STATUS_MARKERS.get(st, "*")
-                    filled = dict(color=c) if st == "ok" else dict(color=c, mfc="none")
                     if r["status"] == "ok":
-                        ax_e.plot(xi, ei, m, ms=5 if st == "ok" else 7, mew=1.3, **filled)
+                        _outcome_marker(ax_e, xi, ei, st, c)
                     else:
-                        ax_t.plot(xi, ti, m, ms=7, mew=1.5, **filled)
+                        _outcome_marker(ax_t, xi, ti, st, c)
         for ax in (ax_e, ax_t):
             ax.grid(alpha=0.3, which="both")
             if default_scale is not None:
@@ -526,10 +794,10 @@ def plot_gamma_scan(rows, path=None, *, title: str | None = None, default_scale:
         if default_scale is not None:
             trans = blended_transform_factory(ax_e.transData, ax_e.transAxes)
             ax_e.text(default_scale, 0.97, " project default", transform=trans, fontsize=7.5, va="top")
-        ax_e.set_title(f"measurement noise σ = {noise:g} m", fontsize=10)
+        ax_e.set_title(rf"measurement noise $\sigma$ = {_tex_number(noise)} m", fontsize=10)
         ax_e.set_ylabel("steady max |e| (final 5 s) [m]\ncompleted runs")
         ax_t.set_ylabel("time of stop [s]\nstopped runs")
-        ax_t.set_xlabel("factor applied to the printed Γ")
+        ax_t.set_xlabel("factor applied to the printed Γ [-]")
         if not np.any([r["status"] != "ok" and r["noise_std"] == noise for r in rows]):
             ax_t.text(0.5, 0.5, "no run stopped", transform=ax_t.transAxes, ha="center", va="center")
     handles = [Line2D([], [], color=_CYCLE[ci % len(_CYCLE)], lw=1.5) for ci in range(len(cases))]
@@ -538,13 +806,89 @@ def plot_gamma_scan(rows, path=None, *, title: str | None = None, default_scale:
         for bi, base in enumerate(bases):
             handles.append(Line2D([], [], color="k", ls=styles[bi % len(styles)]))
             labels.append(f"Γ put into: {base}")
-    for st in sorted(statuses_seen):
-        handles.append(Line2D([], [], color="k", ls="", marker=_STATUS_MARKERS.get(st, "*"),
-                              mfc="k" if st == "ok" else "none"))
-        labels.append(_STATUS_WORDS.get(st, st))
+    more_handles, more_labels = _outcome_legend(statuses_seen)
+    handles += more_handles
+    labels += more_labels
     fig.legend(handles, labels, loc="outside lower center", ncol=min(len(labels), 5), fontsize=8)
     fig.suptitle(title or "Γ-scaling study")
     return _save(fig, path)
+
+
+def _noise_positions(noises: list[float]) -> tuple[dict, float | None]:
+    """x position of each σ on a log axis: itself, and σ = 0 one decade below the smallest
+    positive σ. Returns the map and the position of 0 (None without a σ = 0)."""
+    positive = [n for n in noises if n > 0]
+    zero = 0.1 * min(positive) if positive else 1.0
+    pos = {n: (n if n > 0 else zero) for n in noises}
+    return pos, (zero if 0.0 in noises else None)
+
+
+def plot_noise_study(rows, path=None, *, title: str | None = None) -> Figure:
+    """Measurement-noise study: steady error against the noise σ, one line per controller, one
+    panel per case (log-log; σ = 0 is drawn one decade left of the smallest σ, joined dotted).
+
+    Parameters
+    ----------
+    rows : iterable of dict
+        Records of the report's noise study, each with ``case``, ``noise_std`` [m],
+        ``study_label`` (the controller's label) and ``metrics``, a dict with
+        ``steady_max_abs_error`` [m], ``status`` and optionally ``theta1_hat_at_floor`` and
+        ``steady_window`` [s]. A run that stopped is drawn with an open marker of its status at
+        the error it had before the stop; a completed run with θ̂1 at its bound, an open square.
+    path : str or Path, optional
+        Where to write the PNG.
+    title : str, optional
+    """
+    rows = list(rows)
+    if not rows:
+        raise ValueError("rows is empty")
+    cases = list(dict.fromkeys(r["case"] for r in rows))
+    controllers = list(dict.fromkeys(r["study_label"] for r in rows))
+    pos, zero = _noise_positions(sorted({float(r["noise_std"]) for r in rows}))
+    window = next((r["metrics"]["steady_window"] for r in rows if "steady_window" in r["metrics"]), None)
+    fig, axes = _figure(1, len(cases), figsize=(4.4 * len(cases) + 0.8, 4.6), sharey=True, squeeze=False)
+    styles, used, outcomes = {}, {}, set()
+    for i, label in enumerate(controllers):  # a second label of one colour (a variant) gets dashes
+        c = _color(label, i)
+        styles[label] = (c, ["-", "--", "-.", ":"][used.get(c, 0) % 4])
+        used[c] = used.get(c, 0) + 1
+    for ax, case in zip(axes[0], cases):
+        for label in controllers:
+            sel = sorted((r for r in rows if r["case"] == case and r["study_label"] == label),
+                         key=lambda r: r["noise_std"])
+            if not sel:
+                continue
+            c, ls = styles[label]
+            x = np.array([pos[float(r["noise_std"])] for r in sel])
+            y = np.array([r["metrics"].get("steady_max_abs_error", np.nan) for r in sel], dtype=float)
+            y = np.where(np.isfinite(y) & (y > 0), y, np.nan)
+            first = 1 if zero is not None and sel[0]["noise_std"] == 0 else 0
+            ax.loglog(x[first:], y[first:], color=c, ls=ls, lw=1.3)
+            if first:
+                ax.loglog(x[:2], y[:2], color=c, ls=":", lw=1.0)
+            for r, xi, yi in zip(sel, x, y):
+                o = _outcome(r["metrics"]["status"], r["metrics"].get("theta1_hat_at_floor"))
+                outcomes.add(o)
+                _outcome_marker(ax, xi, yi, o, c)
+        ticks = sorted(set(pos.values()))
+        ax.set_xticks(ticks, [("0" if t == zero else _tex_number(t)) for t in ticks])
+        ax.xaxis.set_minor_locator(NullLocator())
+        ax.set_xlim(ticks[0] / 2.5, ticks[-1] * 2.5)
+        ax.set_title(case, fontsize=10)
+        ax.set_xlabel(r"measurement noise $\sigma$ [m]")
+        ax.set_ylabel("steady max |e|" + (f" (final {window:g} s)" if window else "") + " [m]")
+        ax.grid(alpha=0.3, which="both")
+    handles = [Line2D([], [], color=styles[k][0], ls=styles[k][1], lw=1.5) for k in controllers]
+    more_handles, more_labels = _outcome_legend(outcomes)
+    labels = controllers + more_labels
+    fig.legend(handles + more_handles, labels, loc="outside lower center", fontsize=8, ncol=min(len(labels), 4))
+    fig.suptitle(title or r"measurement-noise study: steady error against the noise $\sigma$")
+    return _save(fig, path)
+
+
+def _radius_at(dts: np.ndarray, rho: np.ndarray, dt: float) -> float:
+    """ρ at ``dt``, interpolated linearly in log(dt) between the sampled periods."""
+    return float(np.interp(np.log(dt), np.log(dts), rho))
 
 
 def plot_pid_stability(dts, radius: dict, path=None, *, title: str | None = None,
@@ -554,44 +898,66 @@ def plot_pid_stability(dts, radius: dict, path=None, *, title: str | None = None
     Parameters
     ----------
     dts : array_like
-        Sampling periods [s].
+        Sampling periods [s], increasing.
     radius : dict of label -> array_like
         ρ(dt) for each gain set.
+    path : str or Path, optional
+        Where to write the PNG.
+    title : str, optional
     mark_dt : float, optional
-        Sampling period to mark (the paper's 0.5 ms).
+        Sampling period to mark (the paper's 0.5 ms), with each set's ρ there (interpolated).
     marks : dict of label -> float, optional
         Further sampling periods to mark, e.g. where a gain set becomes stable.
 
-    The top panel shows ρ (stable iff < 1); the bottom one ln(ρ)/dt [1/s], the equivalent
-    continuous-time growth rate of the slowest-decaying mode (stable iff < 0), which stays
-    readable where ρ is within 1e-6 of 1.
+    The top panel shows the margin |ρ − 1| on a log axis, filled where ρ < 1 (stable) and open
+    where ρ > 1, so that ρ = 0.9995 is told from 1; the bottom one ln(ρ)/Ts [1/s], the
+    equivalent continuous-time growth rate of the slowest-decaying mode (stable iff < 0).
     """
     dts = np.asarray(dts, dtype=float)
-    fig, (ax1, ax2) = _figure(2, 1, figsize=(8.0, 6.4), sharex=True)
+    fig, (ax1, ax2) = _figure(2, 1, figsize=(8.0, 6.8), sharex=True)
+    handles, labels = [], []
     for i, (key, rho) in enumerate(radius.items()):
         rho = np.asarray(rho, dtype=float)
         c = _CYCLE[(i + 3) % len(_CYCLE)]
-        ax1.semilogx(dts, rho, color=c, lw=1.4, marker=".", ms=3, label=key)
-        ax2.semilogx(dts, np.log(rho) / dts, color=c, lw=1.4, marker=".", ms=3, label=key)
-    ax1.axhline(1.0, color="k", ls="--", lw=0.9, label="stability limit ρ = 1")
-    ax2.axhline(0.0, color="k", ls="--", lw=0.9, label="stability limit")
+        margin = np.abs(rho - 1.0)
+        stable = rho < 1.0
+        ax1.loglog(dts, _pos(margin), color=c, lw=1.3)
+        ax1.plot(dts[stable], _pos(margin[stable]), "o", color=c, ms=4)
+        ax1.plot(dts[~stable], _pos(margin[~stable]), "^", color=c, mfc="white", ms=5, mew=1.1)
+        ax2.semilogx(dts, np.log(rho) / dts, color=c, lw=1.4, marker=".", ms=3)
+        handles.append(Line2D([], [], color=c, lw=1.4))
+        labels.append(key)
+        if mark_dt is not None:
+            r = _radius_at(dts, rho, mark_dt)
+            side = r"1 - \rho" if r < 1 else r"\rho - 1"
+            ax1.annotate(rf"$\rho \approx$ {r:.6g}" + "\n" + rf"(${side} \approx$ {_tex_number(abs(r - 1.0))})", (mark_dt, abs(r - 1.0)),
+                         xytext=(-8, 0), textcoords="offset points", ha="right", va="center", fontsize=7.5,
+                         color=c, bbox=dict(boxstyle="round,pad=0.2", fc="white", ec=c, alpha=0.85))
+    handles += [Line2D([], [], color="0.3", ls="", marker="o", ms=4),
+                Line2D([], [], color="0.3", ls="", marker="^", mfc="white", ms=5)]
+    labels += [r"$\rho < 1$: stable (margin $1 - \rho$)", r"$\rho > 1$: unstable (excess $\rho - 1$)"]
+    ax2.axhline(0.0, color="k", ls="--", lw=0.9)
+    handles.append(Line2D([], [], color="k", ls="--", lw=0.9))
+    labels.append(r"stability limit $\ln\rho = 0$ in (b)")
     ax2.set_yscale("symlog", linthresh=1.0)
     if mark_dt is not None:
         for ax in (ax1, ax2):
             ax.axvline(mark_dt, color="0.4", ls=":", lw=1.0)
-        trans = blended_transform_factory(ax1.transData, ax1.transAxes)
-        ax1.text(mark_dt, 0.97, f" Ts = {mark_dt * 1e3:g} ms", transform=trans, fontsize=8, va="top", ha="right")
+        trans = blended_transform_factory(ax2.transData, ax2.transAxes)
+        ax2.text(mark_dt, 0.97, f" $T_s$ = {mark_dt * 1e3:g} ms", transform=trans, fontsize=8, va="top", ha="left")
     for label, value in (marks or {}).items():
         for ax in (ax1, ax2):
             ax.axvline(value, color="tab:red", ls=":", lw=1.0)
         trans = blended_transform_factory(ax2.transData, ax2.transAxes)
         ax2.text(value, 0.05, f" {label}", transform=trans, fontsize=8, va="bottom", ha="left", color="tab:red")
-    ax1.set_ylabel("spectral radius ρ")
-    ax2.set_ylabel("ln(ρ)/Ts [1/s]")
-    ax2.set_xlabel("sampling period Ts [s]")
+    ax1.set_ylabel(r"margin $|\rho - 1|$ [-]")
+    ax1.set_title(r"(a) distance of the spectral radius $\rho$ from 1", fontsize=10)
+    ax2.set_ylabel(r"$\ln(\rho)/T_s$ [1/s]")
+    ax2.set_title("(b) equivalent continuous-time growth rate of the slowest mode", fontsize=10)
+    ax2.set_xlabel("sampling period $T_s$ [s]")
     for ax in (ax1, ax2):
         ax.grid(alpha=0.3, which="both")
-        ax.legend(fontsize=8, loc="upper left")
+    fig.legend(handles, labels, loc="outside lower center", fontsize=8, ncol=2)
     fig.suptitle(title or "linearised sampled PID loop: stability against the sampling period")
     return _save(fig, path)
 
