@@ -1,0 +1,63 @@
+"""The user-style re-implementations in benchmarks/reference_loops.py agree with hs.simulate.
+
+They are written independently of the numba kernels, so agreement to rounding checks both: the
+benchmark compares like with like, and the kernels do what the equations and docstrings say.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import hydroservo as hs
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+import reference_loops as rl  # noqa: E402
+
+DT = 5e-4
+CONTROLLERS = [hs.FOFA(), hs.LOFC(), hs.PID()]
+IDS = [c.name for c in CONTROLLERS]
+
+
+def _ours(ctrl, duration, disturbance="paper"):
+    return hs.simulate(hs.PlantParams(), ctrl, "sine2", duration, DT, seed=0, noise_std=0.0,
+                       disturbance=disturbance)
+
+
+def _check(ours, theirs):
+    a = rl.agreement(ours, theirs)
+    assert ours.status == "ok"
+    assert theirs.x.shape == ours.x.shape and theirs.u.shape == ours.u.shape
+    assert a["position"] <= 1e-12, a
+    assert a["u"] <= 1e-10, a
+    if theirs.x_hat is not None:
+        np.testing.assert_allclose(theirs.theta_hat, ours.theta_hat, rtol=1e-12, atol=1e-15)
+
+
+@pytest.mark.parametrize("ctrl", CONTROLLERS, ids=IDS)
+def test_numpy_loop_agrees(ctrl):
+    _check(_ours(ctrl, 1.0), rl.numpy_loop(ctrl, hs.PlantParams(), "sine2", 1.0, DT))
+
+
+@pytest.mark.parametrize("loop", ["numpy_loop", "control_loop"])
+@pytest.mark.parametrize("ctrl", CONTROLLERS, ids=IDS)
+def test_bit_identical_without_disturbance(ctrl, loop):
+    """With d = 0 no RK4 stage time enters, and the same operations give the same bits."""
+    if loop == "control_loop":
+        pytest.importorskip("control")
+    ours = _ours(ctrl, 0.2, disturbance=None)
+    theirs = getattr(rl, loop)(ctrl, hs.PlantParams(), "sine2", 0.2, DT, disturbance=None)
+    assert np.array_equal(ours.x, theirs.x)
+    assert np.array_equal(ours.u, theirs.u)
+    if theirs.x_hat is not None:
+        assert np.array_equal(ours.x_hat, theirs.x_hat)
+        assert np.array_equal(ours.theta_hat, theirs.theta_hat)
+
+
+@pytest.mark.parametrize("ctrl", CONTROLLERS, ids=IDS)
+def test_python_control_loop_agrees(ctrl):
+    pytest.importorskip("control")
+    _check(_ours(ctrl, 0.2), rl.control_loop(ctrl, hs.PlantParams(), "sine2", 0.2, DT))
