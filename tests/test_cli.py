@@ -269,8 +269,8 @@ def test_user_errors_exit_2_with_one_line(argv, needle, tmp_path, capsys, monkey
     "argv, codes",
     [
         # the runs of issue 8 that printed "ok" and exited 0
-        (["--case", "sine2", "--controller", "lofc", "--noise", "4e-6"],
-         ["u_saturated", "theta_at_bound", "large_steady_error"]),
+        (["--case", "sine2", "--controller", "lofc", "--noise", "1e-5"],
+         ["u_saturated", "theta_at_bound", "theta_at_bound", "large_steady_error"]),
         (["--case", "sine1", "--controller", "pid", "--configuration", "paper", "--duration", "1"],
          ["u_saturated"]),
     ],

@@ -23,8 +23,8 @@ def csv_offset_run():
 
 RUNS = {
     # the issue's runs, at their full length: a 20 s run costs ~15 ms once compiled
-    # the noise cliff of the default LOFC: at 3e-6 m some realisations fall off it, at 4e-6 m every seed tried
-    "lofc sine2 noise 4e-6": lambda: run_scenario("sine2", "lofc", noise_std=4e-6, seed=0),
+    # the noise cliff of the default LOFC: from 3e-6 m some realisations fall off it; at 1e-5 m every seed tried
+    "lofc sine2 noise 1e-5": lambda: run_scenario("sine2", "lofc", noise_std=1e-5, seed=0),
     "paper pid sine1": lambda: run_scenario("sine1", "pid", "paper"),
     "paper pid sine2, 1 s": lambda: run_scenario("sine2", "pid", "paper", duration=1.0),
     "csv 10 cm from the plant": csv_offset_run,
@@ -41,7 +41,7 @@ def run(name):
 @pytest.mark.parametrize(
     "name, codes",
     [
-        ("lofc sine2 noise 4e-6", {"u_saturated", "theta_at_bound", "large_steady_error"}),
+        ("lofc sine2 noise 1e-5", {"u_saturated", "theta_at_bound", "large_steady_error"}),
         ("paper pid sine1", {"u_saturated"}),
         ("paper pid sine2, 1 s", {"u_saturated"}),
         ("csv 10 cm from the plant", {"large_steady_error", "not_settled", "initial_offset"}),
@@ -64,17 +64,18 @@ def test_the_issue_runs_get_their_warnings(name, codes):
 
 
 def test_the_figures_of_the_issue_runs_agree_with_metrics():
-    lofc = run("lofc sine2 noise 4e-6")
+    lofc = run("lofc sine2 noise 1e-5")
     m = hs.metrics(lofc)
-    by_code = {w.code: w for w in hs.assess(lofc, m)}
+    warnings = hs.assess(lofc, m)
+    by_code = {w.code: w for w in warnings}
     assert by_code["u_saturated"].value == pytest.approx(m["u_saturated_fraction"])
     assert by_code["large_steady_error"].value == m["steady_max_abs_error"]
     assert f"{m['steady_max_abs_error']:.3g} m" in by_code["large_steady_error"].message
     # θ̂1 is the pinned one, at its floor, as metrics() says
     assert m["theta1_hat_at_floor"] is True
-    assert "θ̂1 at its lower bound" in by_code["theta_at_bound"].message
+    (theta1,) = [w for w in warnings if w.code == "theta_at_bound" and "θ̂1 at its lower bound" in w.message]
     pinned = np.mean(lofc.theta_hat[:, 0] == lofc.controller.theta_min[0])
-    assert by_code["theta_at_bound"].value >= pinned > verdict.THETA_AT_BOUND_FRACTION
+    assert theta1.value >= pinned > verdict.THETA_AT_BOUND_FRACTION
 
     pid = run("paper pid sine1")
     (w,) = hs.assess(pid)

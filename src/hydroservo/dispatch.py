@@ -31,7 +31,7 @@ def controller_step(tag, st, cp, y, p_meas, xd, xd1, xd2, xd3, dt):
     raise NotImplementedError("called from compiled code only")
 
 
-def plant_sample(tag, x, u, k, nsub, dt, dsin, force_grid, flow_grid, pp):
+def plant_sample(tag, x, u, k, nsub, dt, force_tab, force_scale, flow_tab, flow_scale, pp):
     """One held-input sample of the plant; returns a status code (compiled code only)."""
     raise NotImplementedError("called from compiled code only")
 
@@ -57,10 +57,10 @@ def _controller_step(tag, st, cp, y, p_meas, xd, xd1, xd2, xd3, dt):
 
 
 @overload(plant_sample)
-def _plant_sample(tag, x, u, k, nsub, dt, dsin, force_grid, flow_grid, pp):
+def _plant_sample(tag, x, u, k, nsub, dt, force_tab, force_scale, flow_tab, flow_scale, pp):
     sample = _entry(tag, "plant model").sample_step
 
-    def impl(tag, x, u, k, nsub, dt, dsin, force_grid, flow_grid, pp):
-        return sample(x, u, k, nsub, dt, dsin, force_grid, flow_grid, pp)
+    def impl(tag, x, u, k, nsub, dt, force_tab, force_scale, flow_tab, flow_scale, pp):
+        return sample(x, u, k, nsub, dt, force_tab, force_scale, flow_tab, flow_scale, pp)
 
     return impl

@@ -92,21 +92,33 @@ class Disturbance:
             flow = flow + plant.flow_per_lumped_disturbance * evaluate_signal("disturbance.lumped", self.lumped, t)
         return force, flow
 
-    def kernel_inputs(self, plant, n: int, dt: float, nsub: int):
-        """What the loop reads: ``dsin = (a, ω, φ)`` of an analytic flow error a·sin(ωt + φ),
-        and L, Q_E tabulated on the half-sub-step grid t = j·dt/(2·nsub) for the rest (empty
-        arrays when there is nothing to tabulate)."""
-        sine = self.lumped if isinstance(self.lumped, SineDisturbance) else None
-        dsin = np.zeros(3)
-        if sine is not None:
-            dsin[:] = (sine.amplitude * plant.flow_per_lumped_disturbance, sine.omega, sine.phase)
-        rest = Disturbance(None if sine is not None else self.lumped, self.force, self.flow_error)
-        if rest.is_zero:
-            return dsin, _EMPTY, _EMPTY
-        t_grid = np.arange(2 * n * nsub + 1) * (dt / (2 * nsub))
-        force, flow = rest.grids(plant, t_grid)
-        has_flow = rest.flow_error is not None or rest.lumped is not None
-        return dsin, (force if rest.force is not None else _EMPTY), (flow if has_flow else _EMPTY)
+    def kernel_tables(self, plant):
+        """How the loop reads L(t) and Q_E(t): for each, None (zero) or ``(key, table, scale)``,
+        the input being ``scale·table(t)`` with ``table(t_grid)`` evaluated once per distinct
+        ``key`` in a call and shared by every run that has that key (the fourth entry names the
+        input in error messages) (the paper's d = 2 sin t
+        is one unit-sine table for a whole batch, scaled per plant by eq. 7)."""
+        force = None if self.force is None else (("callable", id(self.force)), self.force, 1.0, "disturbance.force")
+        flow_parts = []
+        if self.lumped is not None:
+            per = plant.flow_per_lumped_disturbance
+            if isinstance(self.lumped, SineDisturbance):
+                sine = self.lumped
+                unit = SineDisturbance(1.0, sine.omega, sine.phase)
+                flow_parts.append((("sine", sine.omega, sine.phase), unit, sine.amplitude * per, "disturbance.lumped"))
+            else:
+                flow_parts.append((("callable", id(self.lumped)), self.lumped, per, "disturbance.lumped"))
+        if self.flow_error is not None:
+            flow_parts.append((("callable", id(self.flow_error)), self.flow_error, 1.0, "disturbance.flow_error"))
+        if not flow_parts:
+            flow = None
+        elif len(flow_parts) == 1:
+            flow = flow_parts[0]
+        else:  # several flow sources: one table of their sum, for this run alone
+            def total(t, parts=tuple(flow_parts)):
+                return sum(scale * evaluate_signal(name, f, t) for _, f, scale, name in parts)
+            flow = (("sum", id(self), id(plant)), total, 1.0, "disturbance")
+        return force, flow
 
     def at_samples(self, plant, t: np.ndarray, dt: float, nsub: int):
         """L, L̇ and Q_E at the sample times ``t`` (for the true lumped d of eq. 7)."""

@@ -145,6 +145,9 @@ def execute(runs: list[Run], n: int, dt: float, nsub: int, position_limit: float
             refs.append(evaluate_reference(r.reference, t))
         ref_index[i] = ref_cache[key]
     refs_arr = np.stack(refs)
+    # every input is evaluated (and so checked) before any run starts
+    specs = [r.disturbance.kernel_tables(r.plant) for r in runs]
+    inputs = (*tables([f for f, _ in specs], n, dt, nsub), *tables([q for _, q in specs], n, dt, nsub))
     steady_from = steady_start(n, dt, steady_window)
     rows = (n - 1) // log_every + 1
 
@@ -160,7 +163,8 @@ def execute(runs: list[Run], n: int, dt: float, nsub: int, position_limit: float
             size = chunk or len(idx)
             for start in range(0, len(idx), size):
                 part = idx[start:start + size]
-                g_acc, g_nv, g_st, logs = _run_group([runs[i] for i in part], refs_arr, ref_index[part], n, dt, nsub,
+                g_acc, g_nv, g_st, logs = _run_group([runs[i] for i in part], refs_arr, ref_index[part],
+                                                     [a[part] if a.ndim == 1 else a for a in inputs], dt, nsub,
                                                      position_limit, steady_from, keep_series, log_every, rows)
                 acc[part], n_valid[part], status[part] = g_acc, g_nv, g_st
                 if logs is not None:
@@ -175,19 +179,14 @@ def execute(runs: list[Run], n: int, dt: float, nsub: int, position_limit: float
 SERIES = ("x", "y_meas", "logged", "u", "aux", "valve_root")
 
 
-def _run_group(runs, refs, ref_index, n, dt, nsub, position_limit, steady_from, keep_series, log_every, rows):
+def _run_group(runs, refs, ref_index, inputs, dt, nsub, position_limit, steady_from, keep_series, log_every, rows):
     """One parallel call for runs of one (controller, plant model); returns its outputs."""
     ce, pe = runs[0].controller_entry, runs[0].plant_entry
     g = len(runs)
     cps = np.stack([r.controller.to_array() for r in runs])
     pps = np.stack([r.plant.to_array() for r in runs])
     x0s = np.stack([r.x0 for r in runs])
-    dsins = np.zeros((g, 3))
-    inputs = [r.disturbance.kernel_inputs(r.plant, n - 1, dt, nsub) for r in runs]
-    for i, (dsin, _, _) in enumerate(inputs):
-        dsins[i] = dsin
-    force = _stack_grids([f for _, f, _ in inputs])
-    flow = _stack_grids([q for _, _, q in inputs])
+    force_tabs, force_index, force_scale, flow_tabs, flow_index, flow_scale = inputs
     noise_y = np.array([r.noise_std for r in runs])
     noise_p = np.array([r.pressure_noise_std for r in runs])
     seeds = np.array([kernel_seed(r.seed) for r in runs], dtype=np.int64)
@@ -203,21 +202,35 @@ def _run_group(runs, refs, ref_index, n, dt, nsub, position_limit, steady_from, 
     logs = (np.empty((g if keep_series else 0, rr, nx)), np.empty((g if keep_series else 0, rr)),
             np.empty((g if keep_series else 0, rr, nl)), np.empty((g if keep_series else 0, rr)),
             np.empty((g if keep_series else 0, rr)), np.empty((g if keep_series else 0, rr)))
-    run_many(ce.tag(), cps, ce.state_size, nl, pe.tag(), pps, x0s, refs, ref_index, dsins, force, flow,
+    run_many(ce.tag(), cps, ce.state_size, nl, pe.tag(), pps, x0s, refs, ref_index,
+             force_tabs, force_index, force_scale, flow_tabs, flow_index, flow_scale,
              noise_y, noise_p, seeds, dt, nsub, delays, position_limit, steady_from, sat, floors,
              g_acc, log_every if keep_series else 0, *logs, g_nv, g_st)
     return g_acc, g_nv, g_st, (dict(zip(SERIES, logs)) if keep_series else None)
 
 
-def _stack_grids(grids: list[np.ndarray]) -> np.ndarray:
-    width = max(gr.size for gr in grids)
-    if width == 0:
-        return np.zeros((len(grids), 0))
-    out = np.zeros((len(grids), width))
-    for i, gr in enumerate(grids):
-        if gr.size:
-            out[i] = gr
-    return out
+def tables(specs: list, n: int, dt: float, nsub: int):
+    """Shared input tables on the half-sub-step grid t = j·dt/(2·nsub) of samples 0 … n−1,
+    one per distinct key, with each run's table index and scale (0: no input)."""
+    from .disturbances import evaluate_signal
+
+    keys: dict = {}
+    rows: list[np.ndarray] = []
+    index = np.zeros(len(specs), dtype=np.int64)
+    scale = np.zeros(len(specs))
+    t_grid = None
+    for i, spec in enumerate(specs):
+        if spec is None:
+            continue
+        key, func, sc, name = spec
+        if key not in keys:
+            if t_grid is None:
+                t_grid = np.arange(2 * (n - 1) * nsub + 1) * (dt / (2 * nsub))
+            keys[key] = len(rows)
+            rows.append(evaluate_signal(name, func, t_grid))
+        index[i], scale[i] = keys[key], sc
+    tabs = np.stack(rows) if rows else np.zeros((1, 0))
+    return tabs, index, scale
 
 
 def _theta1_floor(ctrl) -> float:

@@ -104,6 +104,10 @@ class ParamSet:
 
     SLOTS = ()
     N_PACKED = 0
+    _LAYOUT = ()
+    #: Names of derived scalar properties packed after the fields (constants the kernels
+    #: would otherwise recompute every sample).
+    DERIVED = ()
 
     def __post_init__(self) -> None:
         owner = type(self).__name__
@@ -121,8 +125,12 @@ class ParamSet:
     def to_array(self) -> np.ndarray:
         """Pack into the float array read by the kernels (layout ``SLOTS``)."""
         out: list[float] = []
-        for name, spec in field_specs(type(self)).items():
-            if spec.packed:
+        specs = field_specs(type(self))
+        for name in type(self)._LAYOUT:
+            spec = specs.get(name)
+            if spec is None:  # a derived constant
+                out.append(float(getattr(self, name)))
+            else:
                 out.extend(spec.packed_values(getattr(self, spec.pack or name)))
         return np.array(out, dtype=np.float64)
 
@@ -148,12 +156,20 @@ def _parameters_doc(cls) -> str:
 def paramset(cls):
     """Class decorator: a frozen dataclass whose layout and docs come from its :func:`param` fields."""
     cls = dataclass(frozen=True)(cls)
+    # A base parameter set's layout is a prefix of its subclass's (kernels of the base read a
+    # subclass's array with the base's slots): inherited entries first, then this class's
+    # new packed fields, then its new derived constants.
+    base = next((b for b in cls.__mro__[1:] if "_LAYOUT" in b.__dict__), None)
+    layout = list(base._LAYOUT) if base is not None else []
+    specs = field_specs(cls)
+    layout += [name for name, spec in specs.items() if spec.packed and name not in layout]
+    layout += [name for name in cls.DERIVED if name not in layout]
+    cls._LAYOUT = tuple(layout)
     names, starts, pos = [], [], 0
-    for name, spec in field_specs(cls).items():
-        if spec.packed:
-            names.append(name)
-            starts.append(pos)
-            pos += spec.width
+    for name in layout:
+        names.append(name)
+        starts.append(pos)
+        pos += specs[name].width if name in specs else 1
     cls.SLOTS = namedtuple(f"{cls.__name__}Slots", names)(*starts)
     cls.N_PACKED = pos
     cls.__doc__ = (cls.__doc__ or "").rstrip() + "\n" + _parameters_doc(cls)

@@ -37,7 +37,7 @@ from .summary import accumulate, reset
 
 
 @njit(cache=True)
-def run_one(ctag, cp, state_size, n_logged, ptag, pp, x0, ref, dsin, force_grid, flow_grid,
+def run_one(ctag, cp, state_size, n_logged, ptag, pp, x0, ref, force_tab, force_scale, flow_tab, flow_scale,
             noise_y, noise_p, seed, dt, nsub, delay, position_limit, steady_from, sat_level, th1_floor,
             acc, log_every, x_log, y_log, est_log, u_log, aux_log, root_log):
     """One closed-loop run. Logs go to the ``*_log`` arrays when ``log_every > 0`` (row
@@ -52,6 +52,8 @@ def run_one(ctag, cp, state_size, n_logged, ptag, pp, x0, ref, dsin, force_grid,
         np.random.seed(seed)
     has_theta = n_logged >= 7
     u_prev = 0.0
+    row = 0  # next log row
+    countdown = 0  # samples until the next logged one (a counter, not k % log_every: no division)
     for k in range(n):
         y_m = x[0]  # 1. measure
         p_m = x[2]
@@ -62,13 +64,13 @@ def run_one(ctag, cp, state_size, n_logged, ptag, pp, x0, ref, dsin, force_grid,
                 p_m += noise_p * np.random.standard_normal()
         if k == 0:
             controller_init(ctag, ctrl, cp, y_m)
-        if log_every > 0 and k % log_every == 0:  # 2. log
-            r = k // log_every
+        logging = log_every > 0 and countdown == 0
+        if logging:  # 2. log
             for i in range(nx):
-                x_log[r, i] = x[i]
-            y_log[r] = y_m
+                x_log[row, i] = x[i]
+            y_log[row] = y_m
             for i in range(n_logged):
-                est_log[r, i] = ctrl[i]
+                est_log[row, i] = ctrl[i]
         th1, th2, th3 = (ctrl[4], ctrl[5], ctrl[6]) if has_theta else (0.0, 0.0, 0.0)
         u, aux, root, cstat = controller_step(ctag, ctrl, cp, y_m, p_m,  # 3. control
                                               ref[k, 0], ref[k, 1], ref[k, 2], ref[k, 3], dt)
@@ -76,18 +78,20 @@ def run_one(ctag, cp, state_size, n_logged, ptag, pp, x0, ref, dsin, force_grid,
             return k, cstat
         if not (math.isfinite(u) and math.isfinite(aux)):
             return k, st.NONFINITE
-        if log_every > 0 and k % log_every == 0:
-            r = k // log_every
-            u_log[r] = u
-            aux_log[r] = aux
-            root_log[r] = root
+        if logging:
+            u_log[row] = u
+            aux_log[row] = aux
+            root_log[row] = root
+            row += 1
+            countdown = log_every
+        countdown -= 1
         accumulate(acc, k, x[0] - ref[k, 0], u, u_prev, k >= steady_from, sat_level,  # 4. summarise
                    has_theta, th1, th2, th3, th1_floor)
         if k == n - 1:
             break
         u_applied = u_prev if delay == 1 else u  # 5. hold and integrate
         u_prev = u
-        pstat = plant_sample(ptag, x, u_applied, k, nsub, dt, dsin, force_grid, flow_grid, pp)
+        pstat = plant_sample(ptag, x, u_applied, k, nsub, dt, force_tab, force_scale, flow_tab, flow_scale, pp)
         if pstat != st.OK:
             return k + 1, pstat
         cs = check_state(x, position_limit)
@@ -97,21 +101,24 @@ def run_one(ctag, cp, state_size, n_logged, ptag, pp, x0, ref, dsin, force_grid,
 
 
 @njit(cache=True, parallel=True)
-def run_many(ctag, cps, state_size, n_logged, ptag, pps, x0s, refs, ref_index, dsins, force_grids, flow_grids,
+def run_many(ctag, cps, state_size, n_logged, ptag, pps, x0s, refs, ref_index, force_tabs, force_index, force_scale,
+             flow_tabs, flow_index, flow_scale,
              noise_y, noise_p, seeds, dt, nsub, delays, position_limit, steady_from, sat_levels, th1_floors,
              accs, log_every, x_logs, y_logs, est_logs, u_logs, aux_logs, root_logs, n_valid, status):
     """:func:`run_one` for every row of the per-run arrays, in parallel over runs (prange).
 
-    Every run has the same controller and plant model (the dispatch tags); grids have one row
-    per run (zero columns when unused); logs have one leading row per run (zero rows when no
-    series are kept).
+    Every run has the same controller and plant model (the dispatch tags). External inputs
+    are rows of shared tables (run i reads ``force_tabs[force_index[i]]`` scaled by
+    ``force_scale[i]``; scale 0: no input, the table is not read); logs have one leading row
+    per run (zero rows when no series are kept).
     """
     m = cps.shape[0]
     keep = x_logs.shape[0] > 0
     for i in prange(m):
         j = np.int64(i) if keep else np.int64(0)
-        nv, code = run_one(ctag, cps[i], state_size, n_logged, ptag, pps[i], x0s[i], refs[ref_index[i]], dsins[i],
-                           force_grids[i], flow_grids[i], noise_y[i], noise_p[i], seeds[i], dt, nsub, delays[i],
+        nv, code = run_one(ctag, cps[i], state_size, n_logged, ptag, pps[i], x0s[i], refs[ref_index[i]],
+                           force_tabs[force_index[i]], force_scale[i], flow_tabs[flow_index[i]], flow_scale[i],
+                           noise_y[i], noise_p[i], seeds[i], dt, nsub, delays[i],
                            position_limit, steady_from, sat_levels[i], th1_floors[i], accs[i],
                            log_every if keep else 0, x_logs[j], y_logs[j], est_logs[j], u_logs[j], aux_logs[j],
                            root_logs[j])

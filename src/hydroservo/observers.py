@@ -33,17 +33,36 @@ def spow(x, a):
 
 
 @njit(cache=True)
-def levant_upper(x1h, x2h, x3h, y, lip, g1, g2):
-    """eq. (16), lines 1-2: the rates of x̂1 and x̂2 (neither needs u)."""
-    r1 = -g1 * lip**0.25 * spow(x1h - y, 0.75) + x2h  # eq. (16), line 1
-    r2 = -g2 * lip ** (1.0 / 3.0) * spow(x2h - r1, 2.0 / 3.0) + x3h  # eq. (16), line 2
+def spow_half(x):
+    """``|x|^(1/2) · sign(x)`` with a square root (cheaper than the general power)."""
+    return math.sqrt(abs(x)) * sign(x)
+
+
+@njit(cache=True)
+def spow_three_quarters(x):
+    """``|x|^(3/4) · sign(x)`` as √|x|·√√|x| (two square roots instead of a power)."""
+    r = math.sqrt(abs(x))
+    return r * math.sqrt(r) * sign(x)
+
+
+@njit(cache=True)
+def levant_powers(lip):
+    """(L^(1/4), L^(1/3), L^(1/2)): the Lipschitz factors of eq. (16), computed once."""
+    return lip**0.25, lip ** (1.0 / 3.0), math.sqrt(lip)
+
+
+@njit(cache=True)
+def levant_upper(x1h, x2h, x3h, y, l4, l3, g1, g2):
+    """eq. (16), lines 1-2: the rates of x̂1 and x̂2 (neither needs u); ``l4, l3`` = L^(1/4), L^(1/3)."""
+    r1 = -g1 * l4 * spow_three_quarters(x1h - y) + x2h  # eq. (16), line 1
+    r2 = -g2 * l3 * spow(x2h - r1, 2.0 / 3.0) + x3h  # eq. (16), line 2
     return r1, r2
 
 
 @njit(cache=True)
-def levant_lower(x3h, x4h, r2, model, lip, g3, g4):
-    """eq. (16), lines 3-4: the rates of x̂3 and x̂4; ``model`` is θ̂ᵀΦ."""
-    r3 = model - g3 * math.sqrt(lip) * spow(x3h - r2, 0.5) + x4h  # eq. (16), line 3
+def levant_lower(x3h, x4h, r2, model, l2, lip, g3, g4):
+    """eq. (16), lines 3-4: the rates of x̂3 and x̂4; ``model`` is θ̂ᵀΦ, ``l2`` = L^(1/2)."""
+    r3 = model - g3 * l2 * spow_half(x3h - r2) + x4h  # eq. (16), line 3
     r4 = -g4 * lip * sign(x4h - (r3 - model))  # eq. (16), line 4
     return r3, r4
 
@@ -100,11 +119,12 @@ def levant_run(y, dt, lip, gains, xh0, method):
     n = y.shape[0]
     out = np.empty((n, 4))
     st = xh0.copy()
+    l4, l3, l2 = levant_powers(lip)
     for k in range(n):
         for i in range(4):
             out[k, i] = st[i]
-        r1, r2 = levant_upper(st[0], st[1], st[2], y[k], lip, gains[0], gains[1])
-        r3, r4 = levant_lower(st[2], st[3], r2, 0.0, lip, gains[2], gains[3])
+        r1, r2 = levant_upper(st[0], st[1], st[2], y[k], l4, l3, gains[0], gains[1])
+        r3, r4 = levant_lower(st[2], st[3], r2, 0.0, l2, lip, gains[2], gains[3])
         observer_update(st, 0, r1, r2, r3, r4, 0.0, dt, method)
     return out
 

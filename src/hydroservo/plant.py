@@ -46,6 +46,18 @@ class PlantParams(ParamSet):
 
     #: Names of the states of this plant model, in kernel order.
     STATE_NAMES = ("y", "y_dot", "P_L")
+    #: Derived constants packed after the fields, so the kernels multiply instead of divide.
+    DERIVED = ("inv_m", "pressure_gain")
+
+    @property
+    def inv_m(self) -> float:
+        """1/m [1/kg]."""
+        return 1.0 / self.m
+
+    @property
+    def pressure_gain(self) -> float:
+        """4β_e/V_t of eq. (2) [Pa/m³]."""
+        return 4.0 * self.beta_e / self.Vt
 
     @property
     def theta(self) -> tuple[float, float, float]:
@@ -107,8 +119,8 @@ def plant_rhs(y, v, p_load, opening, force, flow_error, p):
     """
     root, ok = valve_root(opening, p_load, p[S.Ps])
     q_load = p[S.kt] * opening * root  # eq. (5)
-    acc = (p[S.A] * p_load - p[S.B] * v + force) / p[S.m]  # eq. (1)
-    dp = 4.0 * p[S.beta_e] / p[S.Vt] * (-p[S.A] * v - p[S.Ct] * p_load + flow_error + q_load)  # eq. (2)
+    acc = (p[S.A] * p_load - p[S.B] * v + force) * p[S.inv_m]  # eq. (1)
+    dp = p[S.pressure_gain] * (-p[S.A] * v - p[S.Ct] * p_load + flow_error + q_load)  # eq. (2)
     return v, acc, dp, ok
 
 
@@ -134,18 +146,12 @@ def rk4_step(y, v, p_load, a0, am, a1, f0, fm, f1, q0, qm, q1, h, p):
 
 
 @njit(cache=True)
-def inputs_at(g, hh, dsin, force_grid, flow_grid):
-    """L and Q_E at the half-sub-step grid point ``g`` (time ``g·hh``).
-
-    ``dsin = (a, ω, φ)`` adds an analytic flow error a·sin(ωt + φ) (the paper's d = 2 sin t,
-    realised by eq. 7), so that the common case needs no grid; ``force_grid`` and
-    ``flow_grid`` (empty when unused) hold any other L(t), Q_E(t) on the grid.
-    """
-    force = force_grid[g] if force_grid.shape[0] > 0 else 0.0
-    flow = flow_grid[g] if flow_grid.shape[0] > 0 else 0.0
-    if dsin[0] != 0.0:
-        flow += dsin[0] * math.sin(dsin[1] * (g * hh) + dsin[2])
-    return force, flow
+def input_at(g, table, scale):
+    """An external input at the half-sub-step grid point ``g`` (t = g·dt/(2·nsub)):
+    ``scale·table[g]``, or 0 without a table (``scale = 0``: the table is never read)."""
+    if scale == 0.0:
+        return 0.0
+    return scale * table[g]
 
 
 @njit(cache=True)
@@ -159,21 +165,22 @@ def saturate(u, u_max):
 
 
 @njit(cache=True)
-def sample_step(x, u, k, nsub, dt, dsin, force_grid, flow_grid, p):
+def sample_step(x, u, k, nsub, dt, force_tab, force_scale, flow_tab, flow_scale, p):
     """Integrate over one sample period [t_k, t_k + dt] with the voltage ``u`` held.
 
     The valve clips ``u`` to ±u_max of *this* plant. ``x`` is updated in place; returns a
-    status code. ``nsub`` RK4 steps; L and Q_E are taken at each RK4 stage time.
+    status code. ``nsub`` RK4 steps; L and Q_E (:func:`input_at`) are taken at each RK4
+    stage time.
     """
     a = saturate(u, p[S.u_max])
     h = dt / nsub
-    hh = 0.5 * h
     y, vel, pl = x[0], x[1], x[2]
     for j in range(nsub):
         g = 2 * (k * nsub + j)
-        f0, q0 = inputs_at(g, hh, dsin, force_grid, flow_grid)
-        fm, qm = inputs_at(g + 1, hh, dsin, force_grid, flow_grid)
-        f1, q1 = inputs_at(g + 2, hh, dsin, force_grid, flow_grid)
+        f0, fm, f1 = (input_at(g, force_tab, force_scale), input_at(g + 1, force_tab, force_scale),
+                      input_at(g + 2, force_tab, force_scale))
+        q0, qm, q1 = (input_at(g, flow_tab, flow_scale), input_at(g + 1, flow_tab, flow_scale),
+                      input_at(g + 2, flow_tab, flow_scale))
         y, vel, pl, ok = rk4_step(y, vel, pl, a, a, a, f0, fm, f1, q0, qm, q1, h, p)
         if not ok:
             return st.PRESSURE_LIMIT
@@ -201,7 +208,7 @@ def check_state(x, position_limit):
 @njit(cache=True)
 def acceleration(v, p_load, force, p):
     """``ÿ`` from eq. (1): the state x3 of eq. (6) recovered from the physical state."""
-    return (p[S.A] * p_load - p[S.B] * v + force) / p[S.m]
+    return (p[S.A] * p_load - p[S.B] * v + force) * p[S.inv_m]
 
 
 @njit(cache=True)

@@ -53,7 +53,7 @@ class PlantEntry:
     name: str
     cls: type
     tag: type
-    sample_step: object  # njit kernel sample_step(x, u, k, nsub, dt, dsin, force_grid, flow_grid, pp) -> status
+    sample_step: object  # njit kernel sample_step(x, u, k, nsub, dt, force_tab, force_scale, flow_tab, flow_scale, pp) -> status
     display: str = ""
     description: str = ""
 

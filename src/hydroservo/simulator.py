@@ -19,7 +19,7 @@ from . import _validate as v
 from . import status as st
 from .dispatch import plant_sample
 from .disturbances import as_disturbance, evaluate_signal
-from .engine import Run, as_reference, check_seed, execute, initial_state
+from .engine import Run, as_reference, check_seed, execute, initial_state, tables
 from .errors import ParameterError, ParameterTypeError
 from .plant import PlantParams, acceleration, check_state, lumped_disturbance
 from .registry import entry_for_controller, entry_for_plant
@@ -30,14 +30,14 @@ __all__ = ["simulate", "simulate_open_loop"]
 
 
 @njit(cache=True)
-def open_loop_kernel(ptag, p, x0, u, dsin, force_grid, flow_grid, dt, nsub, position_limit):
+def open_loop_kernel(ptag, p, x0, u, force_tab, force_scale, flow_tab, flow_scale, dt, nsub, position_limit):
     """Integrate the plant with the held voltages ``u``; x[k] is the state at t_k."""
     n = u.shape[0]
     x_log = np.empty((n + 1, x0.shape[0]))
     x = x0.copy()
     x_log[0] = x
     for k in range(n):
-        code = plant_sample(ptag, x, u[k], k, nsub, dt, dsin, force_grid, flow_grid, p)
+        code = plant_sample(ptag, x, u[k], k, nsub, dt, force_tab, force_scale, flow_tab, flow_scale, p)
         if code != st.OK:
             return x_log, k + 1, code
         code = check_state(x, position_limit)
@@ -248,9 +248,12 @@ def simulate_open_loop(
         if not np.all(np.isfinite(u_arr)):
             raise ParameterError("u", "contains NaN/inf", "finite voltages")
     x0 = initial_state(plant, x0)
-    dsin, force, flow = as_disturbance(disturbance).kernel_inputs(plant, n, dt, nsub)
+    force_spec, flow_spec = as_disturbance(disturbance).kernel_tables(plant)
+    ftab, _, fscale = tables([force_spec], n + 1, dt, nsub)
+    qtab, _, qscale = tables([flow_spec], n + 1, dt, nsub)
     x, n_valid, code = open_loop_kernel(entry.tag(), plant.to_array(), x0, np.ascontiguousarray(u_arr),
-                                        dsin, force, flow, dt, nsub, v.positive("position_limit", position_limit))
+                                        ftab[0], fscale[0], qtab[0], qscale[0], dt, nsub,
+                                        v.positive("position_limit", position_limit))
     m = int(n_valid)
     status = Status.from_code(code)
     u_applied = np.clip(u_arr, -plant.u_max, plant.u_max)

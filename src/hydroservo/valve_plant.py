@@ -21,7 +21,7 @@ from numba import njit
 
 from . import status as st
 from .fields import param, paramset
-from .plant import PlantParams, inputs_at, rk4_step, saturate
+from .plant import PlantParams, input_at, rk4_step, saturate
 
 __all__ = ["ServoValvePlantParams"]
 
@@ -44,7 +44,7 @@ class ServoValveTag(NamedTuple):
 
 
 @njit(cache=True)
-def sample_step(x, u, k, nsub, dt, dsin, force_grid, flow_grid, p):
+def sample_step(x, u, k, nsub, dt, force_tab, force_scale, flow_tab, flow_scale, p):
     """One sample period with the command ``u`` held; spool integrated exactly. In place."""
     cmd = saturate(u, p[S.u_max])
     h = dt / nsub
@@ -57,9 +57,10 @@ def sample_step(x, u, k, nsub, dt, dsin, force_grid, flow_grid, p):
         xv = cmd
     for j in range(nsub):
         g = 2 * (k * nsub + j)
-        f0, q0 = inputs_at(g, hh, dsin, force_grid, flow_grid)
-        fm, qm = inputs_at(g + 1, hh, dsin, force_grid, flow_grid)
-        f1, q1 = inputs_at(g + 2, hh, dsin, force_grid, flow_grid)
+        f0, fm, f1 = (input_at(g, force_tab, force_scale), input_at(g + 1, force_tab, force_scale),
+                      input_at(g + 2, force_tab, force_scale))
+        q0, qm, q1 = (input_at(g, flow_tab, flow_scale), input_at(g + 1, flow_tab, flow_scale),
+                      input_at(g + 2, flow_tab, flow_scale))
         xm = cmd + (xv - cmd) * e_half
         x1 = cmd + (xv - cmd) * e_full
         y, vel, pl, ok = rk4_step(y, vel, pl, xv, xm, x1, f0, fm, f1, q0, qm, q1, h, p)

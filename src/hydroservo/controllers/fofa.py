@@ -8,7 +8,7 @@ from numba import njit
 
 from .. import status
 from ..fields import param, paramset
-from ..observers import LEVANT_GAINS, levant_lower, levant_upper, observer_update
+from ..observers import LEVANT_GAINS, levant_lower, levant_powers, levant_upper, observer_update, spow_half
 from ..plant import saturate, sign
 from ..projection import projected_euler_kernel
 from ._common import (
@@ -27,7 +27,6 @@ from ._common import (
     init_estimates,
     regressor,
 )
-from ..observers import spow
 
 PAPER_GAMMA = (8.0, 1e8, 1e7)
 
@@ -58,6 +57,21 @@ class FOFA(ModelBasedParams):
     lam: float = param(1e-3, "positive", doc="λ of Theorem 1 and eq. (A5). Paper: 1e-3.")
     v: tuple = param(LEVANT_GAINS, "positive", size=4,
                      doc="Observer gains v1..v4 of eq. (16). Not printed; Levant's (3, 2, 1.5, 1.1).")
+
+    #: Constants packed after the fields: L^(1/4), L^(1/3), L^(1/2) of eq. (16).
+    DERIVED = ("L_quarter", "L_third", "L_half")
+
+    @property
+    def L_quarter(self) -> float:
+        return levant_powers(self.L)[0]
+
+    @property
+    def L_third(self) -> float:
+        return levant_powers(self.L)[1]
+
+    @property
+    def L_half(self) -> float:
+        return levant_powers(self.L)[2]
 
     @property
     def beta2_effective(self) -> float:
@@ -97,12 +111,12 @@ def fofa_step(st, cp, y, p_meas, xd, xd1, xd2, xd3, dt):
     lip = cp[S.L]
     c1, c2 = cp[S.c1], cp[S.c2]
 
-    r1, r2 = levant_upper(x1h, x2h, x3h, y, lip, cp[S.v], cp[S.v + 1])
+    r1, r2 = levant_upper(x1h, x2h, x3h, y, cp[S.L_quarter], cp[S.L_third], cp[S.v], cp[S.v + 1])
     e1, e2, e3, de1, de2, dx5eq = backstepping_errors(
         x1h, x2h, x3h, r1, r2, xd, xd1, xd2, xd3, cp[S.k1], cp[S.k2]
     )
     s = c1 * e1 + c2 * e2 + e3  # eq. (20)
-    root_s = spow(s, 0.5)
+    root_s = spow_half(s)
 
     # eq. (21), first line: numerator of u
     num = th2 * x2h + th3 * x3h - x4h - c1 * de1 - c2 * de2 + dx5eq + un - cp[S.beta1] * root_s
@@ -113,7 +127,7 @@ def fofa_step(st, cp, y, p_meas, xd, xd1, xd2, xd3, dt):
 
     phi1, phi2, phi3 = regressor(root, u, x2h, x3h)
     model = th1 * phi1 + th2 * phi2 + th3 * phi3
-    r3, r4 = levant_lower(x3h, x4h, r2, model, lip, cp[S.v + 2], cp[S.v + 3])
+    r3, r4 = levant_lower(x3h, x4h, r2, model, cp[S.L_half], lip, cp[S.v + 2], cp[S.v + 3])
     observer_update(st, S_XH, r1, r2, r3, r4, model, dt, int(cp[S.discretisation]))
 
     # Theorem 1, condition (3) / eq. (A14): τ = Φ[χ1(λ + 4ε²) − 4χ2ε]
