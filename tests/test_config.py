@@ -6,6 +6,8 @@ from dataclasses import fields
 
 import pytest
 
+import hydroservo as hs
+
 from hydroservo import FOFA, LOFC, PID, ConfigError, PlantParams
 from hydroservo.config import Config, SimulationSettings, allowed_keys, load_config
 
@@ -57,7 +59,7 @@ seed = 7
     assert changed_fields(cfg.pid, PID()) == {"kp"}
     assert changed_fields(cfg.simulation, SimulationSettings()) == {"dt", "duration", "noise_std", "seed"}
     assert cfg.simulation.simulate_kwargs() == {
-        "duration": 3.0, "dt": 1e-3, "noise_std": 1e-6, "pressure_noise_std": 0.0, "seed": 7,
+        "duration": 3.0, "dt": 1e-3, "noise_std": 1e-6, "pressure_noise_std": 0.0, "seed": 7, "delay_samples": 0,
         "substeps": 1, "disturbance": "paper",
     }
     assert cfg.source == str(path)
@@ -69,13 +71,30 @@ def test_empty_file_is_the_defaults(tmp_path):
 
 
 def test_allowed_keys_follow_the_dataclasses():
-    assert allowed_keys("plant") == tuple(f.name for f in fields(PlantParams))
+    # [plant]: the paper plant's fields, then those the other registered plant models add
+    assert allowed_keys("plant") == tuple(f.name for f in fields(PlantParams)) + ("tau_v",)
     assert allowed_keys("fofa") == tuple(f.name for f in fields(FOFA))
     assert "discretisation" in allowed_keys("lofc") and "omega0" in allowed_keys("lofc")
     assert allowed_keys("pid") == ("kp", "ki", "kd", "tau_d", "u_max")
     assert set(allowed_keys("simulation")) == {
         "dt", "duration", "noise_std", "pressure_noise_std", "seed", "substeps", "configuration", "disturbance",
+        "delay_samples", "plant_model",
     }
+
+
+def test_plant_model_selects_the_plant_class(tmp_path):
+    cfg = load_config(write(tmp_path, """
+[plant]
+tau_v = 2e-3
+B = 50.0
+[simulation]
+plant_model = "servo_valve"
+"""))
+    assert cfg.plant == hs.ServoValvePlantParams(tau_v=2e-3, B=50.0)
+    with pytest.raises(ConfigError, match=r"plant\.tau_v is a parameter of the plant model 'servo_valve'"):
+        load_config(write(tmp_path, "[plant]\ntau_v = 2e-3\n"))
+    with pytest.raises(ConfigError, match=r"simulation\.plant_model = 'spool'"):
+        load_config(write(tmp_path, "[simulation]\nplant_model = 'spool'\n"))
 
 
 def test_paper_configuration_gives_paper_literal_bases(tmp_path):

@@ -15,6 +15,7 @@ import warnings
 from pathlib import Path
 
 from . import __version__
+from . import registry
 from .config import TABLES, allowed_keys
 from .errors import ConfigError, HydroservoWarning, ParameterError, ParameterTypeError
 from .references import CSV_MAX_DURATION, CSV_MAX_SAMPLE_SPACING, CSV_TIME_UNITS
@@ -32,6 +33,8 @@ _FLAG_OF_KEY = {
     "simulation.noise_std": "--noise",
     "simulation.seed": "--seed",
     "simulation.configuration": "--configuration",
+    "simulation.delay_samples": "--delay",
+    "simulation.plant_model": "--plant-model",
 }
 
 
@@ -54,7 +57,7 @@ def _load(args):
     changes = {}
     if args.configuration is not None:
         changes["configuration"] = args.configuration
-    for key in ("duration", "dt", "noise_std", "seed"):
+    for key in ("duration", "dt", "noise_std", "seed", "delay_samples", "plant_model"):
         value = getattr(args, key, None)
         if value is not None:
             changes[key] = value
@@ -367,7 +370,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--case", choices=("sine1", "sine2", "p2p"), default=None,
                    help="reference of the paper: sine1 (π rad/s), sine2 (0.5π rad/s) or p2p "
                         "(point-to-point); optional and ignored with --reference-csv")
-    p.add_argument("--controller", choices=("fofa", "lofc", "pid"), required=True, help="controller")
+    controllers = registry.controllers()
+    p.add_argument("--controller", choices=tuple(controllers), required=True,
+                   help="controller: " + "; ".join(f"{n} = {e.description or e.display}" for n, e in controllers.items()))
+    p.add_argument("--plant-model", dest="plant_model", choices=tuple(registry.plants()), default=None,
+                   help="true plant model (default: the file's [simulation] plant_model, else ideal_valve, the "
+                        "paper's); servo_valve adds first-order spool dynamics with [plant] tau_v")
+    p.add_argument("--delay", dest="delay_samples", type=int, choices=(0, 1), default=None,
+                   help="computation delay in samples: 0 = the paper's timing, 1 = u_k applied one sample "
+                        "later (default: the file's value, else 0)")
     _add_config_options(p)
     p.add_argument("--duration", type=float, metavar="S", default=None,
                    help="simulated time [s], a whole multiple of dt (default: the file's value, else the "

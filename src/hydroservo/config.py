@@ -31,10 +31,10 @@ from dataclasses import dataclass, field, fields, replace
 from typing import Any, Mapping
 
 from . import _validate as v
-from .controllers import FOFA, LOFC, PID
+from . import registry
 from .errors import ConfigError, ParameterError, ParameterTypeError
 from .plant import PlantParams
-from .scenarios import CONFIGURATIONS, CONTROLLER_NAMES
+from .scenarios import CONFIGURATIONS
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -67,6 +67,11 @@ class SimulationSettings:
         Seed of the noise (None only from Python: TOML has no null).
     substeps : int
         RK4 steps of the plant per sample.
+    delay_samples : int
+        Computation delay: 0 (the paper's timing) or 1 sample.
+    plant_model : str
+        The registered plant model the ``[plant]`` table builds: ``"ideal_valve"`` (the
+        paper's) or ``"servo_valve"`` (with first-order spool dynamics; adds ``tau_v``).
     """
 
     configuration: str = "default"
@@ -77,6 +82,8 @@ class SimulationSettings:
     pressure_noise_std: float = 0.0
     seed: int | None = 0
     substeps: int = 1
+    delay_samples: int = 0
+    plant_model: str = "ideal_valve"
 
     def __post_init__(self) -> None:
         if not isinstance(self.configuration, str) or self.configuration not in CONFIGURATIONS:
@@ -96,6 +103,14 @@ class SimulationSettings:
         if self.seed is not None:
             object.__setattr__(self, "seed", v.integer("simulation.seed", self.seed, 0))
         object.__setattr__(self, "substeps", v.integer("simulation.substeps", self.substeps, 1))
+        delay = v.integer("simulation.delay_samples", self.delay_samples, 0)
+        if delay > 1:
+            raise ParameterError("simulation.delay_samples", delay, "0 or 1")
+        object.__setattr__(self, "delay_samples", delay)
+        models = tuple(registry.plants())
+        if not isinstance(self.plant_model, str) or self.plant_model not in models:
+            raise ParameterError("simulation.plant_model", self.plant_model,
+                                 f"one of {', '.join(repr(m) for m in models)}")
 
     def simulate_kwargs(self) -> dict:
         """Keyword arguments for :func:`hydroservo.simulate` / :func:`~hydroservo.scenarios.run_scenario`."""
@@ -106,26 +121,51 @@ class SimulationSettings:
             "pressure_noise_std": self.pressure_noise_std,
             "seed": self.seed,
             "substeps": self.substeps,
+            "delay_samples": self.delay_samples,
             "disturbance": None if self.disturbance == "none" else self.disturbance,
         }
 
 
-#: The tables of a configuration file and the dataclass whose fields are each table's keys.
-TABLES: dict[str, type] = {
-    "plant": PlantParams,
-    "fofa": FOFA,
-    "lofc": LOFC,
-    "pid": PID,
-    "simulation": SimulationSettings,
-}
+class _Tables(Mapping):
+    """The tables of a configuration file and the dataclass whose fields are each table's keys:
+    ``[plant]`` (any registered plant model's fields), one table per registered controller
+    (read from the registry each time, so a newly registered controller has its table), and
+    ``[simulation]``."""
 
-_CONTROLLER_CLASSES = {"fofa": FOFA, "lofc": LOFC, "pid": PID}
-# Prefix of the field names in the dataclasses' error messages → table name.
-_ERROR_PREFIXES = {cls.__name__: table for table, cls in TABLES.items()}
+    def _items(self) -> dict:
+        return {"plant": registry.plant_entry("ideal_valve").cls,
+                **{name: e.cls for name, e in registry.controllers().items()},
+                "simulation": SimulationSettings}
+
+    def __getitem__(self, key):
+        return self._items()[key]
+
+    def __iter__(self):
+        return iter(self._items())
+
+    def __len__(self) -> int:
+        return len(self._items())
+
+
+#: The tables of a configuration file (a live view of the registry).
+TABLES = _Tables()
+
+
+def _error_prefixes() -> dict:
+    """Prefix of the field names in the dataclasses' error messages → table name."""
+    out = {cls.__name__: table for table, cls in TABLES.items()}
+    out.update({e.cls.__name__: "plant" for e in registry.plants().values()})
+    return out
 
 
 def allowed_keys(table: str) -> tuple[str, ...]:
-    """The keys allowed in ``[table]``: the fields of its dataclass, in declaration order."""
+    """The keys allowed in ``[table]``: the fields of its dataclass, in declaration order
+    (for ``[plant]``: the fields of every registered plant model, the paper's first)."""
+    if table == "plant":
+        keys: list[str] = []
+        for e in registry.plants().values():
+            keys += [f.name for f in fields(e.cls) if f.name not in keys]
+        return tuple(keys)
     return tuple(f.name for f in fields(TABLES[table]))
 
 
@@ -161,8 +201,9 @@ def _wrap(source: str, table: str, err: Exception) -> ConfigError:
     if isinstance(err, (ParameterError, ParameterTypeError)):
         name = str(err.field)
         head, dot, rest = name.partition(".")
-        if dot and head in _ERROR_PREFIXES:
-            name = f"{_ERROR_PREFIXES[head]}.{rest}"
+        prefixes = _error_prefixes()
+        if dot and head in prefixes:
+            name = f"{prefixes[head]}.{rest}"
         elif not name.startswith(f"{table}."):
             name = f"{table}.{name}"
         verb = "has the wrong type: expected" if isinstance(err, ParameterTypeError) else "is not allowed:"
@@ -200,13 +241,25 @@ def _build(source: str, table: str, make):
 
 
 def _controllers(configuration: str, overrides: Mapping, source: str) -> dict:
-    """The three controllers: each configuration base with its table's overrides applied."""
+    """Every registered controller: its configuration base with its table's overrides applied."""
     out = {}
-    for name, cls in _CONTROLLER_CLASSES.items():
-        base = cls.paper_literal() if configuration == "paper" else cls()
+    for name, entry in registry.controllers().items():
         changes = dict(overrides.get(name, {}))
-        out[name] = _build(source, name, lambda: base.replace(**changes) if changes else base)
+        out[name] = _build(source, name, lambda: entry.make(configuration, **changes))
     return out
+
+
+def _plant(model: str, values: Mapping, source: str):
+    """The ``[plant]`` table built as the plant model ``model``."""
+    cls = registry.plant_entry(model).cls
+    own = {f.name for f in fields(cls)}
+    for key in values:
+        if key not in own:
+            homes = [name for name, e in registry.plants().items() if key in {f.name for f in fields(e.cls)}]
+            raise _config_error(source, f"plant.{key}",
+                                f"plant.{key} is a parameter of the plant model {homes[0]!r}, not of {model!r}: "
+                                f"set [simulation] plant_model = {homes[0]!r}")
+    return _build(source, "plant", lambda: cls(**values))
 
 
 @dataclass(frozen=True)
@@ -218,8 +271,9 @@ class Config:
     Attributes
     ----------
     plant : PlantParams
-    fofa, lofc, pid : FOFA, LOFC, PID
-        The controllers: the base of ``simulation.configuration`` with ``overrides`` applied.
+    controllers : dict
+        Every registered controller by name (``cfg.fofa``, ``cfg.controllers["pid"]``): the base
+        of ``simulation.configuration`` with ``overrides`` applied.
     simulation : SimulationSettings
     overrides : dict
         The controller tables as given (``{"fofa": {...}, "lofc": {...}, "pid": {...}}``), kept
@@ -229,12 +283,17 @@ class Config:
     """
 
     plant: PlantParams = field(default_factory=PlantParams)
-    fofa: FOFA = field(default_factory=FOFA)
-    lofc: LOFC = field(default_factory=LOFC)
-    pid: PID = field(default_factory=PID)
+    controllers: dict = field(default_factory=lambda: _controllers("default", {}, "<defaults>"))
     simulation: SimulationSettings = field(default_factory=SimulationSettings)
     overrides: dict = field(default_factory=dict)
     source: str = "<defaults>"
+
+    def __getattr__(self, name: str):
+        # cfg.fofa, cfg.lofc, cfg.pid, ...: the registered controllers by name
+        controllers = self.__dict__.get("controllers", {})
+        if name in controllers:
+            return controllers[name]
+        raise AttributeError(f"{type(self).__name__!s} has no attribute {name!r}")
 
     @classmethod
     def default(cls) -> "Config":
@@ -266,28 +325,23 @@ class Config:
                 )
             tables[name] = _check_table(source, name, values)
 
-        plant = _build(source, "plant", lambda: PlantParams(**tables.get("plant", {})))
         simulation = _build(source, "simulation", lambda: SimulationSettings(**tables.get("simulation", {})))
-        overrides = {name: tables.get(name, {}) for name in CONTROLLER_NAMES}
+        plant = _plant(simulation.plant_model, tables.get("plant", {}), source)
+        overrides = {name: tables.get(name, {}) for name in registry.controllers()}
         controllers = _controllers(simulation.configuration, overrides, source)
-        return cls(plant=plant, simulation=simulation, overrides=overrides, source=source, **controllers)
+        return cls(plant=plant, controllers=controllers, simulation=simulation, overrides=overrides, source=source)
 
     @property
     def configuration(self) -> str:
         """The controllers' base gain set, ``"default"`` or ``"paper"``."""
         return self.simulation.configuration
 
-    @property
-    def controllers(self) -> dict:
-        """``{"fofa": FOFA, "lofc": LOFC, "pid": PID}``."""
-        return {"fofa": self.fofa, "lofc": self.lofc, "pid": self.pid}
-
     def controller(self, name: str):
-        """The controller called ``name`` (``"fofa"``, ``"lofc"`` or ``"pid"``, any case)."""
+        """The controller called ``name`` (``"fofa"``, ``"lofc"``, ``"pid"``, ..., any case)."""
         key = name.lower() if isinstance(name, str) else name
-        if key not in _CONTROLLER_CLASSES:
-            raise ParameterError("controller", name, f"one of {', '.join(CONTROLLER_NAMES)}")
-        return getattr(self, key)
+        if key not in self.controllers:
+            raise ParameterError("controller", name, f"one of {', '.join(self.controllers)}")
+        return self.controllers[key]
 
     def with_simulation(self, **changes) -> "Config":
         """A copy with some ``[simulation]`` settings changed (validated again).
@@ -306,7 +360,7 @@ class Config:
         if simulation.configuration == self.simulation.configuration:
             return replace(self, simulation=simulation)
         controllers = _controllers(simulation.configuration, self.overrides, self.source)
-        return replace(self, simulation=simulation, **controllers)
+        return replace(self, simulation=simulation, controllers=controllers)
 
 
 def load_config(path) -> Config:

@@ -13,7 +13,8 @@ from dataclasses import dataclass
 
 from .errors import ParameterError, ParameterTypeError
 
-__all__ = ["ControllerEntry", "PlantEntry", "register_controller", "register_plant", "controllers", "plants",
+__all__ = ["ControllerEntry", "PlantEntry", "register_controller", "unregister_controller", "register_plant",
+           "controllers", "plants",
            "controller_entry", "plant_entry", "entry_for_controller", "entry_for_plant"]
 
 
@@ -79,6 +80,12 @@ def register_controller(name: str, cls, tag, init, step, *, state_size: int, log
     _CONTROLLERS[name] = entry
     cls.name = entry.display  # what results, plots and reports call it
     return entry
+
+
+def unregister_controller(name: str) -> None:
+    """Remove a registered controller (e.g. one a test added)."""
+    entry = _CONTROLLERS.pop(controller_entry(name).name)
+    entry.cls.__dict__.get("name") and delattr(entry.cls, "name")
 
 
 def register_plant(name: str, cls, tag, sample_step, *, display: str = "", description: str = "") -> PlantEntry:

@@ -7,30 +7,29 @@ working defaults (docs/interpretation.md, "Project defaults").
 
 from __future__ import annotations
 
-from .controllers import FOFA, LOFC, PID
+from . import registry
 from .errors import ParameterError
 from .plant import PlantParams
 from .references import REFERENCE_NAMES, reference
 from .simulator import simulate
 
-__all__ = ["CONTROLLER_NAMES", "CONFIGURATIONS", "make_controller", "run_scenario"]
+__all__ = ["CONFIGURATIONS", "controller_names", "make_controller", "run_scenario"]
 
-CONTROLLER_NAMES = ("fofa", "lofc", "pid")
 CONFIGURATIONS = ("default", "paper")
-_CLASSES = {"fofa": FOFA, "lofc": LOFC, "pid": PID}
+
+
+def controller_names() -> tuple[str, ...]:
+    """Names of the registered controllers (``"fofa"``, ``"lofc"``, ``"pid"``, and any added)."""
+    return tuple(registry.controllers())
 
 
 def make_controller(name: str, configuration: str = "default", **overrides):
-    """Build a controller by name (``"fofa"``, ``"lofc"``, ``"pid"``) in a configuration
-    (``"default"`` or ``"paper"``), with field overrides."""
-    key = name.lower() if isinstance(name, str) else name
-    if key not in _CLASSES:
-        raise ParameterError("controller", name, f"one of {', '.join(CONTROLLER_NAMES)}")
+    """Build a registered controller by name (``"fofa"``, ``"lofc"``, ``"pid"``, ...) in a
+    configuration (``"default"`` or ``"paper"``), with field overrides."""
+    entry = registry.controller_entry(name)
     if configuration not in CONFIGURATIONS:
         raise ParameterError("configuration", configuration, f"one of {', '.join(CONFIGURATIONS)}")
-    cls = _CLASSES[key]
-    base = cls.paper_literal() if configuration == "paper" else cls()
-    return base.replace(**overrides) if overrides else base
+    return entry.make(configuration, **overrides)
 
 
 def run_scenario(
