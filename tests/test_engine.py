@@ -167,7 +167,7 @@ def test_bad_batch_input_is_refused_before_any_run(kwargs, match, monkeypatch):
     from hydroservo import engine
 
     calls = []
-    monkeypatch.setattr(engine, "run_many", lambda *a: calls.append(a))
+    monkeypatch.setattr(engine, "loop_for", lambda *e: lambda *a: calls.append(a))
     with pytest.raises((hs.ParameterError, hs.ParameterTypeError), match=match):
         hs.simulate_batch(hs.PlantParams(), hs.FOFA(), "sine2", duration=0.1, **kwargs)
     assert calls == []
@@ -177,7 +177,7 @@ def test_a_bad_input_signal_of_a_late_run_stops_the_batch_before_any_run(monkeyp
     from hydroservo import engine
 
     calls = []
-    monkeypatch.setattr(engine, "run_many", lambda *a: calls.append(a))
+    monkeypatch.setattr(engine, "loop_for", lambda *e: lambda *a: calls.append(a))
     bad = hs.Disturbance(force=lambda t: np.where(t > 0.05, np.nan, 0.0))
     with pytest.raises(hs.ParameterError, match="disturbance.force"):
         hs.simulate_batch(hs.PlantParams(), [hs.PID(), hs.FOFA()], "sine2", duration=0.1,

@@ -107,3 +107,18 @@ def test_the_registry_line_is_the_only_addition(pvf):
             main(["run", "--case", "sine2", "--controller", "pvf"])
     finally:
         hs.register_controller("pvf", PVF, PVFTag, pvf_init, pvf_step, state_size=1)
+
+
+def test_a_registered_controller_leaves_the_on_disk_cache_usable(pvf):
+    """After PVF has run here, a process that knows nothing of this module still loads the
+    built-in loops from numba's cache (the user's loop is compiled per process, not cached)."""
+    import subprocess
+    import sys
+
+    hs.simulate(hs.PlantParams(), PVF(), "sine1", 0.05)
+    hs.simulate(hs.PlantParams(), hs.FOFA(), "sine1", 0.05)
+    code = ("import hydroservo as hs; r = hs.simulate(hs.PlantParams(), hs.FOFA(), 'sine1', 0.05); "
+            "print(r.status)")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == "ok"

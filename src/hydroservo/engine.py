@@ -14,7 +14,7 @@ import numpy as np
 from . import _validate as v
 from .disturbances import Disturbance, as_disturbance
 from .errors import ParameterError, ParameterTypeError
-from .loop import run_many
+from .loop import loop_for
 from .references import CallableReference, reference as named_reference
 from .registry import ControllerEntry, PlantEntry, entry_for_controller, entry_for_plant
 from .summary import N_ACC, saturation_level, steady_start
@@ -202,6 +202,7 @@ def _run_group(runs, refs, ref_index, inputs, dt, nsub, position_limit, steady_f
     logs = (np.empty((g if keep_series else 0, rr, nx)), np.empty((g if keep_series else 0, rr)),
             np.empty((g if keep_series else 0, rr, nl)), np.empty((g if keep_series else 0, rr)),
             np.empty((g if keep_series else 0, rr)), np.empty((g if keep_series else 0, rr)))
+    run_many = loop_for(ce, pe)
     run_many(ce.tag(), cps, ce.state_size, nl, pe.tag(), pps, x0s, refs, ref_index,
              force_tabs, force_index, force_scale, flow_tabs, flow_index, flow_scale,
              noise_y, noise_p, seeds, dt, nsub, delays, position_limit, steady_from, sat, floors,

@@ -26,6 +26,7 @@ the number of valid samples.
 from __future__ import annotations
 
 import math
+import types
 
 import numpy as np
 from numba import njit, prange
@@ -124,3 +125,21 @@ def run_many(ctag, cps, state_size, n_logged, ptag, pps, x0s, refs, ref_index, f
                            root_logs[j])
         n_valid[i] = nv
         status[i] = code
+
+
+def _rebind(func, **names):
+    """``func`` with some of its globals replaced (the same code, other callees)."""
+    return types.FunctionType(func.__code__, {**func.__globals__, **names}, func.__name__, func.__defaults__)
+
+
+#: The same loops compiled without the on-disk cache, for controllers and plant models
+#: registered from outside the package (see :func:`hydroservo.register_controller`): numba's
+#: cache index of a loop pickles the dispatch tags of every compiled version, and a tag from a
+#: user's module could not be unpickled by a process that does not import that module.
+run_one_uncached = njit(_rebind(run_one.py_func))
+run_many_uncached = njit(parallel=True)(_rebind(run_many.py_func, run_one=run_one_uncached))
+
+
+def loop_for(controller_entry, plant_entry):
+    """The batch loop to call for a (controller, plant model) pair."""
+    return run_many if controller_entry.builtin and plant_entry.builtin else run_many_uncached

@@ -33,6 +33,7 @@ class ControllerEntry:
     color: str = "tab:gray"
     aux: str = "aux"  # what the step's aux output is
     description: str = ""
+    builtin: bool = False  # shipped with hydroservo: its compiled loop is cached on disk
 
     @property
     def has_estimates(self) -> bool:
@@ -57,6 +58,7 @@ class PlantEntry:
     sample_step: object  # njit kernel sample_step(x, u, k, nsub, dt, force_tab, force_scale, flow_tab, flow_scale, pp) -> status
     display: str = ""
     description: str = ""
+    builtin: bool = False
 
     @property
     def state_names(self) -> tuple:
@@ -68,15 +70,20 @@ _PLANTS: dict[str, PlantEntry] = {}
 
 
 def register_controller(name: str, cls, tag, init, step, *, state_size: int, logged=(), display: str = "",
-                        color: str = "tab:gray", aux: str = "aux", description: str = "") -> ControllerEntry:
-    """Register a controller; returns its entry. Re-registering a name replaces it."""
+                        color: str = "tab:gray", aux: str = "aux", description: str = "",
+                        _builtin: bool = False) -> ControllerEntry:
+    """Register a controller; returns its entry. Re-registering a name replaces it.
+
+    The compiled loop of a controller registered from outside hydroservo is compiled once per
+    process and not cached on disk (numba's cache index would otherwise name a module that
+    other processes may not be able to import)."""
     if not isinstance(name, str) or not name.isidentifier() or name != name.lower():
         raise ParameterError("name", name, "a lower-case identifier, e.g. 'fofa'")
     clash = [e.name for e in _CONTROLLERS.values() if e.cls is cls and e.name != name]
     if clash:
         raise ParameterError("cls", cls.__name__, f"a class not registered already (it is, as {clash[0]!r})")
     entry = ControllerEntry(name, cls, tag, init, step, int(state_size), tuple(logged), display or name.upper(),
-                            color, aux, description)
+                            color, aux, description, _builtin)
     _CONTROLLERS[name] = entry
     cls.name = entry.display  # what results, plots and reports call it
     return entry
@@ -88,11 +95,12 @@ def unregister_controller(name: str) -> None:
     entry.cls.__dict__.get("name") and delattr(entry.cls, "name")
 
 
-def register_plant(name: str, cls, tag, sample_step, *, display: str = "", description: str = "") -> PlantEntry:
-    """Register a plant model; returns its entry."""
+def register_plant(name: str, cls, tag, sample_step, *, display: str = "", description: str = "",
+                   _builtin: bool = False) -> PlantEntry:
+    """Register a plant model; returns its entry (compiled per process, as for controllers)."""
     if not isinstance(name, str) or not name.isidentifier():
         raise ParameterError("name", name, "an identifier, e.g. 'servo_valve'")
-    entry = PlantEntry(name, cls, tag, sample_step, display or name, description)
+    entry = PlantEntry(name, cls, tag, sample_step, display or name, description, _builtin)
     _PLANTS[name] = entry
     return entry
 
@@ -157,18 +165,19 @@ def _register_builtins() -> None:
 
     register_controller("fofa", fofa.FOFA, fofa.FOFATag, fofa.fofa_init, fofa.fofa_step, state_size=fofa.STATE_SIZE,
                         logged=fofa.LOGGED, display="FOFA", color="tab:blue", aux="s",
-                        description="finite-time output feedback with parameter adaptation (the paper's)")
+                        description="finite-time output feedback with parameter adaptation (the paper's)",
+                        _builtin=True)
     register_controller("lofc", lofc.LOFC, lofc.LOFCTag, lofc.lofc_init, lofc.lofc_step, state_size=lofc.STATE_SIZE,
                         logged=lofc.LOGGED, display="LOFC", color="tab:orange", aux="e3",
-                        description="ESO-based linear output feedback with adaptation (baseline)")
+                        description="ESO-based linear output feedback with adaptation (baseline)", _builtin=True)
     register_controller("pid", pid.PID, pid.PIDTag, pid.pid_init, pid.pid_step, state_size=pid.STATE_SIZE,
                         logged=pid.LOGGED, display="PID", color="tab:green", aux="derivative",
-                        description="PID on the position error (baseline)")
+                        description="PID on the position error (baseline)", _builtin=True)
     register_plant("ideal_valve", plant.PlantParams, plant.IdealValveTag, plant.sample_step,
-                   display="ideal valve (paper)", description="the paper's plant, eqs. (1), (2), (5)")
+                   display="ideal valve (paper)", description="the paper's plant, eqs. (1), (2), (5)", _builtin=True)
     register_plant("servo_valve", valve_plant.ServoValvePlantParams, valve_plant.ServoValveTag,
                    valve_plant.sample_step, display="servo valve, first-order spool",
-                   description="the paper's cylinder behind a first-order spool τv·ẋv = u − xv")
+                   description="the paper's cylinder behind a first-order spool τv·ẋv = u − xv", _builtin=True)
 
 
 _register_builtins()
