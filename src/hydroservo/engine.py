@@ -98,9 +98,53 @@ class Raw:
     x_ref: list  # per run: the evaluated reference (shared arrays)
     series: list | None  # per run: {name: array (rows, ...)} when kept
     log_every: int
+    inputs: tuple = ()  # (force tables, index, scale, flow tables, index, scale) as the loop read them
+    nsub: int = 1
+    dt_stage: float = 1.0  # spacing of the tables' grid, dt/(2·nsub)
+
+    def inputs_at_samples(self, i: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """L, L̇ and Q_E of run ``i`` at the sample times, from the tables the loop read (L̇ by
+        central differences on the stage grid, for the true d of eq. 7)."""
+        ftabs, fidx, fscale, qtabs, qidx, qscale = self.inputs
+        stride = 2 * self.nsub
+        zeros = np.zeros(self.x_ref[i].shape[0])
+        force = rate = zeros
+        if fscale[i] != 0.0:
+            fine = fscale[i] * ftabs[fidx[i]]
+            force = fine[::stride]
+            rate = np.gradient(fine, self.dt_stage)[::stride] if fine.size > 1 else zeros
+        flow = qscale[i] * qtabs[qidx[i]][::stride] if qscale[i] != 0.0 else zeros
+        return force, rate, flow
+
+
+_CACHE_SIZE = 8
+_reference_cache: dict = {}
+_table_cache: dict = {}
+
+
+def _cached(cache: dict, key, make):
+    """``make()``, remembered under ``key`` (a few recent entries; unhashable keys are not kept).
+    The arrays are read-only: callers share them."""
+    try:
+        hit = cache.get(key)
+    except TypeError:
+        return make()
+    if hit is None:
+        hit = make()
+        hit.setflags(write=False)
+        if len(cache) >= _CACHE_SIZE:
+            cache.pop(next(iter(cache)))
+        cache[key] = hit
+    return hit
 
 
 def evaluate_reference(ref, t: np.ndarray) -> np.ndarray:
+    """The reference (x, ẋ, ẍ, x⃛) at ``t = k·dt``, checked; cached for hashable references."""
+    return _cached(_reference_cache, (ref, t.size, float(t[1] - t[0]) if t.size > 1 else 0.0),
+                   lambda: _evaluate_reference(ref, t))
+
+
+def _evaluate_reference(ref, t: np.ndarray) -> np.ndarray:
     x_ref = np.ascontiguousarray(ref.evaluate(t), dtype=float)
     n = t.size
     if x_ref.shape != (n, 4):
@@ -172,7 +216,8 @@ def execute(runs: list[Run], n: int, dt: float, nsub: int, position_limit: float
                         series[i] = {name: arr[j] for name, arr in logs.items()}
                 if progress is not None:
                     progress(len(part))
-    return Raw(acc, n_valid, status, [refs_arr[j] for j in ref_index], series, log_every)
+    return Raw(acc, n_valid, status, [refs_arr[j] for j in ref_index], series, log_every, inputs, nsub,
+               dt / (2 * nsub))
 
 
 #: Names of the logged series, in the kernel's argument order.
@@ -228,7 +273,10 @@ def tables(specs: list, n: int, dt: float, nsub: int):
             if t_grid is None:
                 t_grid = np.arange(2 * (n - 1) * nsub + 1) * (dt / (2 * nsub))
             keys[key] = len(rows)
-            rows.append(evaluate_signal(name, func, t_grid))
+            if key[0] == "sine":  # a pure function of the grid: remembered across calls
+                rows.append(_cached(_table_cache, (key, n, dt, nsub), lambda: evaluate_signal(name, func, t_grid)))
+            else:
+                rows.append(evaluate_signal(name, func, t_grid))
         index[i], scale[i] = keys[key], sc
     tabs = np.stack(rows) if rows else np.zeros((1, 0))
     return tabs, index, scale

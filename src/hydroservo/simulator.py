@@ -100,7 +100,7 @@ def build_result(run: Run, raw, i: int, n: int, dt: float, nsub: int, steady_win
     t = t_all[::every][:rows]
     s = raw.series[i]
     x = s["x"][:rows]
-    force, force_rate, flow = (a[::every][:rows] for a in run.disturbance.at_samples(run.plant, t_all, dt, nsub))
+    force, force_rate, flow = (a[::every][:rows] for a in raw.inputs_at_samples(i))
     x_ob = paper_states_kernel(np.ascontiguousarray(x[:, :3]), force, force_rate, flow, run.plant.to_array())
     ce = run.controller_entry
     logged = s["logged"][:rows]
