@@ -15,6 +15,9 @@ from .registry import register_controller, register_plant
 from .results import OpenLoopResult, SimulationResult
 from .simulator import simulate, simulate_open_loop
 from .status import Status
+from .store import load_sweep
+from .sweep import Sweep, load_sweep_file
+from .sweep_run import run_sweep
 from .valve_plant import ServoValvePlantParams
 from .verdict import RunWarning, assess
 
@@ -25,7 +28,7 @@ __all__ = [
     "paper_disturbance", "Status", "registry", "register_controller", "register_plant",
     "reference", "Sine", "PointToPoint", "CallableReference", "SampledReference", "ReferenceWarning",
     "simulate", "simulate_open_loop", "simulate_batch", "BatchResult", "SimulationResult", "OpenLoopResult",
-    "metrics", "assess", "RunWarning",
+    "metrics", "assess", "RunWarning", "Sweep", "load_sweep_file", "run_sweep", "load_sweep",
     "levant_differentiator", "project_rate", "projected_update",
     "HydroservoError", "ParameterError", "ParameterTypeError", "ConfigError", "HydroservoWarning",
 ]
