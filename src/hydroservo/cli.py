@@ -1,4 +1,5 @@
-"""Command-line interface: ``hydroservo reproduce | run | check-gains``.
+"""Command-line interface: ``hydroservo reproduce | run | check-gains`` (and ``sweep``,
+``sweep-export``, ``sweep-report`` from :mod:`hydroservo.cli_sweep`).
 
 Exit codes: 0 success; 1 a run stopped early (its data are still written), a warning fired
 under ``run --strict``, or a gain condition fails; 2 a usage, configuration or input-file error
@@ -420,6 +421,11 @@ def build_parser() -> argparse.ArgumentParser:
                    help="bound ρ on the lumped observer-error term |φ| of eq. (23); the paper gives "
                         "none; the default 0 is the noise-free, converged-observer limit")
     p.set_defaults(func=cmd_check_gains)
+
+    # sweep, sweep-export, sweep-report: their own module
+    from .cli_sweep import add_parsers as _add_sweep_parsers
+
+    _add_sweep_parsers(sub, _Formatter)
     return parser
 
 
