@@ -455,8 +455,11 @@ class _Errors:
     def __call__(self, table: str | None, key: str | None, problem: str, allowed: str | None = None) -> ConfigError:
         line = self.line_of(table, key)
         where = f"{self.source}:{line}" if line else self.source
-        name = key if table in (None, "grid", "random") else f"{table}.{key}" if key else f"[{table}]"
-        msg = f"{where}: {name}: {problem}" + (f"; allowed: {allowed}" if allowed else "")
+        if key and ("." in key or table is None):
+            name = key  # a factor's dotted key, or a top-level name
+        else:
+            name = f"{table}.{key}" if key else f"[{table}]" if table else ""
+        msg = f"{where}: " + (f"{name}: " if name else "") + problem + (f"; allowed: {allowed}" if allowed else "")
         err = ConfigError(msg)
         err.source, err.key, err.line = self.source, name, line
         return err
@@ -502,8 +505,10 @@ def _check_value(sweep_like, key: str, value, where: str, err: _Errors, configur
 def _check_sim(name: str, value, durations):
     if name == "dt":
         dt = v.positive("simulation.dt", value)
-        for d in durations:
-            v.sample_count(d, dt, prefix="simulation.")
+        for d in sorted(durations):
+            if round(d / dt) < 1 or abs(round(d / dt) * dt - d) > 1e-9 * max(d, 1.0):
+                raise ParameterError("simulation.dt", value, f"a sampling period that divides the duration {d:g} s "
+                                     f"(the duration must be a whole multiple of dt)")
         return dt
     if name in ("noise_std", "pressure_noise_std"):
         return v.nonnegative(f"simulation.{name}", value)

@@ -1,0 +1,338 @@
+"""Sweeps: seeded points, the SQLite store, resume after SIGKILL, bad files, reports.
+
+Short runs (0.5-1 s) and few points keep this file fast; the Dask backends are in
+test_sweep_dask.py.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import sqlite3
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+import hydroservo as hs
+from hydroservo.sweep import Choice, Scale, Sweep, Uniform, parse_sweep
+from hydroservo.sweep_run import ERROR, run_chunk
+
+SRC = str(Path(hs.__file__).resolve().parents[1])
+
+SMALL = """\
+[sweep]
+name = "small"
+cases = ["sine2", "p2p"]
+controllers = ["fofa", "lofc", "pid"]
+duration = 0.5
+steady_window = 0.2
+seeds = 2
+seed = 11
+
+[grid]
+"simulation.noise_std" = [0.0, 2e-6]
+
+[random]
+n = 3
+"plant.beta_e" = { scale = [0.5, 2.0], log = true }
+"plant.m" = { uniform = [28.0, 52.0] }
+"plant.B" = { normal = [100.0, 50.0], bounds = [0.0, 300.0] }
+"simulation.dt" = { values = [2.5e-4, 5e-4] }
+"simulation.x0_offset" = { uniform = [-0.01, 0.01] }
+"""
+
+
+@pytest.fixture(scope="module")
+def small() -> Sweep:
+    return parse_sweep(SMALL, "small.toml")
+
+
+@pytest.fixture(scope="module")
+def reference_rows(small):
+    """The small sweep run once, in one chunk, in this process."""
+    return pd.DataFrame(run_chunk(small, range(small.n_runs)))
+
+
+def _env():
+    env = dict(os.environ)
+    env["PYTHONPATH"] = SRC + os.pathsep + env.get("PYTHONPATH", "")
+    return env
+
+
+def _cli(*args, **kw):
+    return subprocess.run([sys.executable, "-m", "hydroservo", *args], env=_env(), capture_output=True, text=True,
+                          timeout=120, **kw)
+
+
+def _same(a: pd.DataFrame, b: pd.DataFrame) -> None:
+    """Identical rows: same ids, every value equal (NaN where the other has NaN)."""
+    a = a.sort_values("id").reset_index(drop=True)
+    b = b.sort_values("id").reset_index(drop=True)[list(a.columns)]
+    pd.testing.assert_frame_equal(a, b, check_dtype=False, check_exact=True)
+
+
+# --------------------------------------------------------------------------- points
+
+
+def test_layout_counts_and_grid(small):
+    assert small.n_points == 2 * 3
+    assert small.n_runs == small.n_points * 2 * 3 * 2
+    specs = small.runs(range(small.n_runs))
+    assert [s.id for s in specs] == list(range(small.n_runs))
+    # every (point, case, controller, seed index) exactly once
+    assert len({(s.point, s.case, s.controller, s.seed_index) for s in specs}) == small.n_runs
+    # each grid value with each random draw
+    levels = pd.Series([s.factors["simulation.noise_std"] for s in specs]).value_counts()
+    assert set(levels.index) == {0.0, 2e-6} and levels.nunique() == 1
+
+
+def test_values_depend_only_on_the_run_id(small):
+    ids = np.random.default_rng(0).permutation(small.n_runs)
+    shuffled = {s.id: s for s in small.runs(ids)}
+    for k in range(small.n_runs):
+        assert small.run(k) == shuffled[k]
+    # the same draw for every controller, case and grid value (common random numbers)
+    first = [s for s in shuffled.values() if s.point % small.n == 1]
+    assert len({s.factors["plant.m"] for s in first}) == 1
+    assert len({s.noise_seed for s in first if s.seed_index == 0}) == 1
+    assert len({s.noise_seed for s in first}) == 2
+    # draws stay inside their bounds; the log-uniform scale is a factor on the nominal value
+    nominal = hs.PlantParams().beta_e
+    for s in shuffled.values():
+        assert 28.0 <= s.factors["plant.m"] <= 52.0 and 0.0 <= s.factors["plant.B"] <= 300.0
+        assert 0.5 <= s.factors["plant.beta_e"] / nominal <= 2.0
+
+
+def test_adding_a_factor_keeps_the_other_draws(small):
+    more = parse_sweep(SMALL + '"plant.kt" = { scale = [0.5, 2.0] }\n', "more.toml")
+    for k in (0, 17, small.n_runs - 1):
+        a, b = small.run(k).factors, more.run(k).factors
+        assert {key: b[key] for key in a} == a and "plant.kt" in b
+    other_seed = parse_sweep(SMALL.replace("seed = 11", "seed = 12"), "s12.toml")
+    assert other_seed.run(5).factors["plant.m"] != small.run(5).factors["plant.m"]
+
+
+def test_python_objects_round_trip_through_toml():
+    sw = Sweep(name="py", cases=("sine1",), controllers=("fofa", "pid"), duration=0.5, seeds=1, seed=3,
+               grid={"simulation.delay_samples": [0, 1]},
+               random={"plant.kt": Scale(0.5, 2.0, log=True), "plant.B": Uniform(0.0, 200.0),
+                       "simulation.dt": Choice((2.5e-4, 5e-4))}, n=4)
+    back = parse_sweep(sw.to_toml(), "back.toml")
+    assert back.n_runs == sw.n_runs == 2 * 4 * 1 * 2
+    assert [back.run(k) for k in range(back.n_runs)] == [sw.run(k) for k in range(sw.n_runs)]
+
+
+def test_chunking_and_order_do_not_change_rows(small, reference_rows):
+    ids = list(range(small.n_runs))
+    parts = [ids[i::5] for i in range(5)][::-1]  # interleaved chunks, last first
+    rows = pd.DataFrame([r for part in parts for r in run_chunk(small, part, threads=1)])
+    _same(reference_rows, rows)
+    # a run is the same as hs.simulate with its inputs
+    r = reference_rows.iloc[37]
+    spec = small.run(37)
+    plant, ctrl, sim = small.build(spec)
+    x0 = (hs.reference(spec.case).evaluate(np.zeros(1))[0, 0] + sim["x0_offset"], 0.0, 0.0)
+    res = hs.simulate(plant, ctrl, spec.case, sim["duration"], sim["dt"], seed=spec.noise_seed,
+                      noise_std=sim["noise_std"], x0=x0, steady_window=small.steady_window)
+    assert hs.metrics(res)["steady_max_abs_error"] == r["steady_max_abs_error"]
+
+
+# --------------------------------------------------------------------------- bad files
+
+_HEAD = '[sweep]\nname = "bad"\ncases = ["sine2"]\ncontrollers = ["fofa"]\nduration = 1.0\n'
+
+
+@pytest.mark.parametrize("body, line, needles", [
+    (_HEAD + '\n[grid]\n"plant.mass" = [30.0]\n', 8, ["plant.mass", "unknown key", "plant.* keys: m, A"]),
+    (_HEAD + '\n[grid]\n"plant.m" = [40.0]\n"valve.kt" = [1.0]\n', 9, ["valve.kt", "unknown table", "plant"]),
+    (_HEAD + 'sedes = 3\n', 6, ["sweep.sedes", "unknown key", "seeds"]),
+    (_HEAD + '\n[random]\nn = 4\n"plant.m" = { uniform = [52.0, 28.0] }\n', 9, ["plant.m", "low 52.0 > high 28.0"]),
+    (_HEAD + '\n[random]\nn = 0\n"plant.m" = { uniform = [28.0, 52.0] }\n', 8, ["random.n", "n = 0", ">= 1"]),
+    (_HEAD + 'seeds = 0\n', 6, ["sweep.seeds", "seeds = 0", "an integer >= 1"]),
+    (_HEAD + '\n[random]\nn = 2\n"plant.m" = { uniform = [-5.0, 52.0] }\n', 9, ["plant.m", "-5.0", "a number > 0"]),
+    (_HEAD + '\n[grid]\n"plant.Ct" = [0.0, -1e-12]\n', 8, ["plant.Ct", "-1e-12", "a number >= 0"]),
+    (_HEAD.replace('["sine2"]', '["sine2", "sine3"]'), 3, ["sweep.cases", "unknown case 'sine3'", "sine1, sine2, p2p"]),
+    (_HEAD.replace('["fofa"]', '["fofa", "mpc"]'), 4, ["sweep.controllers", "unknown controller 'mpc'", "fofa, lofc, pid"]),
+    (_HEAD + '\n[grid]\n"simulation.dt" = [5e-4, 3e-4]\n', 8, ["simulation.dt", "whole multiple"]),
+    (_HEAD + '\n[random]\nn = 2\n"simulation.delay_samples" = { uniform = [0, 1] }\n', 9,
+     ["simulation.delay_samples", "needs a list", "values = [...]"]),
+    (_HEAD + '\n[random]\nn = 2\n"fofa.gamma" = { uniform = [0.0, 1.0] }\n', 9, ["fofa.gamma", "scale"]),
+    (_HEAD + '\n[random]\nn = 2\n"plant.kt" = { scale = [0.0, 2.0], log = true }\n', 9, ["plant.kt", "log-uniform low"]),
+    (_HEAD + '\n[grid]\n"plant.m" = [40.0]\n\n[random]\nn = 2\n"plant.m" = { uniform = [30.0, 50.0] }\n', 12,
+     ["plant.m", "both a grid key and a random key"]),
+    (_HEAD + '\n[sweeps]\nx = 1\n', 7, ["sweeps", "unknown table", "[sweep], [grid], [random]"]),
+])
+def test_bad_file_names_key_line_and_what_is_allowed(body, line, needles):
+    with pytest.raises(hs.ConfigError) as info:
+        parse_sweep(body, "bad.toml")
+    msg = str(info.value)
+    assert msg.startswith(f"bad.toml:{line}: "), msg
+    for needle in needles:
+        assert needle in msg, (needle, msg)
+
+
+def test_cli_refuses_a_bad_file_before_any_run(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text(_HEAD + '\n[random]\nn = 3\n"plant.beta_e" = { scale = [2.0, 0.5] }\n', encoding="utf-8")
+    store = tmp_path / "s.sqlite"
+    proc = _cli("sweep", str(bad), "--store", str(store))
+    assert proc.returncode == 2
+    assert f"{bad}:9: plant.beta_e: low 2.0 > high 0.5" in proc.stderr
+    assert "Traceback" not in proc.stderr
+    assert not store.exists()
+
+
+# --------------------------------------------------------------------------- runs that fail
+
+
+def test_runs_that_diverge_or_raise_are_stored_and_the_sweep_goes_on(tmp_path):
+    d = hs.FOFA()
+    high = tuple((t + h) / 2 for t, h in zip(d.theta0, d.theta_max))  # valid theta0 with the default bounds
+    low_max = tuple((t + x) / 2 for t, x in zip(d.theta0, high))  # valid theta_max with the default theta0
+    sw = Sweep(name="fail", cases=("sine1",), controllers=("fofa", "pid"), duration=1.0, steady_window=0.5,
+               configuration="paper", seeds=1,
+               grid={"fofa.theta0": [d.theta0, high], "fofa.theta_max": [d.theta_max, low_max]})
+    outcome = hs.run_sweep(sw, tmp_path / "f.sqlite")
+    df = hs.load_sweep(tmp_path / "f.sqlite")
+    assert outcome.ran == len(df) == sw.n_runs == 8
+    fofa = df[df["controller"] == "fofa"].set_index("point")
+    # the one impossible combination: theta0 above theta_max
+    err = fofa.loc[3]
+    assert err["status"] == ERROR and "theta0" in err["message"] and np.isnan(err["steady_max_abs_error"])
+    # the paper's printed FOFA gains drive θ̂1 to 0 (README): stored with when and why
+    div = fofa.loc[0]
+    assert div["status"] == hs.Status.THETA1_NONPOSITIVE.value and 0 < div["t_stop"] < 1.0
+    assert div["message"] == hs.Status(div["status"]).describe(div["t_stop"])
+    # PID's runs, after and between those, are all there
+    assert (df[df["controller"] == "pid"]["status"] != ERROR).all()
+
+
+# --------------------------------------------------------------------------- store, resume
+
+
+def test_store_rejects_duplicates_and_keeps_provenance(tmp_path, small, reference_rows):
+    from hydroservo.store import SweepStore
+
+    path = tmp_path / "s.sqlite"
+    with SweepStore.create(path, small, hs.__version__) as db:
+        rows = reference_rows.to_dict("records")[:5]
+        db.insert(rows)
+        with pytest.raises(sqlite3.IntegrityError):
+            db.insert(reference_rows.to_dict("records")[4:8])  # run 4 again: the whole chunk is refused
+        assert db.count() == 5
+        assert list(db.missing_ids()[:3]) == [5, 6, 7]
+        meta = db.meta()
+    assert meta["sweep_text"] == SMALL and meta["hydroservo_version"] == hs.__version__
+    with pytest.raises(hs.ConfigError, match="exists already"):
+        SweepStore.create(path, small, hs.__version__)
+    other = parse_sweep(SMALL.replace("n = 3", "n = 4"), "other.toml")
+    with pytest.raises(hs.ConfigError, match="text differs"):
+        hs.run_sweep(other, path, resume=True)
+
+
+def _count(path: Path) -> int:
+    try:
+        with sqlite3.connect(f"file:{path}?mode=ro", uri=True, timeout=5) as conn:
+            return conn.execute("SELECT COUNT(*) FROM runs").fetchone()[0]
+    except sqlite3.OperationalError:  # not created yet
+        return 0
+
+
+def test_resume_after_sigkill_runs_exactly_the_missing_ids(tmp_path, small, reference_rows):
+    # a slower variant of the small sweep, so that the kill lands partway
+    text = SMALL.replace("duration = 0.5", "duration = 1.0").replace("[2.5e-4, 5e-4]", "[1e-4, 2e-4]")
+    sweep_file = tmp_path / "slow.toml"
+    sweep_file.write_text(text, encoding="utf-8")
+    sw = parse_sweep(text, str(sweep_file))
+    store = tmp_path / "killed.sqlite"
+    proc = subprocess.Popen([sys.executable, "-m", "hydroservo", "sweep", str(sweep_file), "--store", str(store),
+                             "--chunk", "3", "--quiet"], env=_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    try:
+        deadline = time.monotonic() + 60
+        while _count(store) < 6 and proc.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.005)
+        os.kill(proc.pid, signal.SIGKILL)
+    finally:
+        proc.wait(timeout=30)
+    assert proc.returncode == -signal.SIGKILL
+    partial = _count(store)
+    assert 6 <= partial < sw.n_runs, partial
+    assert partial % 3 == 0  # whole chunks only
+    proc2 = _cli("sweep", str(sweep_file), "--store", str(store), "--resume")
+    assert proc2.returncode == 0, proc2.stderr
+    assert f"stored {sw.n_runs - partial} runs" in proc2.stdout
+    df = hs.load_sweep(store)
+    assert df["id"].tolist() == list(range(sw.n_runs))  # every id once
+    _same(pd.DataFrame(run_chunk(sw, range(sw.n_runs))), df)
+
+
+# --------------------------------------------------------------------------- export, report
+
+
+def test_export_csv_and_report(tmp_path, small, reference_rows):
+    store = tmp_path / "s.sqlite"
+    hs.run_sweep(small, store, chunk=7)
+    df = hs.load_sweep(store)
+    _same(reference_rows, df)
+    csv = tmp_path / "s.csv"
+    proc = _cli("sweep-export", str(store), "--csv", str(csv))
+    assert proc.returncode == 0, proc.stderr
+    back = pd.read_csv(csv, keep_default_na=False, na_values=[""])
+    assert back["id"].tolist() == list(range(small.n_runs))
+    np.testing.assert_array_equal(back["steady_max_abs_error"].to_numpy(), df["steady_max_abs_error"].to_numpy())
+    np.testing.assert_array_equal(back["plant.m"].to_numpy(), df["plant.m"].to_numpy())
+
+    proc = _cli("sweep-report", str(store), "--out", str(tmp_path / "rep"))
+    assert proc.returncode == 0, proc.stderr
+    text = (tmp_path / "rep" / "SUMMARY.md").read_text(encoding="utf-8")
+    for png in ("error_distribution.png", "error_vs_factors.png", "failure_map.png", "win_map.png"):
+        assert (tmp_path / "rep" / png).stat().st_size > 1000 and f"]({png})" in text
+
+
+def test_summary_figures_agree_with_the_rows(small, reference_rows):
+    from hydroservo.sweep_report import STEADY, summary_table, winners
+
+    df = reference_rows.copy()
+    df.loc[df.index[:4], "status"] = "pressure_limit"  # pretend a few diverged
+    summary = summary_table(df)
+    for r in summary.to_dict("records"):
+        g = df[(df["case"] == r["case"]) & (df["controller"] == r["controller"])]
+        ok = g[g["status"] == "ok"][STEADY]
+        assert r["median"] == pytest.approx(np.median(ok), rel=1e-12)
+        assert r["worst"] == ok.max()
+        assert r["diverged"] == (g["status"] != "ok").sum()
+    w = winners(df)
+    assert len(w) == small.n_points * len(small.cases) * small.seeds
+    for case, g in summary.groupby("case"):
+        assert g["best_share"].sum() == pytest.approx(1.0)
+    # a comparison's winner has the smallest steady error of that point, case and seed
+    some = w.iloc[5]
+    rivals = df[(df["point"] == some["point"]) & (df["case"] == some["case"]) & (df["seed_index"] == some["seed_index"])]
+    assert rivals.loc[rivals[STEADY].idxmin(), "controller"] == some["winner"]
+
+
+def test_shipped_studies():
+    root = Path(__file__).resolve().parents[1] / "examples"
+    rob = hs.load_sweep_file(root / "robustness.toml")
+    assert set(rob.cases) == {"sine1", "sine2", "p2p"} and set(rob.controllers) == {"fofa", "lofc", "pid"}
+    assert rob.n_runs // len(rob.controllers) >= 3000
+    for key in ("plant.m", "plant.kt", "plant.beta_e", "plant.B", "plant.Ct", "plant.Ps", "simulation.noise_std",
+                "simulation.dt", "simulation.delay_samples", "simulation.x0_offset"):
+        assert key in rob.factor_keys
+    noise = hs.load_sweep_file(root / "noise.toml")
+    assert noise.seeds >= 4 and "simulation.noise_std" in noise.grid
+
+
+def test_default_path_imports_no_dask(tmp_path):
+    code = ("import sys, hydroservo as hs\n"
+            f"sw = hs.Sweep(name='t', cases=('p2p',), controllers=('pid',), duration=0.1, steady_window=0.05)\n"
+            f"hs.run_sweep(sw, {str(tmp_path / 'x.sqlite')!r})\n"
+            "bad = [m for m in sys.modules if m.split('.')[0] in ('dask', 'distributed')]\n"
+            "assert not bad, bad\n")
+    proc = subprocess.run([sys.executable, "-c", code], env=_env(), capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0, proc.stderr

@@ -1,0 +1,91 @@
+"""Sweeps on Dask: the same rows as in-process, and a worker killed mid-sweep loses nothing.
+
+Skipped cleanly without ``dask.distributed`` (``pip install "hydroservo[dask]"``).
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+
+import pandas as pd
+import pytest
+
+distributed = pytest.importorskip("distributed")
+
+import hydroservo as hs  # noqa: E402
+from hydroservo.sweep import parse_sweep  # noqa: E402
+from hydroservo.sweep_run import run_chunk  # noqa: E402
+
+TEXT = """\
+[sweep]
+name = "dask"
+cases = ["sine2", "p2p"]
+controllers = ["fofa", "lofc", "pid"]
+duration = 0.5
+steady_window = 0.2
+seeds = 2
+seed = 5
+
+[random]
+n = 6
+"plant.kt" = { scale = [0.5, 2.0], log = true }
+"plant.Ct" = { scale = [0.0, 5.0] }
+"simulation.noise_std" = { uniform = [0.0, 1e-5] }
+"simulation.dt" = { values = [2.5e-4, 5e-4] }
+"""
+
+
+@pytest.fixture(scope="module")
+def sweep():
+    return parse_sweep(TEXT, "dask.toml")
+
+
+@pytest.fixture(scope="module")
+def in_process(sweep):
+    return pd.DataFrame(run_chunk(sweep, range(sweep.n_runs)))
+
+
+def _same(a, b):
+    b = b[list(a.columns)]
+    pd.testing.assert_frame_equal(a.sort_values("id").reset_index(drop=True), b.reset_index(drop=True),
+                                  check_dtype=False, check_exact=True)
+
+
+def test_local_cluster_gives_the_in_process_rows(tmp_path, sweep, in_process):
+    out = hs.run_sweep(sweep, tmp_path / "d.sqlite", dask="local:2", chunk=5)
+    assert "2 workers" in out.backend
+    df = hs.load_sweep(tmp_path / "d.sqlite")
+    assert df["id"].tolist() == list(range(sweep.n_runs))
+    _same(in_process, df)
+
+
+def test_a_worker_killed_mid_sweep_loses_no_run(tmp_path, sweep, in_process):
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
+                                  silence_logs=50) as cluster, distributed.Client(cluster) as client:
+        before = client.run(os.getpid)
+        victim = sorted(before.values())[0]
+        killed = []
+
+        def kill_one(stored):
+            if not killed:  # after the first chunk is committed, while others are in flight
+                os.kill(victim, signal.SIGKILL)
+                killed.append(stored)
+
+        out = hs.run_sweep(sweep, tmp_path / "k.sqlite", dask=client, chunk=3, on_chunk=kill_one)
+        after = client.run(os.getpid)
+    assert killed and killed[0] < sweep.n_runs
+    assert victim not in after.values()  # that process is gone (the nanny started a new one)
+    assert out.ran == sweep.n_runs
+    df = hs.load_sweep(tmp_path / "k.sqlite")
+    assert df["id"].tolist() == list(range(sweep.n_runs))  # every run once
+    _same(in_process, df)
+
+
+@pytest.mark.parametrize("spec, needle", [("local:0", "local:N with N >= 1"), ("local:two", "local:N"),
+                                           ("http://x:1", "'local:N' or a scheduler address")])
+def test_a_bad_address_is_a_clear_error(spec, needle):
+    from hydroservo.backends import make_backend
+
+    with pytest.raises(hs.ParameterError, match=needle):
+        make_backend(spec)
