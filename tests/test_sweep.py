@@ -266,6 +266,7 @@ def test_resume_after_sigkill_runs_exactly_the_missing_ids(tmp_path, small, refe
     proc2 = _cli("sweep", str(sweep_file), "--store", str(store), "--resume")
     assert proc2.returncode == 0, proc2.stderr
     assert f"stored {sw.n_runs - partial} runs" in proc2.stdout
+    assert proc2.stderr == ""  # no progress bar when stderr is not a terminal
     df = hs.load_sweep(store)
     assert df["id"].tolist() == list(range(sw.n_runs))  # every id once
     _same(pd.DataFrame(run_chunk(sw, range(sw.n_runs))), df)

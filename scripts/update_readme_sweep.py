@@ -1,0 +1,46 @@
+"""Regenerate the README's robustness-sweep section from a sweep store.
+
+Run: PYTHONPATH=src python3 scripts/update_readme_sweep.py robustness.sqlite
+
+Writes the full report (SUMMARY.md and figures) into results/robustness, copies its
+steady-error distribution figure to docs/figures/robustness_error_distribution.png, and
+replaces the text between the README's ``<!-- sweep-summary:start -->`` and
+``<!-- sweep-summary:end -->`` markers with :func:`hydroservo.sweep_report.readme_block`:
+the summary table and its computed conclusion. Nothing in that block is typed by hand.
+"""
+
+from __future__ import annotations
+
+import argparse
+import re
+import shutil
+from pathlib import Path
+
+from hydroservo.sweep_report import readme_block, write_report
+
+ROOT = Path(__file__).resolve().parents[1]
+START, END = "<!-- sweep-summary:start -->", "<!-- sweep-summary:end -->"
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("store")
+    ap.add_argument("--report-dir", default=str(ROOT / "results" / "robustness"))
+    ap.add_argument("--readme", default=str(ROOT / "README.md"))
+    args = ap.parse_args()
+    summary = write_report(args.store, args.report_dir)
+    figure = ROOT / "docs" / "figures" / "robustness_error_distribution.png"
+    figure.parent.mkdir(parents=True, exist_ok=True)
+    shutil.copyfile(Path(args.report_dir) / "error_distribution.png", figure)
+    block = readme_block(args.store, figure=str(figure.relative_to(ROOT)))
+    readme = Path(args.readme)
+    text = readme.read_text(encoding="utf-8")
+    pattern = re.compile(re.escape(START) + r".*?" + re.escape(END), re.S)
+    if not pattern.search(text):
+        raise SystemExit(f"{readme}: no {START} … {END} block to replace")
+    readme.write_text(pattern.sub(lambda _: f"{START}\n{block}{END}", text), encoding="utf-8")
+    print(f"updated {readme} from {args.store}; full report: {summary}")
+
+
+if __name__ == "__main__":
+    main()
