@@ -46,8 +46,19 @@ def test_readme_toml_example_loads(tmp_path):
     from hydroservo.config import load_config
 
     readme = (Path(__file__).resolve().parent.parent / "README.md").read_text(encoding="utf-8")
-    (block,) = re.findall(r"```toml\n(.*?)```", readme, re.S)
+    (block,) = [b for b in re.findall(r"```toml\n(.*?)```", readme, re.S) if "[sweep]" not in b]
     path = tmp_path / "readme.toml"
     path.write_text(block, encoding="utf-8")
     cfg = load_config(path)
     assert cfg.plant.B == 80.0 and cfg.fofa.k1 == 100.0 and cfg.simulation.noise_std == 1e-6
+
+
+def test_readme_sweep_example_parses():
+    import re
+
+    from hydroservo.sweep import parse_sweep
+
+    readme = (Path(__file__).resolve().parent.parent / "README.md").read_text(encoding="utf-8")
+    (block,) = [b for b in re.findall(r"```toml\n(.*?)```", readme, re.S) if "[sweep]" in b]
+    sweep = parse_sweep(block, "README.md")
+    assert sweep.n_runs == 3 * 100 * 2 * 3 * 4
