@@ -24,7 +24,8 @@ import numpy as np
 from . import registry
 from .status import Status
 
-__all__ = ["summary_table", "winners", "markdown_table", "conclusion", "choose_factors", "write_report",
+__all__ = ["summary_table", "winners", "markdown_table", "conclusion", "claim_sentence", "choose_factors",
+           "write_report",
            "readme_block", "STEADY"]
 
 #: The metric the summary ranks by.
@@ -132,6 +133,31 @@ def conclusion(df, summary) -> str:
         parts.append(f"{_display(ctrl)} does not complete {int(r['diverged'] + r['errors'])} of its "
                      f"{int(r['runs'])} runs ({100 * (r['diverged'] + r['errors']) / r['runs']:.1f} %).")
     return " ".join(parts)
+
+
+def claim_sentence(df, summary, factors) -> str:
+    """What the sweep says about a robustness claim, computed: the controller that wins most
+    comparisons, how often it fails against the others, and where its failures concentrate
+    (median of each of ``factors`` among its failed runs, relative to the sweep's median)."""
+    w = winners(df)
+    if not len(w) or w["winner"].dropna().empty:
+        return ""
+    best = w["winner"].value_counts().index[0]
+    fail = summary.groupby("controller")[["runs", "diverged", "errors"]].sum()
+    rate = (fail["diverged"] + fail["errors"]) / fail["runs"]
+    others = [c for c in rate.index if c != best]
+    rank = "more often than" if all(rate[best] > rate[c] for c in others) else \
+        "less often than" if all(rate[best] < rate[c] for c in others) else "about as often as"
+    text = (f"On the claim of robustness: {_display(best)} wins the most comparisons over this envelope, "
+            f"yet it fails to complete {100 * rate[best]:.1f} % of its runs, {rank} "
+            + " and ".join(f"{_display(c)} ({100 * rate[c]:.1f} %)" for c in others) + ".")
+    g = df[(df["controller"] == best) & _failed(df)]
+    num = [k for k in factors if k in _numeric_factors(df, factors)]
+    if len(g) and num:
+        text += (" Its failures concentrate at " + " and ".join(
+            f"{k} (median {float(g[k].astype(float).median()) / float(df[k].astype(float).median()):.2f} × the "
+            f"sweep's median)" for k in num) + ".")
+    return text
 
 
 def _numeric_factors(df, keys) -> list[str]:
@@ -325,7 +351,7 @@ def write_report(store, out, failure_factors=None) -> Path:
              f"{len(df)} of {n_total} runs stored (hydroservo {df.attrs.get('hydroservo_version')}, sweep file "
              f"{df.attrs.get('source')}). Steady error = max |e| over the final "
              f"window of each completed run; a run that diverged or raised is counted apart.", "",
-             markdown_table(summary), "", conclusion(df, summary), ""]
+             markdown_table(summary), "", conclusion(df, summary), "", claim_sentence(df, summary, pair), ""]
     for name, caption in figures:
         lines += [f"## {caption}", "", f"![{caption}]({name})", ""]
     lines += ["## Sweep file", "", "```toml", df.attrs.get("sweep_text", "").rstrip(), "```", ""]
@@ -343,8 +369,9 @@ def readme_block(store, figure: str | None = None) -> str:
 
     df = load_sweep(store)
     summary = summary_table(df)
+    pair = choose_factors(df, json.loads(df.attrs["factor_keys"]))
     text = [f"Sweep `{df.attrs.get('name')}` ({len(df)} runs, hydroservo {df.attrs.get('hydroservo_version')}):", "",
-            markdown_table(summary), "", conclusion(df, summary)]
+            markdown_table(summary), "", conclusion(df, summary), "", claim_sentence(df, summary, pair)]
     if figure:
         text += ["", f"![steady-error distribution]({figure})"]
     return "\n".join(text) + "\n"
