@@ -116,7 +116,8 @@ def test_batch_run_i_is_bit_identical_to_simulate():
         solo = hs.simulate(r["plant"], r["controller"], r["reference"], 1.0, seed=r["seed"],
                            noise_std=r["noise_std"], delay_samples=r["delay_samples"], x0=r["x0"])
         _assert_same_run(batch[i], solo)
-        assert batch.metrics_of(i) == {k: v for k, v in hs.metrics(solo).items() if k != "observer_rms_error"}
+        series_only = ("observer_rms_error", "warnings")  # these need the time series
+        assert batch.metrics_of(i) == {k: v for k, v in hs.metrics(solo).items() if k not in series_only}
         assert batch.metrics["steady_max_abs_error"][i] == hs.metrics(solo)["steady_max_abs_error"]
 
 

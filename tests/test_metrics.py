@@ -105,3 +105,16 @@ def test_metrics_of_a_stopped_run(plant):
     assert m["t_stop"] == res.t_stop < 5.0
     assert m["max_abs_error"] == np.max(np.abs(res.error))
     assert np.isfinite(m["rms_error"])
+
+
+@pytest.mark.parametrize("bad", ["x", 3.0, None, {"t": [0.0]}])
+def test_metrics_refuses_what_is_not_a_result(bad):
+    with pytest.raises(hs.ParameterTypeError, match=r"^result = .* expected a hydroservo\.SimulationResult"):
+        hs.metrics(bad)
+
+
+def test_metrics_carry_the_runs_warnings(plant):
+    saturated = hs.metrics(hs.simulate(plant, hs.PID.paper_literal(), "sine1", duration=1.0))
+    assert [w["code"] for w in saturated["warnings"]] == ["u_saturated"]
+    assert saturated["warnings"][0]["value"] == pytest.approx(saturated["u_saturated_fraction"])
+    assert hs.metrics(hs.simulate(plant, hs.FOFA(), "sine2", duration=6.0))["warnings"] == []

@@ -152,8 +152,8 @@ def test_closed_loop_observer_tracks_the_true_states(plant, case, discretisation
     dt, lip, v4 = res.dt, ctrl.L, ctrl.v[3]
     assert err[:, 0].max() < 1e-7
     # Euler: x̂2 carries the τ/2·ẍ secant offset; 'taylor' removes it
-    lag = 0.5 * dt * np.abs(res.x_ob[:, 2]).max()
-    assert err[:, 1].max() < (1.25 * lag if discretisation == "euler" else 2e-5)
+    lead = 0.5 * dt * np.abs(res.x_ob[:, 2]).max()  # x̂2 ≈ ẏ(t + dt/2): a half-sample lead
+    assert err[:, 1].max() < (1.25 * lead if discretisation == "euler" else 2e-5)
     assert err[:, 2].max() < 20 * lip * dt**2
     # x̂4: chattering of the discontinuous line, ±(a few)·v4·L·τ, around an unbiased mean
     assert err[:, 3].max() < 4 * v4 * lip * dt
@@ -164,7 +164,7 @@ def test_closed_loop_observer_tracks_the_true_states(plant, case, discretisation
     lambda p, d: hs.FOFA(theta0=p.theta, gamma=(0.0, 0.0, 0.0), discretisation=d),
     lambda p, d: hs.LOFC(theta0=p.theta, gamma=(0.0, 0.0, 0.0), discretisation=d),
 ], ids=["FOFA", "LOFC"])
-def test_taylor_discretisation_removes_eulers_half_sample_lag(plant, make):
+def test_taylor_discretisation_removes_eulers_half_sample_lead(plant, make):
     """sine1, exact θ, no adaptation: Euler's x̂2 error is τ/2·ẍ; 'taylor' is ≥ 10× smaller."""
     rms = {}
     for disc in ("euler", "taylor"):

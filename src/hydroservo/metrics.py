@@ -13,6 +13,7 @@ import numpy as np
 
 from . import _validate as v
 from .errors import ParameterError, ParameterTypeError
+from .results import SimulationResult
 from .summary import new_accumulator, replay, saturation_level, steady_start, to_dict
 
 __all__ = ["metrics", "steady_mask", "DEFAULT_STEADY_WINDOW"]
@@ -52,7 +53,11 @@ def metrics(result, steady_window: float | None = None) -> dict:
         samples there), all None without θ̂; ``observer_rms_error`` (x̂i − xi over the final
         window, or None; x̂4 estimates the whole unknown input d + θᵀΦ − θ̂ᵀΦ̂ of its model, so
         its error against d also holds the parameter mismatch), ``status``, ``t_stop``,
-        ``completed``. A run that stopped before the final window has None as its steady figures.
+        ``completed``, and ``warnings``: the run's verdict beside its numerical status
+        (:func:`hydroservo.assess`: u saturated, an estimate pinned at a bound, a steady error
+        the reference's scale does not allow, an error still falling, an initial offset), each
+        as a dict with its code, message, value and threshold. A run that stopped before the
+        final window has None as its steady figures.
     """
     if not hasattr(result, "summary") or not hasattr(result, "t") or not hasattr(result, "status"):
         raise ParameterTypeError("result", result, "a hydroservo.SimulationResult (from simulate or a batch)")
@@ -86,4 +91,8 @@ def metrics(result, steady_window: float | None = None) -> dict:
             err = result.x_hat[steady] - result.x_ob[steady]
             out["observer_rms_error"] = [float(x) for x in np.sqrt(np.mean(err**2, axis=0))]
     out.update(status=str(result.status), t_stop=float(result.t_stop), completed=bool(result.ok))
+    if isinstance(result, SimulationResult):
+        from .verdict import assess
+
+        out["warnings"] = [w.to_dict() for w in assess(result, out)]
     return out

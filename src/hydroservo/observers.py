@@ -97,7 +97,7 @@ def observer_update(st, i0, r1, r2, r3, r4, model, dt, method):
     ``method = DISC_EULER``: explicit Euler, x̂ ← x̂ + dt·r. ``DISC_TAYLOR``: Euler plus the
     Taylor terms of the chain of integrators (Livne & Levant 2014, "proper discretization"),
     x̂1 ← x̂1 + dt·r1 + dt²/2·x̂3 + dt³/6·(θ̂ᵀΦ + x̂4), x̂2 ← x̂2 + dt·r2 + dt²/2·(θ̂ᵀΦ + x̂4),
-    which removes the half-sample lag explicit Euler puts on x̂2 and x̂3.
+    which removes the half-sample lead (+dt·ẍ/2 on x̂2) explicit Euler puts on x̂2 and x̂3.
     """
     x3h, x4h = st[i0 + 2], st[i0 + 3]
     st[i0] += dt * r1
@@ -139,7 +139,7 @@ def levant_differentiator(
     in finite time to a set set by the sampling, and stay of order ``ε^((n−i+1)/(n+1))`` with
     noise of size ε (Remark 1). With ``discretisation="euler"`` the derivative estimates carry
     first-order errors (x̂2 settles on the secant slope, an offset dt/2·f''); ``"taylor"``
-    removes that lag (see :func:`observer_update`).
+    removes that half-sample lead (see :func:`observer_update`).
 
     Parameters
     ----------

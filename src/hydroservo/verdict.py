@@ -42,6 +42,7 @@ import numpy as np
 
 from .errors import ParameterError, ParameterTypeError
 from .metrics import metrics as compute_metrics
+from .metrics import steady_mask
 
 __all__ = [
     "RunWarning", "assess", "WARNING_CODES",
@@ -150,6 +151,8 @@ def _window_length(result, steady_window: float) -> float:
 
 
 def _large_steady_error(result, m: dict) -> list[RunWarning]:
+    if m["steady_max_abs_error"] is None:  # stopped before the final window: no steady figure
+        return []
     steady = float(m["steady_max_abs_error"])
     span = float(np.ptp(result.x_ref[:, 0]))
     threshold = max(STEADY_ERROR_FRACTION * span, STEADY_ERROR_FLOOR)
@@ -169,9 +172,9 @@ def _large_steady_error(result, m: dict) -> list[RunWarning]:
 
 
 def _not_settled(result, steady_window: float) -> list[RunWarning]:
-    t = result.t
-    mask = t >= t[-1] - steady_window + 0.5 * result.dt  # the window of metrics()' steady figures
-    e = np.abs(result.error[mask])
+    if not result.ok:  # a stopped run is not settling: its status says why it ended
+        return []
+    e = np.abs(result.error[steady_mask(result, steady_window)])  # the window of metrics()' steady figures
     if e.size < NOT_SETTLED_SEGMENTS:
         return []
     peaks = np.array([part.max() for part in np.array_split(e, NOT_SETTLED_SEGMENTS)])
@@ -236,7 +239,7 @@ def assess(result, metrics: dict | None = None) -> tuple[RunWarning, ...]:
         metrics = compute_metrics(result)
     elif not isinstance(metrics, dict):
         raise ParameterTypeError("metrics", type(metrics).__name__, "the dict returned by hydroservo.metrics(result)")
-    if metrics.get("steady_max_abs_error") is None:
+    if "steady_max_abs_error" not in metrics:
         raise ParameterError("metrics", sorted(metrics), "the dict returned by hydroservo.metrics(result), "
                                                          "with steady_max_abs_error")
     window = float(metrics.get("steady_window", 5.0))
