@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import re
 import textwrap
+from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
@@ -24,6 +25,7 @@ from matplotlib.ticker import MaxNLocator, NullLocator
 from matplotlib.transforms import blended_transform_factory
 from scipy.ndimage import maximum_filter1d
 
+from . import registry
 from .analysis import effective_disturbance
 
 __all__ = [
@@ -35,14 +37,32 @@ __all__ = [
     "plot_control",
     "plot_gamma_scan",
     "plot_noise_study",
+    "plot_valve_study",
     "plot_pid_stability",
     "plot_discretisation",
 ]
 
 DPI = 120
 
-#: One colour per controller, shared by every figure.
-CONTROLLER_COLORS = {"FOFA": "tab:blue", "LOFC": "tab:orange", "PID": "tab:green"}
+class _RegistryColors(Mapping):
+    """Display name -> colour of every registered controller, read from :mod:`hydroservo.registry`
+    at each look-up (so a controller registered later has its colour too)."""
+
+    def _table(self) -> dict:
+        return {e.display: e.color for e in registry.controllers().values()}
+
+    def __getitem__(self, key):
+        return self._table()[key]
+
+    def __iter__(self):
+        return iter(self._table())
+
+    def __len__(self) -> int:
+        return len(self._table())
+
+
+#: One colour per controller (the registry's), shared by every figure.
+CONTROLLER_COLORS = _RegistryColors()
 _CYCLE = ["tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown", "tab:pink",
           "tab:gray", "tab:olive", "tab:cyan"]
 
@@ -81,9 +101,14 @@ def _ref_name(result) -> str:
 
 
 def _color(key: str, index: int) -> str:
-    for name, color in CONTROLLER_COLORS.items():
-        if key == name or key.upper().startswith(name):
-            return color
+    """The registry colour of the controller ``key`` names (its display name, or a label that
+    starts with it), else the ``index``-th colour of the cycle."""
+    colors = dict(CONTROLLER_COLORS)
+    if key in colors:
+        return colors[key]
+    for name in sorted(colors, key=len, reverse=True):
+        if key.upper().startswith(name.upper()):
+            return colors[name]
     return _CYCLE[index % len(_CYCLE)]
 
 
@@ -883,6 +908,73 @@ def plot_noise_study(rows, path=None, *, title: str | None = None) -> Figure:
     labels = controllers + more_labels
     fig.legend(handles + more_handles, labels, loc="outside lower center", fontsize=8, ncol=min(len(labels), 4))
     fig.suptitle(title or r"measurement-noise study: steady error against the noise $\sigma$")
+    return _save(fig, path)
+
+
+def plot_valve_study(rows, path=None, *, title: str | None = None) -> Figure:
+    """Servo-valve study: steady error (top) and the steady total variation of u (bottom) against
+    the spool time constant τv, one line per controller, one column per case (log axes; τv = 0,
+    the ideal valve, is drawn one octave left of the smallest τv, joined dotted).
+
+    Parameters
+    ----------
+    rows : iterable of dict
+        Each with ``case``, ``label`` (the controller's display name), ``tau_v`` [s] and
+        ``metrics``, a dict with ``steady_max_abs_error`` [m], ``steady_u_total_variation_per_s``
+        [V/s], ``status`` and optionally ``steady_window`` [s]. A run that stopped is drawn with an
+        open marker of its status.
+    path : str or Path, optional
+        Where to write the PNG.
+    title : str, optional
+    """
+    rows = list(rows)
+    if not rows:
+        raise ValueError("rows is empty")
+    cases = list(dict.fromkeys(r["case"] for r in rows))
+    labels = list(dict.fromkeys(r["label"] for r in rows))
+    taus = sorted({float(r["tau_v"]) for r in rows})
+    positive = [t for t in taus if t > 0]
+    zero = 0.5 * min(positive) if positive else 1e-3
+    pos = {t: (t if t > 0 else zero) for t in taus}
+    window = next((r["metrics"]["steady_window"] for r in rows if "steady_window" in r["metrics"]), None)
+    fig, axes = _figure(2, len(cases), figsize=(4.2 * len(cases) + 0.8, 6.4), sharex=True, sharey="row",
+                        squeeze=False)
+    outcomes = set()
+    metrics_rows = (("steady_max_abs_error", "steady max |e|"), ("steady_u_total_variation_per_s", "u total variation"))
+    for j, case in enumerate(cases):
+        for i, (key, what) in enumerate(metrics_rows):
+            ax = axes[i, j]
+            for k, label in enumerate(labels):
+                sel = sorted((r for r in rows if r["case"] == case and r["label"] == label), key=lambda r: r["tau_v"])
+                if not sel:
+                    continue
+                c = _color(label, k)
+                x = np.array([pos[float(r["tau_v"])] for r in sel])
+                y = np.array([np.nan if r["metrics"].get(key) is None else r["metrics"][key] for r in sel], dtype=float)
+                y = np.where(np.isfinite(y) & (y > 0), y, np.nan)
+                first = 1 if sel[0]["tau_v"] == 0 else 0
+                ax.loglog(x[first:], y[first:], color=c, lw=1.3)
+                if first:
+                    ax.loglog(x[:2], y[:2], color=c, ls=":", lw=1.0)
+                for r, xi, yi in zip(sel, x, y):
+                    o = _outcome(r["metrics"]["status"])
+                    outcomes.add(o)
+                    _outcome_marker(ax, xi, yi, o, c)
+            ax.grid(alpha=0.3, which="both")
+            span = f" (final {window:g} s)" if window else ""
+            ax.set_ylabel(f"{what}{span} [{'m' if i == 0 else 'V/s'}]")
+        axes[0, j].set_title(case, fontsize=10)
+        ticks = [pos[t] for t in taus]
+        axes[1, j].set_xticks(ticks, [("0" if t == 0 else f"{t * 1e3:g}") for t in taus])
+        axes[1, j].xaxis.set_minor_locator(NullLocator())
+        axes[1, j].set_xlim(ticks[0] / 1.5, ticks[-1] * 1.5)
+        axes[1, j].set_xlabel(r"spool time constant $\tau_v$ [ms]")
+    handles = [Line2D([], [], color=_color(k, i), lw=1.5) for i, k in enumerate(labels)]
+    more_handles, more_labels = _outcome_legend(outcomes)
+    all_labels = labels + more_labels
+    fig.legend(handles + more_handles, all_labels, loc="outside lower center", fontsize=8,
+               ncol=min(len(all_labels), 5))
+    fig.suptitle(title or r"servo-valve study: error and chattering against $\tau_v$")
     return _save(fig, path)
 
 

@@ -1,0 +1,162 @@
+"""The reproduction report: every number the paper quotes in Section 4 beside ours.
+
+:func:`reproduce` runs the paper's three cases with the three controllers in two
+configurations ("paper": exactly the printed values; "default": the project's), the studies
+that justify each project default that differs from the print, and two studies of dynamics
+the paper leaves out (servo-valve spool lag, computation delay), and writes
+
+* ``REPORT.md``: the table, the findings, the list of differing defaults with their
+  evidence, the studies, figures per case, the Theorem 1 check and how to rerun;
+* ``figures/*.png``;
+* ``metrics.json``: all metrics of all runs.
+
+One responsibility per module:
+
+* :mod:`.paper`: the paper's quoted numbers (:data:`PAPER_QUOTES`) and printed plant;
+* :mod:`.studies`: which runs, run through :func:`hydroservo.simulate_batch`, as typed records;
+* :mod:`.findings`: the conclusions, computed from the records;
+* :mod:`.markdown`: REPORT.md from records and findings (formatting only);
+* :mod:`.figures`: which figures, drawn by :mod:`hydroservo.plotting`.
+
+Nothing here adjusts a result toward the paper: the numbers in the report are the metrics of
+the runs as they came out.
+"""
+
+from __future__ import annotations
+
+import datetime
+import json
+import sys
+from pathlib import Path
+
+from .. import __version__
+from ..results import json_safe
+from . import findings, markdown, paper, studies
+from .findings import Findings, find
+from .markdown import STATUS_SHORT, format_cell, format_value
+from .paper import (PAPER_CASES, PAPER_CONTROLLERS, PAPER_PLANT, PAPER_QUOTES, QUANTITY_METRIC, QUANTITY_WORDS,
+                    PaperQuote, paper_quotes, paper_values)
+from .studies import (CASES, CONFIGURATIONS, CONTROLLERS, DELAYS, DT, NOISE_CONTROLLERS, NOISE_LEVELS, OMEGA_SCAN,
+                      SCAN_EXPONENTS, SCAN_NOISE, STEADY_WINDOW, VALVE_TAUS, DelayRecord, DiscretisationRecord,
+                      GammaScanRecord, MainRecord, NoiseRecord, OmegaRecord, PidStabilityRecord, RunSpec, Studies,
+                      ValveRecord, all_metrics, defaults_differences, differing_fields, run_studies)
+
+__all__ = [
+    "PaperQuote", "PAPER_QUOTES", "PAPER_PLANT", "QUANTITY_METRIC", "paper_values", "paper_quotes",
+    "all_metrics", "format_value", "format_cell", "build_table",
+    "differing_fields", "defaults_differences", "reproduce", "run_studies", "find",
+    "Studies", "Findings", "MainRecord", "GammaScanRecord", "NoiseRecord", "OmegaRecord", "DiscretisationRecord",
+    "ValveRecord", "DelayRecord", "PidStabilityRecord",
+]
+
+
+#: Display name of each paper controller, read from the registry.
+DISPLAY = {c: studies.display(c) for c in CONTROLLERS}
+
+
+def build_table(results: dict) -> str:
+    """The Markdown table of every paper number beside ours.
+
+    Parameters
+    ----------
+    results : dict
+        ``(case, controller, configuration) -> SimulationResult`` or its :func:`all_metrics`
+        dict, with configuration ``"paper"`` and/or ``"default"``; a missing run prints "—".
+    """
+    mets = {k: all_metrics(v) if hasattr(v, "t") and hasattr(v, "error") else v for k, v in results.items()}
+    return markdown.format_table(mets)
+
+
+def _run_entries(st: Studies) -> list[dict]:
+    """metrics.json's record of every run: what it was and all its metrics."""
+    out = []
+    for o in st.outcomes:
+        s = o.spec
+        out.append({
+            "group": s.group, "case": s.case, "controller": s.controller, "configuration": s.configuration,
+            "label": s.label, "noise_std": s.noise_std, "seed": 0,
+            "plant_model": "ideal_valve" if s.tau_v is None else "servo_valve", "tau_v": s.tau_v,
+            "delay_samples": s.delay_samples, "duration": studies.duration_of(s.case, st.duration_scale), "dt": DT,
+            "series_kept": s.series, "overrides": {k: json_safe(v) for k, v in s.overrides.items()}, **s.info,
+            "metrics": o.metrics,
+        })
+    return out
+
+
+def reproduce(out_dir="results", progress: bool = True, *, duration_scale: float = 1.0,
+              date: str | None = None) -> Path:
+    """Run everything and write ``out_dir/REPORT.md``, ``out_dir/figures/*.png`` and
+    ``out_dir/metrics.json``; returns the path of REPORT.md.
+
+    Parameters
+    ----------
+    out_dir : str or Path
+    progress : bool
+        Print a line per batch of simulations, and the stages, on stderr.
+    duration_scale : float
+        Shortens every run (for quick checks and tests only); 1 is the full report. A report
+        made with another value says so at its top.
+    date : str, optional
+        The date printed in the header (default: today). Everything else is deterministic.
+    """
+    from .figures import write_figures
+
+    if not (isinstance(duration_scale, (int, float)) and 0 < duration_scale <= 1):
+        raise ValueError(f"duration_scale = {duration_scale!r} is not allowed: a number in (0, 1]")
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    st = run_studies(duration_scale=float(duration_scale), progress=progress)
+    fs = find(st)
+    if progress:
+        print("writing figures ...", file=sys.stderr, flush=True)
+    figs = write_figures(st, out / "figures")
+    text = markdown.render(st, fs, version=__version__, date=date or datetime.date.today().isoformat())
+    report = out / "REPORT.md"
+    report.write_text(text, encoding="utf-8")
+
+    mm = st.main_metrics()
+    p = st.pid
+    data = {
+        "hydroservo_version": __version__,
+        "dt": DT, "steady_window": STEADY_WINDOW, "duration_scale": float(duration_scale),
+        "batch_calls": [dict(n_runs=c.n_runs, duration=c.duration, keep=c.keep) for c in st.batch_calls],
+        "paper_quotes": [dict(case=q.case, controller=q.controller, quantity=q.quantity, value=q.value,
+                              metric=q.metric, text=q.text) for q in PAPER_QUOTES],
+        "table": [dict(case=q.case, controller=q.controller, quantity=q.quantity, metric=q.metric, paper_value=q.value,
+                       **{f"ours_{conf}": mm[(q.case, q.controller, conf)].get(q.metric) for conf in CONFIGURATIONS},
+                       **{f"{conf}_status": mm[(q.case, q.controller, conf)]["status"] for conf in CONFIGURATIONS})
+                  for q in PAPER_QUOTES],
+        "defaults_differences": [dict(d) for d in st.defaults],
+        "pid_stability": {"dt": p.dt, "rho_printed": p.rho_printed, "rho_default": p.rho_default,
+                          "dt_limit_printed": p.dt_limit, "dt_sweep": list(p.dts),
+                          "rho_printed_sweep": list(p.rho_printed_sweep), "rho_default_sweep": list(p.rho_default_sweep)},
+        "theorem1": {"printed": str(st.theorem.printed), "default": str(st.theorem.default),
+                     "rho_max_printed": st.theorem.printed.rho_max, "printed_ok": st.theorem.printed.ok,
+                     "default_ok": st.theorem.default.ok},
+        "valve_study": [dict(case=r.case, controller=r.controller, tau_v=r.tau_v,
+                             status=r.metrics["status"], steady_max_abs_error=r.metrics.get("steady_max_abs_error"),
+                             steady_u_total_variation_per_s=r.metrics.get("steady_u_total_variation_per_s"))
+                        for r in st.valve],
+        "delay_study": [dict(case=r.case, controller=r.controller, delay_samples=r.delay_samples,
+                             status=r.metrics["status"], steady_max_abs_error=r.metrics.get("steady_max_abs_error"),
+                             steady_u_total_variation_per_s=r.metrics.get("steady_u_total_variation_per_s"))
+                        for r in st.delay],
+        "figures": figs,
+        "runs": _run_entries(st),
+    }
+    (out / "metrics.json").write_text(json.dumps(json_safe(data), indent=1, allow_nan=False) + "\n", encoding="utf-8")
+    if progress:
+        print(f"wrote {report}", file=sys.stderr, flush=True)
+    return report
+
+
+def _main(argv=None) -> int:
+    import argparse
+
+    parser = argparse.ArgumentParser(prog="python -m hydroservo.report", description=__doc__.splitlines()[0])
+    parser.add_argument("out_dir", nargs="?", default="results", help="output folder (default: results)")
+    parser.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
+    args = parser.parse_args(argv)
+    path = reproduce(args.out_dir, progress=not args.quiet)
+    print(path)
+    return 0
