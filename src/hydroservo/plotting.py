@@ -19,10 +19,12 @@ from pathlib import Path
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+from matplotlib.layout_engine import TightLayoutEngine
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 from matplotlib.ticker import MaxNLocator, NullLocator
 from matplotlib.transforms import blended_transform_factory
+from PIL import Image
 from scipy.ndimage import maximum_filter1d
 
 from . import registry
@@ -76,19 +78,66 @@ _THETA_LABELS = (
 # --------------------------------------------------------------------------- helpers
 
 
+class OnePassLayout(TightLayoutEngine):
+    """Tight layout with room at the bottom for the figure legends (``fig.legend(...,
+    loc="outside lower center")``) and at the top for the suptitle, in one pass over the axes'
+    extents (constrained layout makes two, tight layout with a ``rect`` two, and ``savefig`` of
+    a figure with a layout engine draws it twice). Every figure here uses it, so that a figure a
+    caller saves with ``fig.savefig`` is laid out the same way."""
+
+    def execute(self, fig) -> None:
+        from matplotlib._tight_layout import get_subplotspec_list, get_tight_layout_figure
+
+        renderer = fig._get_renderer()
+        info = self._params
+        kwargs = get_tight_layout_figure(fig, fig.axes, get_subplotspec_list(fig.axes), renderer,
+                                         pad=info["pad"], h_pad=info["h_pad"], w_pad=info["w_pad"])
+        if not kwargs:
+            return
+        height = fig.bbox.height
+        pad = 0.04 * fig.dpi
+        legend = max((leg.get_window_extent(renderer).height for leg in fig.legends), default=0.0)
+        below = (legend + pad) / height if legend else 0.0
+        title = fig._suptitle
+        above = ((title.get_window_extent(renderer).height + 2 * pad) / height
+                 if title is not None and title.get_text() else 0.0)
+        # Squeeze the axes area between the legend and the title, keeping the absolute gaps.
+        nrows = fig.axes[0].get_subplotspec().get_gridspec().get_geometry()[0] if fig.axes else 1
+        bottom, top = kwargs["bottom"], kwargs["top"]
+        hspace = kwargs.get("hspace", 0.0) or 0.0
+        area = top - bottom
+        row = area / (nrows + (nrows - 1) * hspace)
+        gap = hspace * row
+        bottom, top = bottom + below, top - above
+        new_row = (top - bottom - (nrows - 1) * gap) / nrows
+        if new_row > 0.05:
+            kwargs.update(bottom=bottom, top=top)
+            if nrows > 1:
+                kwargs["hspace"] = gap / new_row
+        fig.subplots_adjust(**kwargs)
+
+
+#: zlib level of the PNGs written by :func:`_save` (1: fast; the images are flat colour).
+PNG_COMPRESSION = 1
+
+
 def _figure(nrows: int = 1, ncols: int = 1, *, figsize=(8.0, 5.0), sharex=False, sharey=False, squeeze=True,
             width_ratios=None):
-    fig = Figure(figsize=figsize, dpi=DPI, layout="constrained")
+    fig = Figure(figsize=figsize, dpi=DPI, layout=OnePassLayout(pad=0.6, h_pad=0.8, w_pad=0.8))
     FigureCanvasAgg(fig)
     axes = fig.subplots(nrows, ncols, sharex=sharex, sharey=sharey, squeeze=squeeze, width_ratios=width_ratios)
     return fig, axes
 
 
 def _save(fig: Figure, path) -> Figure:
+    """Write ``fig`` as a PNG with one draw (layout included) of the Agg canvas."""
     if path is not None:
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
-        fig.savefig(path, dpi=DPI, format="png")
+        canvas = fig.canvas if isinstance(fig.canvas, FigureCanvasAgg) else FigureCanvasAgg(fig)
+        canvas.draw()
+        image = Image.fromarray(np.asarray(canvas.buffer_rgba()))
+        image.save(path, format="png", compress_level=PNG_COMPRESSION, dpi=(fig.dpi, fig.dpi))
     return fig
 
 
@@ -922,7 +971,7 @@ def plot_valve_study(rows, path=None, *, title: str | None = None) -> Figure:
         Each with ``case``, ``label`` (the controller's display name), ``tau_v`` [s] and
         ``metrics``, a dict with ``steady_max_abs_error`` [m], ``steady_u_total_variation_per_s``
         [V/s], ``status`` and optionally ``steady_window`` [s]. A run that stopped is drawn with an
-        open marker of its status.
+        open marker of its status (at the top edge if it stopped before the final window).
     path : str or Path, optional
         Where to write the PNG.
     title : str, optional
@@ -956,10 +1005,15 @@ def plot_valve_study(rows, path=None, *, title: str | None = None) -> Figure:
                 ax.loglog(x[first:], y[first:], color=c, lw=1.3)
                 if first:
                     ax.loglog(x[:2], y[:2], color=c, ls=":", lw=1.0)
+                top = blended_transform_factory(ax.transData, ax.transAxes)
                 for r, xi, yi in zip(sel, x, y):
                     o = _outcome(r["metrics"]["status"])
                     outcomes.add(o)
-                    _outcome_marker(ax, xi, yi, o, c)
+                    if np.isfinite(yi):
+                        _outcome_marker(ax, xi, yi, o, c)
+                    else:  # stopped before the final window: no value, marked at the top edge
+                        ax.plot(xi, 0.96, _STATUS_MARKERS.get(o, "*"), color=c, mfc="none", ms=7, mew=1.4,
+                                transform=top, clip_on=False)
             ax.grid(alpha=0.3, which="both")
             span = f" (final {window:g} s)" if window else ""
             ax.set_ylabel(f"{what}{span} [{'m' if i == 0 else 'V/s'}]")
