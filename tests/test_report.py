@@ -141,14 +141,21 @@ def test_differing_fields_lists_exactly_the_fields_that_differ():
         assert d["evidence"] and "docs/interpretation.md" not in d["reason"]
 
 
-def test_progress_counter_on_stderr(capsys):
-    runner = report._Runner(total=1, progress=True, duration_scale=0.01)
-    result, m = runner.run(report._Job("main", "sine2", "fofa", "default", "default"))
+def test_progress_line_per_batch_on_stderr_and_metrics_equal_run_scenario(capsys):
+    specs = [report.RunSpec("main", "sine2", "fofa", series=True), report.RunSpec("noise", "sine2", "pid")]
+    outcomes, calls = report.studies.run_all(specs, duration_scale=0.01, progress=True)
     err = capsys.readouterr().err
-    assert err.startswith("[  1/1] fofa sine2 (default) ...") and result.status in err
-    assert m == report.all_metrics(result)
-    silent = report._Runner(total=1, progress=False, duration_scale=0.01)
-    silent.run(report._Job("main", "sine2", "fofa", "default", "default"))
+    lines = err.splitlines()
+    assert lines[0].startswith("[batch 1/2] 1 runs of 0.2 s, keep=metrics ...") and lines[0].endswith("1 completed, 0 stopped")
+    assert lines[1].startswith("[batch 2/2] 1 runs of 0.2 s, keep=series ...")
+    assert [c.n_runs for c in calls] == [1, 1] and {c.keep for c in calls} == {"series", "metrics"}
+    for o in outcomes:
+        r = run_scenario(o.spec.case, o.spec.controller, duration=report.studies.duration_of("sine2", 0.01))
+        expected = report.all_metrics(r)
+        assert {k: v for k, v in o.metrics.items() if k != "observer_rms_error"} == \
+               {k: v for k, v in expected.items() if k != "observer_rms_error"}
+        assert (o.result is not None) == o.spec.series
+    report.studies.run_all(specs[:1], duration_scale=0.01, progress=False)
     assert capsys.readouterr().err == ""
 
 

@@ -1,0 +1,193 @@
+"""The report's prose is computed from its records (hydroservo.report.markdown / findings).
+
+The Markdown module formats: it imports no numerical or simulation code, and its section
+renderers work on records built here by hand. A changed record changes the generated
+conclusion; the valve and delay sections of a produced report carry the numbers of its records.
+"""
+
+from __future__ import annotations
+
+import ast
+import json
+import re
+from dataclasses import fields, replace
+from pathlib import Path
+
+import pytest
+
+from hydroservo import report
+from hydroservo.report import findings, markdown, studies
+from hydroservo.report.studies import DelayRecord, MainRecord, Studies, ValveRecord
+
+CASES, CONTROLLERS = studies.CASES, studies.CONTROLLERS
+COMPUTING_MODULES = {"numpy", "scipy", "numba", "matplotlib", "hydroservo.batch", "hydroservo.simulator",
+                     "hydroservo.metrics", "hydroservo.analysis", "hydroservo.engine", "hydroservo.loop"}
+
+
+def _m(err, tv=1.0, status="ok", t_stop=1.0):
+    done = status == "ok"
+    return {"completed": done, "status": status, "t_stop": t_stop, "steady_max_abs_error": err if done else None,
+            "steady_u_total_variation_per_s": tv, "max_abs_error": err}
+
+
+def _studies(**records) -> Studies:
+    """A Studies with only the given records (everything else empty)."""
+    blank = {f.name: () if f.type in ("tuple",) else None for f in fields(Studies)}
+    blank.update(n_runs=0, batch_calls=(), duration_scale=1.0)
+    blank.update(records)
+    return Studies(**blank)
+
+
+def _valve_set(scale_fofa: float = 20.0):
+    """Synthetic ideal-valve and servo-valve records: FOFA's error × scale_fofa at 1 ms, the
+    others × 1.5; FOFA's chattering × 3; PID stops on p2p at 1 ms."""
+    main, valve = [], []
+    for i, c in enumerate(CONTROLLERS):
+        for j, case in enumerate(CASES):
+            base = 10.0 ** (-(6 - i)) * (1 + j)
+            main.append(MainRecord(case, c, "default", _m(base, 2.0)))
+            valve.append(ValveRecord(case, c, 0.0, _m(base, 2.0)))
+            if c == "pid" and case == "p2p":
+                valve.append(ValveRecord(case, c, 1e-3, _m(None, 0.0, "pressure_limit", 0.25)))
+            else:
+                k = scale_fofa if c == "fofa" else 1.5
+                valve.append(ValveRecord(case, c, 1e-3, _m(base * k, 6.0 if c == "fofa" else 2.0)))
+    return tuple(main), tuple(valve)
+
+
+def _delay_set(fofa_factor: float = 12.0):
+    out = []
+    for c in CONTROLLERS:
+        for case in CASES:
+            out.append(DelayRecord(case, c, 0, _m(1e-6)))
+            out.append(DelayRecord(case, c, 1, _m(1e-6 * (fofa_factor if c == "fofa" else 1.01))))
+    return tuple(out)
+
+
+# --------------------------------------------------------------------------- formatting only
+
+
+def test_markdown_imports_no_numerical_or_simulation_code():
+    tree = ast.parse(Path(markdown.__file__).read_text(encoding="utf-8"))
+    imported = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            imported |= {a.name for a in node.names}
+        elif isinstance(node, ast.ImportFrom):
+            mod = node.module or ""
+            imported.add(("hydroservo." + mod.lstrip(".")) if node.level == 2 else mod)
+            if node.level == 1:
+                imported.add(f"hydroservo.report.{mod}")
+    bad = {m for m in imported if any(m == c or m.startswith(c + ".") for c in COMPUTING_MODULES)}
+    assert not bad, bad
+    assert imported & {"hydroservo.report.studies", "hydroservo.report.findings"}  # it reads records
+
+
+def test_valve_section_formats_given_records():
+    main, valve = _valve_set()
+    st = _studies(main=main, valve=valve)
+    v = findings.valve(st)
+    text = markdown.valve_section(st, v)
+    assert text.startswith("### Servo-valve spool lag")
+    table = [ln for ln in text.splitlines() if ln.startswith("| FOFA | sine2")]
+    assert len(table) == 1
+    fofa = st.valve_of("sine2", "fofa", 1e-3).metrics["steady_max_abs_error"]
+    assert markdown.format_value(fofa) in table[0]
+    assert "×20 and chattering ×3" in text  # FOFA at 1 ms against τv = 0
+    assert "×1.5" in text and "1 of 3 cases stopped (p2p: |P_L| → Ps at 0.25 s)" in text
+    assert "exactly, in every run" in text  # τv = 0 equals the ideal valve here
+    assert "grows most for FOFA" not in text  # PID stopped at 1 ms: no τv where every run completed
+    assert "At no τv > 0 did every run complete." in text
+
+
+def test_a_changed_valve_record_changes_the_conclusion():
+    main, valve = _valve_set(scale_fofa=20.0)
+    st = _studies(main=main, valve=valve)
+    before = markdown.valve_sentence(findings.valve(st))
+    main2, valve2 = _valve_set(scale_fofa=40.0)
+    after = markdown.valve_sentence(findings.valve(_studies(main=main2, valve=valve2)))
+    assert before != after
+    assert "×20 and" in before and "×40 and" in after
+    # one record: PID completes on p2p -> every run completes at 1 ms -> a "grows most" sentence appears
+    fixed = tuple(replace(r, metrics=_m(3e-4, 2.0)) if (r.controller, r.case, r.tau_v) == ("pid", "p2p", 1e-3)
+                  else r for r in valve)
+    text = markdown.valve_sentence(findings.valve(_studies(main=main, valve=fixed)))
+    assert "the chattering grows most for FOFA (×3)" in text
+
+
+def test_delay_sentence_is_computed_from_the_records():
+    d12 = markdown.delay_sentence(findings.delay(_studies(delay=_delay_set(12.0))))
+    d30 = markdown.delay_sentence(findings.delay(_studies(delay=_delay_set(30.0))))
+    assert "FOFA ×12 on sine1" in d12 and "FOFA ×30 on sine1" in d30
+    assert "The largest cost is FOFA's on sine1 (×12)" in d12
+    text = markdown.delay_section(_studies(delay=_delay_set(12.0)), findings.delay(_studies(delay=_delay_set(12.0))))
+    assert text.startswith("### Computation delay") and "| FOFA | p2p | 1.00e-06 | 1.20e-05 |" in text
+
+
+@pytest.mark.parametrize("side, rs", [("below", (0.2, 0.5)), ("above", (1.5, 3.0)), ("both", (0.5, 2.0))])
+def test_agreement_wording_follows_the_ratios(side, rs):
+    a = findings.AgreementFinding(2.0, 3, 14, (("fofa", rs[0], rs[1], side),), 6)
+    text = markdown.agreement_text(a)
+    assert f"{rs[0]:.3g} to {rs[1]:.3g}" in text and markdown._SIDE[side] in text
+    assert "3 of the 14 quoted numbers" in text and "6 of the 14" in text
+
+
+# --------------------------------------------------------------------------- the produced report
+
+
+@pytest.fixture(scope="module")
+def produced(tmp_path_factory):
+    out = tmp_path_factory.mktemp("report")
+    path = report.reproduce(out, progress=False, duration_scale=0.1, date="2000-01-01")
+    return path.read_text(encoding="utf-8"), json.loads((out / "metrics.json").read_text(encoding="utf-8"))
+
+
+def _section(text: str, title: str) -> str:
+    return text.split(f"### {title}\n", 1)[1].split("\n### ", 1)[0].split("\n## ", 1)[0]
+
+
+def test_valve_and_delay_sections_carry_the_records_numbers(produced):
+    text, data = produced
+    valve = _section(text, "Servo-valve spool lag")
+    taus = sorted({r["tau_v"] for r in data["valve_study"]})
+    assert taus == list(studies.VALVE_TAUS)
+    assert {(r["case"], r["controller"]) for r in data["valve_study"]} == {(a, b) for a in CASES for b in CONTROLLERS}
+    rows = {tuple(c.strip() for c in ln.split("|")[1:3]): [c.strip() for c in ln.split("|")[1:-1]]
+            for ln in valve.splitlines() if ln.startswith("| ") and ln.split("|")[2].strip() in CASES}
+    for r in data["valve_study"]:
+        cells = rows[(studies.display(r["controller"]), r["case"])]
+        i = 3 + 2 * taus.index(r["tau_v"])
+        if r["status"] == "ok":
+            assert cells[i] == markdown.format_value(r["steady_max_abs_error"])
+            assert cells[i + 1] == markdown.format_value(r["steady_u_total_variation_per_s"])
+        else:
+            assert "stopped" in cells[i] and cells[i + 1] == "✗"
+    assert "What the spool lag does" in valve and "figures/valve_study.png" in valve
+    delay = _section(text, "Computation delay")
+    assert "One sample of delay multiplies the steady max |e| by" in delay
+    for r in data["delay_study"]:
+        if r["status"] == "ok":
+            assert markdown.format_value(r["steady_max_abs_error"]) in delay
+    d0 = {(r["case"], r["controller"]): r for r in data["delay_study"] if r["delay_samples"] == 0}
+    d1 = {(r["case"], r["controller"]): r for r in data["delay_study"] if r["delay_samples"] == 1}
+    r0, r1 = d0[("sine2", "fofa")], d1[("sine2", "fofa")]
+    if r0["status"] == r1["status"] == "ok":
+        assert f"×{r1['steady_max_abs_error'] / r0['steady_max_abs_error']:.3g} on sine2" in delay
+
+
+def test_every_run_went_through_a_batch(produced):
+    _, data = produced
+    assert sum(c["n_runs"] for c in data["batch_calls"]) == len(data["runs"])
+    assert {c["keep"] for c in data["batch_calls"]} == {"series", "metrics"}
+    series = {r["group"] for r in data["runs"] if r["series_kept"]}
+    assert series == {"main", "discretisation"}
+
+
+def test_sentences_with_numbers_are_not_typed_in():
+    """The Markdown module's literal strings hold no measured number: every digit in a sentence
+    of it is a section number, an equation, a unit name or a formatted field."""
+    src = Path(markdown.__file__).read_text(encoding="utf-8")
+    tree = ast.parse(src)
+    literals = [n.value for n in ast.walk(tree) if isinstance(n, ast.Constant) and isinstance(n.value, str)]
+    measured = re.compile(r"\d\.\d+e[-+]?\d+|\d+(\.\d+)? ?%|\b\d\.\d{2,}\b")
+    assert not [s for s in literals if measured.search(s)]
