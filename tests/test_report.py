@@ -152,8 +152,9 @@ def test_progress_line_per_batch_on_stderr_and_metrics_equal_run_scenario(capsys
     for o in outcomes:
         r = run_scenario(o.spec.case, o.spec.controller, duration=report.studies.duration_of("sine2", 0.01))
         expected = report.all_metrics(r)
-        assert {k: v for k, v in o.metrics.items() if k != "observer_rms_error"} == \
-               {k: v for k, v in expected.items() if k != "observer_rms_error"}
+        series_only = ("observer_rms_error", "warnings")  # these need the time series
+        assert {k: v for k, v in o.metrics.items() if k not in series_only} == \
+               {k: v for k, v in expected.items() if k not in series_only}
         assert (o.result is not None) == o.spec.series
     report.studies.run_all(specs[:1], duration_scale=0.01, progress=False)
     assert capsys.readouterr().err == ""
