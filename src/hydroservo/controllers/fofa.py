@@ -1,7 +1,29 @@
-"""FOFA: finite-time output feedback with parameter adaptation (Section 3, eqs. 16-21, A14)."""
+"""FOFA: finite-time output feedback with parameter adaptation (Section 3, eqs. 16-21, A14).
+
+Two adaptation laws (field ``adaptation``):
+
+* ``"paper"``: law (A14) exactly as printed, τ = Φ[χ1(λ + 4ε²) − 4χ2ε], θ̂̇ = Proj(Γτ).
+* ``"composite"``: the project's robust law (docs/interpretation.md, "Robust adaptation"): the
+  (A14) term with a dead zone on s, plus a normalised gradient on the observer's prediction
+  error. Along a run the observer's x̂4 converges to d + (θ − θ̂)ᵀΦ (eq. 16 minus the model
+  θ̂ᵀΦ), so x̂4 is a measured prediction error of the model; both it and Φ are low-pass
+  filtered (ω_f) and
+
+      θ̂̇_i = Proj( Γ_i Φ_i χ(s) + θs_i Γpe_i ψ_i D(z_f) / (μ + |ψ|²) − σ (θ̂_i − θ0_i) ),
+      ψ_i = θs_i Φf_i,
+
+  with θs the scale of θ (|θ0|), D a dead zone of half-width ``pe_dead_zone`` and μ
+  (``pe_norm``) the normalisation. Γpe is a rate in 1/s in the scaled coordinates θ̂_i/θs_i.
+
+The reaching fix (field ``reach_time``): the controller tracks x_d + δ0·(1 − b(t/T)) with
+δ0 = y(0) − x_d(0) and b the C³ blend of :func:`hydroservo.references.blend7`, so an initial
+offset is removed along a smooth path in time T instead of by the super-twisting term alone
+(reaching time ≈ 2√|s0|/β1; docs/interpretation.md, "Reaching from an initial error").
+"""
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 from numba import njit
@@ -11,6 +33,7 @@ from ..fields import param, paramset
 from ..observers import LEVANT_GAINS, levant_lower, levant_powers, levant_upper, observer_update, spow_half
 from ..plant import saturate, sign
 from ..projection import projected_euler_kernel
+from ..references import blend7
 from ._common import (
     ESTIMATE_NAMES,
     N_STATE,
@@ -29,6 +52,11 @@ from ._common import (
 )
 
 PAPER_GAMMA = (8.0, 1e8, 1e7)
+#: Printed gains the defaults depart from; :meth:`FOFA.paper_literal` pins them.
+PAPER_BETA1 = 10.0
+#: Adaptation laws: the printed (A14) and the project's robust composite law.
+ADAPTATIONS = ("paper", "composite")
+ADAPT_PAPER, ADAPT_COMPOSITE = 0, 1
 
 
 @paramset
@@ -57,9 +85,30 @@ class FOFA(ModelBasedParams):
     lam: float = param(1e-3, "positive", doc="λ of Theorem 1 and eq. (A5). Paper: 1e-3.")
     v: tuple = param(LEVANT_GAINS, "positive", size=4,
                      doc="Observer gains v1..v4 of eq. (16). Not printed; Levant's (3, 2, 1.5, 1.1).")
+    adaptation: str = param("composite", "choice", choices=ADAPTATIONS,
+                            doc="Adaptation law: \"paper\" is (A14) exactly as printed; \"composite\" adds the "
+                                "dead zone on s, the normalised prediction-error gradient and the leakage below "
+                                "(module docstring).")
+    gamma_pe: tuple = param((0.0, 0.0, 0.0), "nonnegative", size=3, unit="1/s",
+                            doc="Rates Γpe of the normalised prediction-error gradient, in the scaled "
+                                "coordinates θ̂_i/θs_i (composite law only; 0 switches it off).")
+    pe_filter: float = param(20.0, "positive", unit="rad/s",
+                             doc="Bandwidth ω_f of the first-order filter on x̂4 and Φ (composite law).")
+    pe_norm: float = param(1e4, "positive", unit="(m/s⁴)²",
+                           doc="Normalisation μ of the prediction-error gradient, μ + |ψ|² (composite law).")
+    pe_dead_zone: float = param(0.0, "nonnegative", unit="m/s⁴",
+                                doc="Dead zone on the filtered prediction error: |z_f| below it adapts nothing, "
+                                    "above it by |z_f| minus it (composite law).")
+    s_dead_zone: float = param(0.0, "nonnegative", unit="m/s³",
+                               doc="Dead zone on s for the (A14) term: |s| below it adapts nothing (composite law).")
+    sigma: float = param(0.0, "nonnegative", unit="1/s",
+                         doc="σ-modification: leakage −σ(θ̂ − θ0) of the estimates toward θ0 (composite law).")
+    reach_time: float = param(0.0, "nonnegative", unit="s",
+                              doc="Time T over which an initial offset y(0) − x_d(0) is removed along a C³ "
+                                  "blend added to the reference; 0 tracks x_d from the first sample (the paper).")
 
     #: Constants packed after the fields: L^(1/4), L^(1/3), L^(1/2) of eq. (16).
-    DERIVED = ("L_quarter", "L_third", "L_half")
+    DERIVED = ("L_quarter", "L_third", "L_half", "theta_scale_1", "theta_scale_2", "theta_scale_3")
 
     @property
     def L_quarter(self) -> float:
@@ -74,6 +123,25 @@ class FOFA(ModelBasedParams):
         return levant_powers(self.L)[2]
 
     @property
+    def theta_scale(self) -> tuple:
+        """θs: the scale of each θ_i in the prediction-error gradient, |θ0_i| (or 1e-3 of the
+        largest bound where θ0_i = 0)."""
+        return tuple(abs(t) if t != 0.0 else 1e-3 * max(abs(lo), abs(hi))
+                     for t, lo, hi in zip(self.theta0, self.theta_min, self.theta_max))
+
+    @property
+    def theta_scale_1(self) -> float:
+        return self.theta_scale[0]
+
+    @property
+    def theta_scale_2(self) -> float:
+        return self.theta_scale[1]
+
+    @property
+    def theta_scale_3(self) -> float:
+        return self.theta_scale[2]
+
+    @property
     def beta2_effective(self) -> float:
         """β2 used by the run: the given value or Theorem 1's ``2εβ1`` (condition 2)."""
         return 2.0 * self.eps * self.beta1 if self.beta2 is None else float(self.beta2)
@@ -82,7 +150,8 @@ class FOFA(ModelBasedParams):
     def paper_literal(cls) -> "FOFA":
         """Exactly the values printed in Section 4 (unprinted ones at the paper's readings)."""
         return cls(gamma=PAPER_GAMMA, theta0=PAPER_THETA0, theta_min=PAPER_THETA_MIN, theta_max=PAPER_THETA_MAX,
-                   allow_nonpositive_theta1=True, discretisation="euler")
+                   allow_nonpositive_theta1=True, discretisation="euler", beta1=PAPER_BETA1, adaptation="paper",
+                   gamma_pe=(0.0, 0.0, 0.0), s_dead_zone=0.0, pe_dead_zone=0.0, sigma=0.0, reach_time=0.0)
 
 
 S = FOFA.SLOTS
@@ -92,10 +161,30 @@ class FOFATag(NamedTuple):
     """Dispatch tag of FOFA in the compiled loop (:mod:`hydroservo.dispatch`)."""
 
 
+# FOFA's own state after the shared layout: sample counter, initial offset δ0, the filtered
+# prediction error z_f and the filtered regressor Φf.
+S_K = N_STATE
+S_D0 = N_STATE + 1
+S_ZF = N_STATE + 2
+S_PF = N_STATE + 3  # Φf at S_PF..S_PF+2
+
+
 @njit(cache=True)
 def fofa_init(st, cp, y0):
-    """Observer at the first measurement with zero rates; θ̂ = θ0; u_n = 0."""
+    """Observer at the first measurement with zero rates; θ̂ = θ0; u_n = 0; filters at 0."""
     init_estimates(st, S.theta0, cp, y0)
+    for i in range(S_K, S_PF + 3):
+        st[i] = 0.0
+
+
+@njit(cache=True)
+def dead_zone(x, width):
+    """``x`` shrunk toward 0 by ``width`` (0 inside the zone): continuous, so no chattering."""
+    if x > width:
+        return x - width
+    if x < -width:
+        return x + width
+    return 0.0
 
 
 @njit(cache=True)
@@ -110,6 +199,19 @@ def fofa_step(st, cp, y, p_meas, xd, xd1, xd2, xd3, dt):
     un = st[S_UN]
     lip = cp[S.L]
     c1, c2 = cp[S.c1], cp[S.c2]
+
+    t_reach = cp[S.reach_time]
+    if t_reach > 0.0:  # smoothed initial reference: x_d + δ0·(1 − b(t/T))
+        k = st[S_K]
+        if k == 0.0:
+            st[S_D0] = x1h - xd
+        st[S_K] = k + 1.0
+        d0 = st[S_D0]
+        b0, b1, b2, b3 = blend7(k * dt / t_reach)
+        xd += d0 * (1.0 - b0)
+        xd1 -= d0 * b1 / t_reach
+        xd2 -= d0 * b2 / (t_reach * t_reach)
+        xd3 -= d0 * b3 / (t_reach * t_reach * t_reach)
 
     r1, r2 = levant_upper(x1h, x2h, x3h, y, cp[S.L_quarter], cp[S.L_third], cp[S.v], cp[S.v + 1])
     e1, e2, e3, de1, de2, dx5eq = backstepping_errors(
@@ -134,9 +236,12 @@ def fofa_step(st, cp, y, p_meas, xd, xd1, xd2, xd3, dt):
     eps = cp[S.eps]
     w = root_s * (cp[S.lam] + 4.0 * eps * eps) - 4.0 * un * eps
     rate = st[S_WORK:S_WORK + 3]
-    rate[0] = cp[S.gamma] * phi1 * w
-    rate[1] = cp[S.gamma + 1] * phi2 * w
-    rate[2] = cp[S.gamma + 2] * phi3 * w
+    if int(cp[S.adaptation]) == ADAPT_PAPER:
+        rate[0] = cp[S.gamma] * phi1 * w
+        rate[1] = cp[S.gamma + 1] * phi2 * w
+        rate[2] = cp[S.gamma + 2] * phi3 * w
+    else:
+        composite_rate(st, cp, rate, s, w, phi1, phi2, phi3, x4h, th1, th2, th3, dt)
     projected_euler_kernel(  # eqs. (13)-(14)
         st[S_TH:S_TH + 3], rate, cp[S.theta_min:S.theta_min + 3], cp[S.theta_max:S.theta_max + 3], dt
     )
@@ -144,6 +249,28 @@ def fofa_step(st, cp, y, p_meas, xd, xd1, xd2, xd3, dt):
     return u, s, root, status.OK
 
 
+@njit(cache=True)
+def composite_rate(st, cp, rate, s, w, phi1, phi2, phi3, x4h, th1, th2, th3, dt):
+    """The composite law's rate (module docstring): (A14) with a dead zone on s, plus the
+    normalised gradient on the filtered prediction error x̂4, minus the σ leakage. Advances the
+    filters z_f, Φf by one sample (exact first-order step)."""
+    a = 1.0 - math.exp(-cp[S.pe_filter] * dt)
+    zf = st[S_ZF] + a * (x4h - st[S_ZF])
+    pf1 = st[S_PF] + a * (phi1 - st[S_PF])
+    pf2 = st[S_PF + 1] + a * (phi2 - st[S_PF + 1])
+    pf3 = st[S_PF + 2] + a * (phi3 - st[S_PF + 2])
+    st[S_ZF], st[S_PF], st[S_PF + 1], st[S_PF + 2] = zf, pf1, pf2, pf3
+    if abs(s) < cp[S.s_dead_zone]:
+        w = 0.0
+    q1, q2, q3 = cp[S.theta_scale_1], cp[S.theta_scale_2], cp[S.theta_scale_3]
+    psi1, psi2, psi3 = q1 * pf1, q2 * pf2, q3 * pf3
+    g = dead_zone(zf, cp[S.pe_dead_zone]) / (cp[S.pe_norm] + psi1 * psi1 + psi2 * psi2 + psi3 * psi3)
+    sig = cp[S.sigma]
+    rate[0] = cp[S.gamma] * phi1 * w + q1 * cp[S.gamma_pe] * psi1 * g - sig * (th1 - cp[S.theta0])
+    rate[1] = cp[S.gamma + 1] * phi2 * w + q2 * cp[S.gamma_pe + 1] * psi2 * g - sig * (th2 - cp[S.theta0 + 1])
+    rate[2] = cp[S.gamma + 2] * phi3 * w + q3 * cp[S.gamma_pe + 2] * psi3 * g - sig * (th3 - cp[S.theta0 + 2])
+
+
 #: Size of FOFA's state array and the names of its logged entries.
-STATE_SIZE = N_STATE
+STATE_SIZE = S_PF + 3
 LOGGED = ESTIMATE_NAMES
