@@ -17,7 +17,7 @@ from numba import njit
 from . import _validate as v
 from .errors import HydroservoWarning, ParameterError, ParameterTypeError
 
-__all__ = ["Sine", "PointToPoint", "CallableReference", "SampledReference", "ReferenceWarning", "reference",
+__all__ = ["Sine", "MultiSine", "PointToPoint", "CallableReference", "SampledReference", "ReferenceWarning", "reference",
            "REFERENCE_NAMES", "CSV_TIME_UNITS", "CSV_MAX_DURATION", "CSV_MAX_SAMPLE_SPACING"]
 
 
@@ -93,6 +93,56 @@ class Sine:
     def evaluate(self, t) -> np.ndarray:
         """(x1d, ẋ1d, ẍ1d, x⃛1d) at times ``t``, shape (n, 4)."""
         return sine_kernel(np.asarray(t, dtype=float), self.amplitude, self.omega, self.rate)
+
+
+@njit(cache=True)
+def multisine_kernel(t, amplitudes, omegas, phases, rate):
+    """``Σ a_j·(sin(ω_j t + φ_j) − sin φ_j)·(1 − e^(−rate·t))`` and its three derivatives."""
+    out = np.zeros((t.shape[0], 4))
+    for i in range(t.shape[0]):
+        e = math.exp(-rate * t[i])
+        g, g1, g2, g3 = 1.0 - e, rate * e, -rate**2 * e, rate**3 * e
+        for j in range(amplitudes.shape[0]):
+            a, w, ph = amplitudes[j], omegas[j], phases[j]
+            s, c = math.sin(w * t[i] + ph), math.cos(w * t[i] + ph)
+            f0, f1, f2, f3 = s - math.sin(ph), w * c, -w * w * s, -w * w * w * c
+            out[i, 0] += a * f0 * g
+            out[i, 1] += a * (f1 * g + f0 * g1)
+            out[i, 2] += a * (f2 * g + 2.0 * f1 * g1 + f0 * g2)
+            out[i, 3] += a * (f3 * g + 3.0 * f2 * g1 + 3.0 * f1 * g2 + f0 * g3)
+    return out
+
+
+@dataclass(frozen=True)
+class MultiSine:
+    """A sum of sines ramped in like :class:`Sine`: ``Σ a_j (sin(ω_j t + φ_j) − sin φ_j)·(1 − e^(−rate·t))``.
+
+    Not one of the paper's cases: a reference with enough excitation for the parameters θ to be
+    identifiable (docs/interpretation.md, "Estimates that converge"). The default spans 0.25-7 Hz
+    with its jerk dominated by the fastest tone, so the scale of θ (which the paper's slow
+    references hardly excite) is seen; it peaks at about 14 m/s² (about 2.8 MPa of load
+    pressure on the nominal plant), well inside the valve's reach.
+    """
+
+    amplitudes: tuple = (0.2, 0.05, 0.01, 0.004)
+    omegas: tuple = (0.5 * math.pi, 2.0 * math.pi, 6.0 * math.pi, 14.0 * math.pi)
+    phases: tuple = (0.0, 1.0, 2.0, 3.0)
+    rate: float = 2.0
+    name: str = "multisine"
+    default_duration: float = 20.0
+
+    def __post_init__(self):
+        n = len(self.amplitudes) if isinstance(self.amplitudes, (tuple, list)) else 0
+        if n == 0:
+            raise ParameterError("MultiSine.amplitudes", self.amplitudes, "a non-empty sequence of numbers")
+        object.__setattr__(self, "amplitudes", v.vector("MultiSine.amplitudes", self.amplitudes, n))
+        object.__setattr__(self, "omegas", v.positive_vector("MultiSine.omegas", self.omegas, n))
+        object.__setattr__(self, "phases", v.vector("MultiSine.phases", self.phases, n))
+        object.__setattr__(self, "rate", v.nonnegative("MultiSine.rate", self.rate))
+
+    def evaluate(self, t) -> np.ndarray:
+        return multisine_kernel(np.asarray(t, dtype=float), np.array(self.amplitudes), np.array(self.omegas),
+                                np.array(self.phases), self.rate)
 
 
 @dataclass(frozen=True)
@@ -435,19 +485,24 @@ def _csv_header(path, line: int, cells) -> tuple[str, str]:
 
 #: Named references of the paper's Section 4.
 REFERENCE_NAMES = ("sine1", "sine2", "p2p")
+#: Further named references of the project (not the paper's): see :class:`MultiSine`.
+EXTRA_REFERENCE_NAMES = ("multisine",)
 
 
 def reference(name: str, **kwargs):
     """A named reference of Section 4: ``"sine1"`` (π rad/s), ``"sine2"`` (0.5π rad/s) or
-    ``"p2p"`` (point-to-point). Keyword arguments override the reference's fields."""
+    ``"p2p"`` (point-to-point); or the project's ``"multisine"`` (:class:`MultiSine`). Keyword arguments override the reference's fields."""
     if name in ("sine1", "sine2"):
         v.check_fields("Sine", Sine, kwargs)
     elif name == "p2p":
         v.check_fields("PointToPoint", PointToPoint, kwargs)
+    elif name == "multisine":
+        v.check_fields("MultiSine", MultiSine, kwargs)
+        return MultiSine(**kwargs)
     if name == "sine1":
         return Sine(**{"omega": math.pi, "name": "sine1", **kwargs})
     if name == "sine2":
         return Sine(**{"omega": 0.5 * math.pi, "name": "sine2", **kwargs})
     if name == "p2p":
         return PointToPoint(**{"name": "p2p", **kwargs})
-    raise ParameterError("reference", name, f"one of {', '.join(REFERENCE_NAMES)}")
+    raise ParameterError("reference", name, f"one of {', '.join(REFERENCE_NAMES + EXTRA_REFERENCE_NAMES)}")

@@ -31,7 +31,7 @@ from numba import njit
 from .. import status
 from ..fields import param, paramset
 from ..observers import LEVANT_GAINS, levant_lower, levant_powers, levant_upper, observer_update, spow_half
-from ..plant import saturate, sign
+from ..plant import PlantParams, saturate, sign
 from ..projection import projected_euler_kernel
 from ..references import blend7
 from ._common import (
@@ -52,6 +52,17 @@ from ._common import (
 )
 
 PAPER_GAMMA = (8.0, 1e8, 1e7)
+PAPER_K1, PAPER_K2 = 120.0, 700.0
+#: θ of the nominal plant (PlantParams(), eq. 10): what a designer with the data sheet knows.
+NOMINAL_THETA = PlantParams().theta
+#: Default θ̂(0): the nominal θ with θ̂1 doubled. A θ̂1 above θ1 lowers the loop gain (slow but
+#: stable); one below it raises the gain of the x̂4 cancellation and destabilises within tens of
+#: milliseconds, before any adaptation can act (robustness study, "Initial estimate").
+DEFAULT_THETA0 = (2.0 * NOMINAL_THETA[0], NOMINAL_THETA[1], NOMINAL_THETA[2])
+#: Default Ω_θ: the range of θ over the robustness envelope (θ1 0.023-1.48, θ2 100-2300,
+#: θ3 0-53; :func:`hydroservo.studies.robustness.theta_range`) widened by about 1.5×.
+DEFAULT_THETA_MIN = (0.015, 65.0, -5.0)
+DEFAULT_THETA_MAX = (2.2, 3500.0, 80.0)
 #: Printed gains the defaults depart from; :meth:`FOFA.paper_literal` pins them.
 PAPER_BETA1 = 10.0
 #: Adaptation laws: the printed (A14) and the project's robust composite law.
@@ -68,11 +79,20 @@ class FOFA(ModelBasedParams):
     with its reason, in docs/interpretation.md ("Project defaults").
     """
 
-    gamma: tuple = param((8e-4, 1e4, 1e3), "nonnegative", size=3,
-                         doc="Diagonal of the adaptation rate Γ of eq. (14); 0 switches adaptation of that "
-                             "component off. Paper: (8, 1e8, 1e7).")
-    k1: float = param(120.0, "positive", unit="1/s", doc="Backstepping gain of eq. (17). Paper: 120.")
-    k2: float = param(700.0, "positive", unit="1/s", doc="Backstepping gain of eq. (17). Paper: 700.")
+    gamma: tuple = param((0.0, 0.0, 0.0), "nonnegative", size=3,
+                         doc="Diagonal of the adaptation rate Γ of eq. (14) (the (A14) term); 0 switches it "
+                             "off for that component. Paper: (8, 1e8, 1e7).")
+    theta0: tuple = param(DEFAULT_THETA0, "real", size=3,
+                          doc="Initial estimate θ̂(0) (eq. 12). Paper: (0.1, 200, 1). Default: the nominal "
+                              "plant's θ with θ̂1 doubled.")
+    theta_min: tuple = param(DEFAULT_THETA_MIN, "real", size=3,
+                             doc="Lower bounds of Ω_θ (eq. 12). Paper: (-1, 100, -10). Default: the envelope's "
+                                 "range of θ, widened.")
+    theta_max: tuple = param(DEFAULT_THETA_MAX, "real", size=3,
+                             doc="Upper bounds of Ω_θ (eq. 12). Paper: (10, 1e4, 100). Default: the envelope's "
+                                 "range of θ, widened.")
+    k1: float = param(60.0, "positive", unit="1/s", doc="Backstepping gain of eq. (17). Paper: 120.")
+    k2: float = param(300.0, "positive", unit="1/s", doc="Backstepping gain of eq. (17). Paper: 700.")
     c1: float = param(0.0, "nonnegative", doc="Sliding-surface coefficient of eq. (20), s = c1·e1 + c2·e2 + e3. "
                       "Not printed.")
     c2: float = param(0.0, "nonnegative", doc="Sliding-surface coefficient of eq. (20). Not printed.")
@@ -89,10 +109,10 @@ class FOFA(ModelBasedParams):
                             doc="Adaptation law: \"paper\" is (A14) exactly as printed; \"composite\" adds the "
                                 "dead zone on s, the normalised prediction-error gradient and the leakage below "
                                 "(module docstring).")
-    gamma_pe: tuple = param((0.0, 0.0, 0.0), "nonnegative", size=3, unit="1/s",
+    gamma_pe: tuple = param((35.0, 35.0, 35.0), "nonnegative", size=3, unit="1/s",
                             doc="Rates Γpe of the normalised prediction-error gradient, in the scaled "
                                 "coordinates θ̂_i/θs_i (composite law only; 0 switches it off).")
-    pe_filter: float = param(20.0, "positive", unit="rad/s",
+    pe_filter: float = param(150.0, "positive", unit="rad/s",
                              doc="Bandwidth ω_f of the first-order filter on x̂4 and Φ (composite law).")
     pe_norm: float = param(1e4, "positive", unit="(m/s⁴)²",
                            doc="Normalisation μ of the prediction-error gradient, μ + |ψ|² (composite law).")
@@ -103,7 +123,7 @@ class FOFA(ModelBasedParams):
                                doc="Dead zone on s for the (A14) term: |s| below it adapts nothing (composite law).")
     sigma: float = param(0.0, "nonnegative", unit="1/s",
                          doc="σ-modification: leakage −σ(θ̂ − θ0) of the estimates toward θ0 (composite law).")
-    reach_time: float = param(0.0, "nonnegative", unit="s",
+    reach_time: float = param(0.3, "nonnegative", unit="s",
                               doc="Time T over which an initial offset y(0) − x_d(0) is removed along a C³ "
                                   "blend added to the reference; 0 tracks x_d from the first sample (the paper).")
 
@@ -151,6 +171,7 @@ class FOFA(ModelBasedParams):
         """Exactly the values printed in Section 4 (unprinted ones at the paper's readings)."""
         return cls(gamma=PAPER_GAMMA, theta0=PAPER_THETA0, theta_min=PAPER_THETA_MIN, theta_max=PAPER_THETA_MAX,
                    allow_nonpositive_theta1=True, discretisation="euler", beta1=PAPER_BETA1, adaptation="paper",
+                   k1=PAPER_K1, k2=PAPER_K2,
                    gamma_pe=(0.0, 0.0, 0.0), s_dead_zone=0.0, pe_dead_zone=0.0, sigma=0.0, reach_time=0.0)
 
 
