@@ -1,0 +1,388 @@
+"""The FOFA robustness study (issue 6, items 1-3): the defaults, the paper's law and the
+candidates on the robustness envelope, the reaching from an initial offset, and whether θ̂
+converges on a reference with enough excitation.
+
+:func:`run_study` returns a :class:`RobustnessStudy` of typed records; :func:`render_markdown`
+and :func:`write_figures` make the report section from them (every sentence's numbers come
+from the records). The full study runs in well under a minute on two cores.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .. import envelope as env
+from ..analysis import regressor_excitation
+from ..controllers import FOFA
+from ..controllers._common import PAPER_THETA0, PAPER_THETA_MAX
+from ..controllers.fofa import NOMINAL_THETA, PAPER_K1, PAPER_K2
+from ..gains import check_gains
+from ..plant import PlantParams
+from ..simulator import simulate
+
+__all__ = ["STEADY_BAR", "NOMINAL_BAR", "REACH_BAR", "REACH_BY", "ThetaRange", "EnvelopeRecord", "ReachRecord",
+           "ConvergenceRecord", "RobustnessStudy", "theta_range", "candidates", "study_points", "run_study",
+           "render_markdown", "write_figures"]
+
+#: The issue's bar for the defaults.
+STEADY_BAR = 5e-5  # final-5 s max |e| [m], every plant and noise level of the envelope
+NOMINAL_BAR = 1e-6  # the same, nominal plant, noise-free [m]
+REACH_BAR = 1e-4  # |e| after a 5 cm initial offset [m] ...
+REACH_BY = 1.0  # ... from this time on [s]
+#: θ̂ counts as converged within this relative error (item 3).
+CONVERGENCE_TOL = 0.10
+
+#: The plant corners along the scale of θ1 = 4βe·A·kt/(m·Vt) (×8, ×1/8) and two others the
+#: one-at-a-time corners miss; each is run noise-free, with 10 µm noise, with 10 µm noise at
+#: Ts = 1 ms and one sample of delay, and from a 5 cm offset.
+HARD_PLANTS = (
+    {"plant.m": 0.5, "plant.kt": 2.0, "plant.beta_e": 2.0},
+    {"plant.m": 2.0, "plant.kt": 0.5, "plant.beta_e": 0.5},
+    {"plant.m": 0.5, "plant.kt": 0.5, "plant.beta_e": 0.5, "plant.B": 0.0, "plant.Ct": 0.0},
+    {"plant.m": 2.0, "plant.kt": 2.0, "plant.beta_e": 2.0},
+)
+HARD_CONDITIONS = (
+    {},
+    {"simulation.noise_std": 1e-5},
+    {"simulation.noise_std": 1e-5, "simulation.dt": 1e-3, "simulation.delay_samples": 1},
+    {"simulation.x0_offset": 0.05},
+)
+
+
+@dataclass(frozen=True)
+class ThetaRange:
+    """θ = (θ1, θ2, θ3) of eq. (10) over the envelope's plants (its extremes are at corners:
+    each θ_i is monotone in each plant factor)."""
+
+    low: tuple
+    high: tuple
+    nominal: tuple
+
+
+@dataclass(frozen=True)
+class EnvelopeRecord:
+    """One controller on the study's envelope points."""
+
+    name: str
+    controller: FOFA
+    labels: tuple
+    cases: tuple
+    status: tuple
+    steady: tuple  # final-5 s max |e| [m]; NaN where the run stopped
+    t_stop: tuple
+    one_at_a_time: dict = field(default_factory=dict)  # factor label -> indices of its points
+
+    @property
+    def n(self) -> int:
+        return len(self.labels)
+
+    @property
+    def n_ok(self) -> int:
+        return sum(s == "ok" for s in self.status)
+
+    @property
+    def over_bar(self) -> list[int]:
+        """Indices of completed runs above :data:`STEADY_BAR`."""
+        return [i for i, (s, e) in enumerate(zip(self.status, self.steady)) if s == "ok" and e > STEADY_BAR]
+
+    @property
+    def stopped(self) -> list[int]:
+        return [i for i, s in enumerate(self.status) if s != "ok"]
+
+    @property
+    def n_meeting_bar(self) -> int:
+        return self.n - len(self.over_bar) - len(self.stopped)
+
+    def worst(self) -> tuple[float, str]:
+        """(value, label) of the worst point, stopped runs counting as inf (the first stop)."""
+        vals = [math.inf if s != "ok" or not math.isfinite(e) else e for s, e in zip(self.status, self.steady)]
+        i = int(np.argmax(vals))
+        return vals[i], self.labels[i]
+
+    def worst_completed(self) -> tuple[float, str]:
+        vals = [e if s == "ok" else -1.0 for s, e in zip(self.status, self.steady)]
+        i = int(np.argmax(vals))
+        return vals[i], self.labels[i]
+
+
+@dataclass(frozen=True)
+class ReachRecord:
+    """max |e| over [REACH_BY, duration] after an initial offset, per case and offset."""
+
+    name: str
+    offsets: tuple
+    cases: tuple
+    max_after: tuple  # one per (case, offset), NaN where stopped
+    reaching_estimate: float  # 2√|s0|/β1 for the largest offset, without the blend [s]
+
+
+@dataclass(frozen=True)
+class ConvergenceRecord:
+    """Final θ̂ against θ after a noise-free run, with the excitation of the run's regressor."""
+
+    plant_label: str
+    reference: str
+    theta: tuple
+    theta_hat: tuple
+    status: str
+    condition_number: float
+    cos_to_theta_scale: float
+
+    @property
+    def relative_error(self) -> tuple:
+        return tuple((h - t) / t if t != 0 else math.nan for h, t in zip(self.theta_hat, self.theta))
+
+    @property
+    def converged(self) -> bool:
+        return self.status == "ok" and all(abs(r) <= CONVERGENCE_TOL for r in self.relative_error)
+
+
+@dataclass(frozen=True)
+class RobustnessStudy:
+    theta_range: ThetaRange
+    envelope: tuple  # EnvelopeRecord per candidate, the default first
+    reach: tuple  # ReachRecord: default, then without the blend
+    nominal: dict  # case -> final-5 s max |e| of the default, nominal plant, noise-free
+    convergence: tuple
+    gain_report: str
+    gain_ok: bool
+    gain_failed: tuple
+    quick: bool
+    duration: float | None
+
+
+def theta_range(nominal: PlantParams | None = None) -> ThetaRange:
+    """The range of θ over every corner of the envelope's plant factors."""
+    names = [f for f in env.ENVELOPE if f.name.startswith("plant.")]
+    thetas = []
+    for combo in itertools.product(*(f.extremes for f in names)):
+        pt = env.nominal_point(**{f.name: val for f, val in zip(names, combo)})
+        thetas.append(pt.plant(nominal).theta)
+    arr = np.array(thetas)
+    nom = (PlantParams() if nominal is None else nominal).theta
+    return ThetaRange(tuple(arr.min(0).tolist()), tuple(arr.max(0).tolist()), tuple(nom))
+
+
+def candidates() -> dict[str, FOFA]:
+    """The designs compared: the default first, then the paper's law and the steps between."""
+    default = FOFA()
+    return {
+        "default (composite law)": default,
+        "previous default (law A14, Γ = printed × 1e-4)": FOFA(
+            adaptation="paper", gamma=(8e-4, 1e4, 1e3), theta0=PAPER_THETA0, theta_min=(0.01, 100.0, -10.0),
+            theta_max=PAPER_THETA_MAX, k1=PAPER_K1, k2=PAPER_K2, reach_time=0.0),
+        "Γ = 0, θ0 nominal, paper k (calibration note)": FOFA(
+            adaptation="paper", gamma=(0.0, 0.0, 0.0), theta0=NOMINAL_THETA, k1=PAPER_K1, k2=PAPER_K2,
+            reach_time=default.reach_time),
+        "Γ = 0, θ0 nominal, default k": FOFA(adaptation="paper", gamma=(0.0, 0.0, 0.0), theta0=NOMINAL_THETA),
+        "composite, θ̂1(0) nominal": default.replace(theta0=NOMINAL_THETA),
+    }
+
+
+def study_points(quick: bool = False) -> list:
+    """The thinned envelope (:func:`hydroservo.envelope.thinned` with 4 random points per case)
+    plus :data:`HARD_PLANTS` × :data:`HARD_CONDITIONS` for every case; ``quick``: sine2 only,
+    one random point."""
+    cases = ("sine2",) if quick else env.CASES
+    base = [p for p in env.thinned(1 if quick else 4) if p.case in cases]
+    hard = [env.nominal_point(case, **plant, **cond) for case in cases for plant in HARD_PLANTS
+            for cond in HARD_CONDITIONS]
+    return base + hard
+
+
+def _one_at_a_time(points) -> dict:
+    """factor label (e.g. 'm=0.5×') -> indices of the points that change only that factor."""
+    nominal = env.nominal_values()
+    out: dict[str, list[int]] = {}
+    for i, p in enumerate(points):
+        changed = [f for f in env.ENVELOPE if p.values[f.name] != nominal[f.name]]
+        if len(changed) == 1:
+            f = changed[0]
+            val = p.values[f.name]
+            key = f"{f.name.split('.', 1)[1]}={val:g}{'×' if f.kind == 'factor' else ''}"
+            out.setdefault(key, []).append(i)
+    return out
+
+
+def _envelope_record(name, ctrl, points, duration) -> EnvelopeRecord:
+    r = env.evaluate(ctrl, points, duration=duration)
+    return EnvelopeRecord(name, ctrl, tuple(p.label() for p in points), tuple(p.case for p in points),
+                          tuple(str(s) for s in r.status), tuple(float(x) for x in r.metrics["steady_max_abs_error"]),
+                          tuple(float(x) for x in r.t_stop), _one_at_a_time(points))
+
+
+def _reach_record(name, ctrl, cases, offsets=(-0.05, 0.05), duration=3.0) -> ReachRecord:
+    points = [env.nominal_point(c, **{"simulation.x0_offset": o}) for c in cases for o in offsets]
+    r = env.evaluate(ctrl, points, duration=duration, steady_window=duration - REACH_BY)
+    vals = np.where(r.ok, r.metrics["steady_max_abs_error"], np.nan)
+    # s0 = e3(0) ≈ k1·k2·e1(0) for a plant at rest on an offset (eq. 17 with x̂2 = x̂3 = 0)
+    s0 = ctrl.k1 * ctrl.k2 * max(abs(o) for o in offsets)
+    return ReachRecord(name, tuple(offsets), tuple(cases), tuple(float(x) for x in vals),
+                       2.0 * math.sqrt(s0) / ctrl.beta1)
+
+
+def _convergence(quick: bool) -> tuple:
+    plants = [("nominal", PlantParams()), ("m ×0.5, kt ×1.5", PlantParams(m=20.0, kt=1.5 * PlantParams().kt))]
+    refs = ("multisine",) if quick else ("multisine", "sine2")
+    out = []
+    ctrl = FOFA()
+    for (label, plant), ref in itertools.product(plants[:1] if quick else plants, refs):
+        res = simulate(plant, ctrl, ref, duration=20.0)
+        ok = str(res.status) == "ok"
+        ex = regressor_excitation(res) if ok else {"condition_number": math.nan, "cos_to_theta_scale": math.nan}
+        out.append(ConvergenceRecord(label, ref, tuple(plant.theta), tuple(float(x) for x in res.theta_hat[-1]),
+                                     str(res.status), ex["condition_number"], ex["cos_to_theta_scale"]))
+    return tuple(out)
+
+
+def run_study(quick: bool = False) -> RobustnessStudy:
+    """Run the study. ``quick``: sine2 only, sines for 10 s, the default and the previous
+    default only (for tests)."""
+    points = study_points(quick)
+    duration = 10.0 if quick else None
+    cands = candidates()
+    if quick:
+        cands = dict(list(cands.items())[:2])
+    records = tuple(_envelope_record(name, c, points, duration) for name, c in cands.items())
+    default = FOFA()
+    cases = ("sine2",) if quick else env.CASES
+    reach = (_reach_record("default", default, cases),
+             _reach_record("default without the blend (reach_time = 0)", default.replace(reach_time=0.0), cases))
+    nominal = {}
+    for case in cases:
+        r = env.evaluate(default, [env.nominal_point(case)], duration=duration)
+        nominal[case] = float(r.metrics["steady_max_abs_error"][0])
+    gr = check_gains(default, rho=1.0)
+    return RobustnessStudy(theta_range(), records, reach, nominal, _convergence(quick), str(gr), gr.ok,
+                           tuple(c.name for c in gr.failed), quick, duration)
+
+
+# --------------------------------------------------------------------------- rendering
+def _fmt(x: float) -> str:
+    if x is None or not math.isfinite(x):
+        return "stopped" if x == math.inf else "—"
+    return f"{x:.2g} m"
+
+
+def render_markdown(study: RobustnessStudy, figure_names=("robust_factor_worst.png", "robust_status_map.png"),
+                    figdir: str = "figures") -> str:
+    """The report section, every number from the records."""
+    tr = study.theta_range
+    d = study.envelope[0]
+    lines = ["## Robustness envelope (FOFA)", ""]
+    n_cases = len(set(d.cases))
+    lines.append(f"{d.n} points ({n_cases} case{'s' if n_cases > 1 else ''}): the thinned envelope (nominal, each "
+                 "factor alone at each extreme, the all-low and all-high corners, random points) and the corners "
+                 "along the scale of θ1, each noise-free, with 10 µm noise, with 10 µm noise at Ts = 1 ms and one "
+                 "sample of delay, and from a 5 cm offset. Bar: final-5 s max |e| ≤ "
+                 f"{STEADY_BAR:.0e} m." + (" (Quick run: sines 10 s.)" if study.quick else ""))
+    lines += ["", f"θ over the envelope: θ1 {tr.low[0]:.3g}…{tr.high[0]:.3g} (nominal {tr.nominal[0]:.3g}), "
+              f"θ2 {tr.low[1]:.3g}…{tr.high[1]:.3g} ({tr.nominal[1]:.3g}), θ3 {tr.low[2]:.3g}…{tr.high[2]:.3g} "
+              f"({tr.nominal[2]:.3g}): θ1 spans a factor {tr.high[0] / tr.low[0]:.0f}.", ""]
+    lines += ["| design | completed | meets the bar | above the bar | stopped | worst completed | worst point |",
+              "|---|---|---|---|---|---|---|"]
+    for r in study.envelope:
+        wc, wcl = r.worst_completed()
+        w, wl = r.worst()
+        lines.append(f"| {r.name} | {r.n_ok}/{r.n} | {r.n_meeting_bar} | {len(r.over_bar)} | {len(r.stopped)} | "
+                     f"{_fmt(wc)} ({wcl}) | {_fmt(w)}: {wl} |")
+    best = max(study.envelope, key=lambda r: (r.n_meeting_bar, r.n_ok))
+    lines += ["", f"Most points meeting the bar: **{best.name}** ({best.n_meeting_bar} of {best.n}). "
+              + ("No design tried meets the bar on every point." if best.n_meeting_bar < best.n
+                 else "It meets the bar on every point.")]
+    if d.stopped or d.over_bar:
+        lines += ["", "Where the default misses the bar:", ""]
+        for i in d.stopped:
+            lines.append(f"- {d.labels[i]}: **{d.status[i]}** at {d.t_stop[i]:.3g} s")
+        for i in d.over_bar:
+            lines.append(f"- {d.labels[i]}: {d.steady[i]:.2g} m")
+    lines += ["", "### Nominal plant, noise-free (default)", ""]
+    lines += [f"- {case}: {val:.2g} m ({'≤' if val <= NOMINAL_BAR else '>'} {NOMINAL_BAR:.0e} m)"
+              for case, val in study.nominal.items()]
+    lines += ["", "### Reaching from a 5 cm offset", ""]
+    for rr in study.reach:
+        worst = max((x for x in rr.max_after), key=lambda x: x if math.isfinite(x) else math.inf)
+        lines.append(f"- {rr.name}: worst max |e| over t ≥ {REACH_BY:g} s = {_fmt(worst)} "
+                     f"({'meets' if math.isfinite(worst) and worst <= REACH_BAR else 'misses'} {REACH_BAR:.0e} m); "
+                     f"without the blend, s0 ≈ k1·k2·|e1(0)| gives 2√|s0|/β1 = {rr.reaching_estimate:.2g} s")
+    lines += ["", "### Theorem 1 for the default gains (ρ = 1)", "", "```", study.gain_report, "```"]
+    if not study.gain_ok:
+        lines.append(f"Failing: {', '.join(study.gain_failed)}: the default's adaptation is the composite "
+                     "prediction-error gradient, which Theorem 1 does not cover.")
+    lines += ["", "### Convergence of θ̂ (noise-free, 20 s, default controller)", "",
+              "| plant | reference | θ̂/θ − 1 | within 10 % | cond(Gram Ψ) |", "|---|---|---|---|---|"]
+    for c in study.convergence:
+        rel = ", ".join(f"{x:+.1%}" for x in c.relative_error)
+        lines.append(f"| {c.plant_label} | {c.reference} | {rel} | {'yes' if c.converged else 'no'} | "
+                     f"{c.condition_number:.3g} |")
+    ms = [c for c in study.convergence if c.reference == "multisine"]
+    other = [c for c in study.convergence if c.reference != "multisine"]
+    if ms:
+        text = ("θ̂ converges to within 10 % on the multisine for every plant run"
+                if all(c.converged for c in ms) else "θ̂ does not converge to within 10 % on the multisine for every plant")
+        if other:
+            text += (f"; on {', '.join(sorted({c.reference for c in other}))} it converges for "
+                     f"{sum(c.converged for c in other)} of {len(other)}, with the Gram matrix's condition number "
+                     f"{min(c.condition_number for c in other):.3g}…{max(c.condition_number for c in other):.3g} "
+                     f"against {max(c.condition_number for c in ms):.3g} at most on the multisine")
+        lines += ["", text + "."]
+    lines += ["", *[f"![{n}]({figdir}/{n})" for n in figure_names], ""]
+    return "\n".join(lines)
+
+
+def write_figures(study: RobustnessStudy, figdir) -> list[str]:
+    """Worst final-5 s error per one-at-a-time factor for each design, and the status map."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    figdir = Path(figdir)
+    figdir.mkdir(parents=True, exist_ok=True)
+    paths = []
+    keys = list(study.envelope[0].one_at_a_time)
+    fig = Figure(figsize=(10, 4.8))
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot(1, 1, 1)
+    width = 0.8 / len(study.envelope)
+    top = 1.0
+    for j, r in enumerate(study.envelope):
+        vals = []
+        for k in keys:
+            idx = r.one_at_a_time[k]
+            v = [math.inf if r.status[i] != "ok" else r.steady[i] for i in idx]
+            vals.append(max(v))
+        xs = np.arange(len(keys)) + (j - (len(study.envelope) - 1) / 2) * width
+        finite = [v if math.isfinite(v) else top for v in vals]
+        bars = ax.bar(xs, finite, width, label=r.name, log=True)
+        for b, v in zip(bars, vals):
+            if not math.isfinite(v):
+                b.set_hatch("//")
+    ax.axhline(STEADY_BAR, color="k", ls="--", lw=1, label=f"bar {STEADY_BAR:.0e} m")
+    ax.set_xticks(np.arange(len(keys)), keys, rotation=60, ha="right", fontsize=8)
+    ax.set_ylabel("worst final-5 s max |e| over cases [m] (hatched: stopped)")
+    ax.set_title("FOFA designs, one factor at a time at its extremes")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    p = figdir / "robust_factor_worst.png"
+    fig.savefig(p, dpi=110)
+    paths.append(str(p))
+
+    fig = Figure(figsize=(12, 0.6 + 0.5 * len(study.envelope)))
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot(1, 1, 1)
+    grid = np.array([[0 if s != "ok" else (1 if e > STEADY_BAR else 2) for s, e in zip(r.status, r.steady)]
+                     for r in study.envelope])
+    from matplotlib.colors import ListedColormap
+    ax.imshow(grid, aspect="auto", cmap=ListedColormap(["tab:red", "gold", "tab:green"]), vmin=0, vmax=2,
+              interpolation="nearest")
+    ax.set_yticks(range(len(study.envelope)), [r.name for r in study.envelope], fontsize=7)
+    ax.set_xlabel("envelope point (red: stopped, yellow: above the bar, green: meets it)")
+    fig.tight_layout()
+    p = figdir / "robust_status_map.png"
+    fig.savefig(p, dpi=110)
+    paths.append(str(p))
+    return paths
