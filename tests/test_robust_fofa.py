@@ -1,0 +1,204 @@
+"""Robust FOFA defaults on the robustness envelope (issue 6, items 1-3).
+
+Each claim of the issue's bar is a test on a thinned envelope through simulate_batch. Claims
+the default does not meet are ``xfail(strict=True)`` tests that record the measured failure:
+they fail the suite the day the claim starts to hold, so the record gets updated.
+
+Runtime: about 30 s (the sines at full length, 20 s, where the claim is about the final 5 s).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import hydroservo as hs
+from hydroservo import envelope as env
+from hydroservo.analysis import regressor_excitation
+from hydroservo.controllers.fofa import DEFAULT_THETA_MAX, DEFAULT_THETA_MIN
+from hydroservo.errors import ParameterError
+from hydroservo.references import reference
+from hydroservo.studies import robustness as rb
+
+DATA = Path(__file__).parent / "data" / "fofa_paper_literal_main.json"
+
+
+# --------------------------------------------------------------------------- paper's law unchanged
+def _paper_literal_cases():
+    return sorted(json.loads(DATA.read_text()).items())
+
+
+@pytest.mark.parametrize(("key", "expected"), _paper_literal_cases(), ids=[k for k, _ in _paper_literal_cases()])
+def test_paper_literal_gives_the_numbers_of_main(key, expected):
+    # computed with main (e92397d) before the robust FOFA: the printed law must not move
+    name, case = key.split("/")
+    noise = 1e-6 if "noise" in name else 0.0
+    b = hs.simulate_batch(hs.PlantParams(), hs.FOFA.paper_literal(), [case], noise_std=noise, seeds=1)
+    assert str(b.status[0]) == expected["status"]
+    assert float(b.t_stop[0]) == expected["t_stop"]
+    got = b.metrics_of(0)
+    for metric, value in expected["metrics"].items():
+        if value is None:
+            assert got[metric] is None, metric
+        else:
+            assert float(got[metric]) == pytest.approx(value, rel=1e-12, abs=0.0), metric
+
+
+def test_paper_literal_pins_every_changed_default():
+    p = hs.FOFA.paper_literal()
+    assert (p.adaptation, p.beta1, p.k1, p.k2, p.reach_time) == ("paper", 10.0, 120.0, 700.0, 0.0)
+    assert p.gamma == (8.0, 1e8, 1e7) and p.theta0 == (0.1, 200.0, 1.0)
+
+
+def test_adaptation_choice_is_validated():
+    with pytest.raises(ParameterError, match="FOFA.adaptation"):
+        hs.FOFA(adaptation="robust-ish")
+    with pytest.raises(ParameterError, match="FOFA.reach_time"):
+        hs.FOFA(reach_time=-1.0)
+
+
+def test_default_omega_theta_holds_the_envelope_theta():
+    tr = rb.theta_range()
+    assert all(lo < t_lo for lo, t_lo in zip(DEFAULT_THETA_MIN, tr.low))
+    assert all(hi > t_hi for hi, t_hi in zip(DEFAULT_THETA_MAX, tr.high))
+    assert tr.high[0] / tr.low[0] == pytest.approx(64.0)  # θ1 ∝ βe·kt/m: three factors of ×0.5…×2
+
+
+# --------------------------------------------------------------------------- the bar
+@pytest.fixture(scope="module")
+def thinned_default():
+    points = env.thinned(2)
+    return points, env.evaluate(hs.FOFA(), points)
+
+
+def test_nominal_noise_free_meets_1e_6():
+    r = env.evaluate(hs.FOFA(), [env.nominal_point(c) for c in env.CASES])
+    assert list(r.status) == ["ok"] * 3
+    assert np.all(r.metrics["steady_max_abs_error"] <= rb.NOMINAL_BAR)
+
+
+def test_noise_free_points_of_the_thinned_envelope_complete_and_meet_the_bar(thinned_default):
+    points, r = thinned_default
+    idx = [i for i, p in enumerate(points) if p.noise_std == 0.0]
+    assert len(idx) >= 40
+    bad = [(points[i].label(), r.status[i], r.metrics["steady_max_abs_error"][i]) for i in idx
+           if r.status[i] != "ok" or not r.metrics["steady_max_abs_error"][i] <= rb.STEADY_BAR]
+    assert not bad
+
+
+@pytest.mark.xfail(strict=True, reason="measured: with 10 µm noise the default stops on p2p at the nominal plant "
+                   "(pressure limit at 7.8 s) and reaches 7.1e-5 m on sine2, 1.2e-4 m at the all-high corner")
+def test_every_thinned_point_completes_and_meets_the_bar(thinned_default):
+    points, r = thinned_default
+    assert np.all(r.ok)
+    assert np.all(r.metrics["steady_max_abs_error"] <= rb.STEADY_BAR)
+
+
+def test_default_beats_the_previous_default_on_the_thinned_envelope(thinned_default):
+    points, r = thinned_default
+    old = dict(rb.candidates())["previous default (law A14, Γ = printed × 1e-4)"]
+    ro = env.evaluate(old, points)
+
+    def meets(res):
+        return int(np.sum(res.ok & (np.nan_to_num(res.metrics["steady_max_abs_error"], nan=np.inf) <= rb.STEADY_BAR)))
+
+    assert int(r.ok.sum()) > int(ro.ok.sum())
+    assert meets(r) > meets(ro)
+
+
+@pytest.mark.xfail(strict=True, reason="measured: θ1 ×1/8 (m ×2, kt ×0.5, βe ×0.5) reaches the pressure limit "
+                   "at 1.3 s on sine1, noise-free, for every design tried (robustness study)")
+def test_theta1_one_eighth_corner_completes():
+    r = env.evaluate(hs.FOFA(), [env.nominal_point("sine1", **{"plant.m": 2.0, "plant.kt": 0.5,
+                                                              "plant.beta_e": 0.5})])
+    assert r.ok.all()
+
+
+def test_theta1_times_eight_corner_completes_noise_free():
+    # the corner that stops every Γ = 0 design with θ̂1(0) nominal within 60 ms
+    pts = [env.nominal_point(c, **{"plant.m": 0.5, "plant.kt": 2.0, "plant.beta_e": 2.0}) for c in env.CASES]
+    r = env.evaluate(hs.FOFA(), pts)
+    assert r.ok.all() and np.all(r.metrics["steady_max_abs_error"] <= rb.STEADY_BAR)
+    r0 = env.evaluate(hs.FOFA(adaptation="paper", gamma=(0.0, 0.0, 0.0), theta0=hs.PlantParams().theta), pts)
+    assert not r0.ok.any()
+
+
+# --------------------------------------------------------------------------- reaching
+REACH_POINTS = [
+    env.nominal_point(case, **{f.name: ext}, **{"simulation.x0_offset": off})
+    for case in ("sine1", "p2p")
+    for f in env.ENVELOPE if f.name in ("plant.m", "plant.kt", "plant.beta_e", "plant.Ps")
+    for ext in f.extremes
+    for off in (-0.05, 0.05)
+] + [env.nominal_point(case, **{"simulation.x0_offset": off}) for case in env.CASES for off in (-0.05, 0.05)]
+
+
+def _after_reach(ctrl, points):
+    # steady window = [REACH_BY, 3 s]: max |e| from 1 s on
+    return env.evaluate(ctrl, points, duration=3.0, steady_window=3.0 - rb.REACH_BY)
+
+
+def test_5cm_offset_is_below_1e_4_within_1s():
+    r = _after_reach(hs.FOFA(), REACH_POINTS)
+    assert r.ok.all()
+    assert np.all(r.metrics["steady_max_abs_error"] <= rb.REACH_BAR)
+
+
+def test_without_the_blend_the_printed_beta1_is_slow():
+    # the cause: s0 ≈ k1·k2·e1(0) and reaching time 2√|s0|/β1 (6 s at the default k, β1 = 10)
+    ctrl = hs.FOFA(reach_time=0.0)
+    pts = [env.nominal_point(c, **{"simulation.x0_offset": 0.05}) for c in env.CASES]
+    r = _after_reach(ctrl, pts)
+    assert 2.0 * math.sqrt(ctrl.k1 * ctrl.k2 * 0.05) / ctrl.beta1 > 3.0
+    assert np.nanmax(r.metrics["steady_max_abs_error"]) > rb.REACH_BAR
+
+
+# --------------------------------------------------------------------------- convergence (item 3)
+def test_multisine_is_a_named_reference_with_consistent_derivatives():
+    ref = reference("multisine")
+    assert ref.name == "multisine"
+    t = np.linspace(0.0, 2.0, 20001)
+    x = ref.evaluate(t)
+    for k in range(3):
+        fd = np.gradient(x[:, k], t)
+        assert np.max(np.abs(fd[5:-5] - x[5:-5, k + 1])) < 1e-3 * np.max(np.abs(x[:, k + 1]))
+    assert x[0, 0] == 0.0 and x[0, 1] == 0.0  # starts at rest on 0, like the paper's sines
+    with pytest.raises(ParameterError):
+        reference("multisine", omegas=(1.0, -1.0, 2.0, 3.0))
+
+
+@pytest.mark.parametrize("plant", [hs.PlantParams(), hs.PlantParams(m=20.0, kt=1.5 * 9.25e-8)],
+                         ids=["nominal", "m0.5-kt1.5"])
+def test_theta_hat_converges_within_10_percent_on_the_multisine(plant):
+    res = hs.simulate(plant, hs.FOFA(), "multisine", duration=20.0)
+    assert res.status == "ok"
+    theta = np.array(plant.theta)
+    assert np.all(np.abs(res.theta_hat[-1] / theta - 1.0) <= rb.CONVERGENCE_TOL)
+    # and the start was off by more than the tolerance (θ̂1(0) is twice the nominal θ1)
+    assert abs(res.theta_hat[0][0] / theta[0] - 1.0) > 3 * rb.CONVERGENCE_TOL
+
+
+def test_sine2_does_not_excite_the_scale_of_theta():
+    plant = hs.PlantParams(m=20.0, kt=1.5 * 9.25e-8)
+    rs = hs.simulate(plant, hs.FOFA(), "sine2", duration=20.0)
+    rm = hs.simulate(plant, hs.FOFA(), "multisine", duration=20.0)
+    theta = np.array(plant.theta)
+    assert np.max(np.abs(rs.theta_hat[-1] / theta - 1.0)) > rb.CONVERGENCE_TOL
+    assert regressor_excitation(rs)["condition_number"] > 20 * regressor_excitation(rm)["condition_number"]
+
+
+# --------------------------------------------------------------------------- the study
+def test_quick_study_renders_its_records(tmp_path):
+    study = rb.run_study(quick=True)
+    d = study.envelope[0]
+    assert d.name.startswith("default") and d.n == len(rb.study_points(quick=True))
+    md = rb.render_markdown(study)
+    assert f"{d.n_ok}/{d.n}" in md and "multisine" in md
+    for case, val in study.nominal.items():
+        assert f"{case}: {val:.2g} m" in md
+    paths = rb.write_figures(study, tmp_path)
+    assert len(paths) == 2 and all(Path(p).stat().st_size > 1000 for p in paths)
