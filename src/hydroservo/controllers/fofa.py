@@ -74,25 +74,26 @@ ADAPT_PAPER, ADAPT_COMPOSITE = 0, 1
 class FOFA(ModelBasedParams):
     """Gains of the finite-time output-feedback controller with parameter adaptation.
 
-    The defaults are the project's working configuration; :meth:`paper_literal` gives exactly
-    the values printed in Section 4. Every default that differs from the print is listed,
+    The defaults are the project's working configuration (law A14 with Γ = printed × 1e-4);
+    :meth:`robust` gives the configuration chosen on the robustness envelope (the candidate for
+    the project default, issue 6) and :meth:`paper_literal` exactly the values printed in Section 4. Every default that differs from the print is listed,
     with its reason, in docs/interpretation.md ("Project defaults").
     """
 
-    gamma: tuple = param((0.0, 0.0, 0.0), "nonnegative", size=3,
+    gamma: tuple = param((8e-4, 1e4, 1e3), "nonnegative", size=3,
                          doc="Diagonal of the adaptation rate Γ of eq. (14) (the (A14) term); 0 switches it "
                              "off for that component. Paper: (8, 1e8, 1e7).")
-    theta0: tuple = param(DEFAULT_THETA0, "real", size=3,
+    theta0: tuple = param(PAPER_THETA0, "real", size=3,
                           doc="Initial estimate θ̂(0) (eq. 12). Paper: (0.1, 200, 1). Default: the nominal "
                               "plant's θ with θ̂1 doubled.")
-    theta_min: tuple = param(DEFAULT_THETA_MIN, "real", size=3,
+    theta_min: tuple = param((0.01, 100.0, -10.0), "real", size=3,
                              doc="Lower bounds of Ω_θ (eq. 12). Paper: (-1, 100, -10). Default: the envelope's "
                                  "range of θ, widened.")
-    theta_max: tuple = param(DEFAULT_THETA_MAX, "real", size=3,
+    theta_max: tuple = param(PAPER_THETA_MAX, "real", size=3,
                              doc="Upper bounds of Ω_θ (eq. 12). Paper: (10, 1e4, 100). Default: the envelope's "
                                  "range of θ, widened.")
-    k1: float = param(60.0, "positive", unit="1/s", doc="Backstepping gain of eq. (17). Paper: 120.")
-    k2: float = param(300.0, "positive", unit="1/s", doc="Backstepping gain of eq. (17). Paper: 700.")
+    k1: float = param(PAPER_K1, "positive", unit="1/s", doc="Backstepping gain of eq. (17). Paper: 120.")
+    k2: float = param(PAPER_K2, "positive", unit="1/s", doc="Backstepping gain of eq. (17). Paper: 700.")
     c1: float = param(0.0, "nonnegative", doc="Sliding-surface coefficient of eq. (20), s = c1·e1 + c2·e2 + e3. "
                       "Not printed.")
     c2: float = param(0.0, "nonnegative", doc="Sliding-surface coefficient of eq. (20). Not printed.")
@@ -105,11 +106,11 @@ class FOFA(ModelBasedParams):
     lam: float = param(1e-3, "positive", doc="λ of Theorem 1 and eq. (A5). Paper: 1e-3.")
     v: tuple = param(LEVANT_GAINS, "positive", size=4,
                      doc="Observer gains v1..v4 of eq. (16). Not printed; Levant's (3, 2, 1.5, 1.1).")
-    adaptation: str = param("composite", "choice", choices=ADAPTATIONS,
+    adaptation: str = param("paper", "choice", choices=ADAPTATIONS,
                             doc="Adaptation law: \"paper\" is (A14) exactly as printed; \"composite\" adds the "
                                 "dead zone on s, the normalised prediction-error gradient and the leakage below "
                                 "(module docstring).")
-    gamma_pe: tuple = param((35.0, 35.0, 35.0), "nonnegative", size=3, unit="1/s",
+    gamma_pe: tuple = param((0.0, 0.0, 0.0), "nonnegative", size=3, unit="1/s",
                             doc="Rates Γpe of the normalised prediction-error gradient, in the scaled "
                                 "coordinates θ̂_i/θs_i (composite law only; 0 switches it off).")
     pe_filter: float = param(150.0, "positive", unit="rad/s",
@@ -123,7 +124,7 @@ class FOFA(ModelBasedParams):
                                doc="Dead zone on s for the (A14) term: |s| below it adapts nothing (composite law).")
     sigma: float = param(0.0, "nonnegative", unit="1/s",
                          doc="σ-modification: leakage −σ(θ̂ − θ0) of the estimates toward θ0 (composite law).")
-    reach_time: float = param(0.3, "nonnegative", unit="s",
+    reach_time: float = param(0.0, "nonnegative", unit="s",
                               doc="Time T over which an initial offset y(0) − x_d(0) is removed along a C³ "
                                   "blend added to the reference; 0 tracks x_d from the first sample (the paper).")
 
@@ -167,6 +168,14 @@ class FOFA(ModelBasedParams):
         return 2.0 * self.eps * self.beta1 if self.beta2 is None else float(self.beta2)
 
     @classmethod
+    def robust(cls, **changes) -> "FOFA":
+        """The robust configuration chosen on the robustness envelope (issue 6; evidence in
+        :mod:`hydroservo.studies.robustness` and docs/interpretation.md, "Robust adaptation"):
+        the composite law, θ0 = nominal θ with θ̂1 doubled, Ω_θ from the envelope, k1/k2 = 60/300
+        and a 0.3 s blend for initial offsets. ``changes`` override fields."""
+        return cls(**{**ROBUST, **changes})
+
+    @classmethod
     def paper_literal(cls) -> "FOFA":
         """Exactly the values printed in Section 4 (unprinted ones at the paper's readings)."""
         return cls(gamma=PAPER_GAMMA, theta0=PAPER_THETA0, theta_min=PAPER_THETA_MIN, theta_max=PAPER_THETA_MAX,
@@ -176,6 +185,11 @@ class FOFA(ModelBasedParams):
 
 
 S = FOFA.SLOTS
+
+#: The fields of :meth:`FOFA.robust` (the rest at the class defaults).
+ROBUST = dict(adaptation="composite", gamma=(0.0, 0.0, 0.0), gamma_pe=(35.0, 35.0, 35.0), pe_filter=150.0,
+              theta0=DEFAULT_THETA0, theta_min=DEFAULT_THETA_MIN, theta_max=DEFAULT_THETA_MAX, k1=60.0, k2=300.0,
+              reach_time=0.3)
 
 
 class FOFATag(NamedTuple):

@@ -145,7 +145,7 @@ class ConvergenceRecord:
 @dataclass(frozen=True)
 class RobustnessStudy:
     theta_range: ThetaRange
-    envelope: tuple  # EnvelopeRecord per candidate, the default first
+    envelope: tuple  # EnvelopeRecord per candidate, FOFA.robust() first
     reach: tuple  # ReachRecord: default, then without the blend
     nominal: dict  # case -> final-5 s max |e| of the default, nominal plant, noise-free
     convergence: tuple
@@ -170,9 +170,9 @@ def theta_range(nominal: PlantParams | None = None) -> ThetaRange:
 
 def candidates() -> dict[str, FOFA]:
     """The designs compared: the default first, then the paper's law and the steps between."""
-    default = FOFA()
+    default = FOFA.robust()
     return {
-        "default (composite law)": default,
+        "robust (composite law)": default,
         "previous default (law A14, Γ = printed × 1e-4)": FOFA(
             adaptation="paper", gamma=(8e-4, 1e4, 1e3), theta0=PAPER_THETA0, theta_min=(0.01, 100.0, -10.0),
             theta_max=PAPER_THETA_MAX, k1=PAPER_K1, k2=PAPER_K2, reach_time=0.0),
@@ -230,7 +230,7 @@ def _convergence(quick: bool) -> tuple:
     plants = [("nominal", PlantParams()), ("m ×0.5, kt ×1.5", PlantParams(m=20.0, kt=1.5 * PlantParams().kt))]
     refs = ("multisine",) if quick else ("multisine", "sine2")
     out = []
-    ctrl = FOFA()
+    ctrl = FOFA.robust()
     for (label, plant), ref in itertools.product(plants[:1] if quick else plants, refs):
         res = simulate(plant, ctrl, ref, duration=20.0)
         ok = str(res.status) == "ok"
@@ -249,10 +249,10 @@ def run_study(quick: bool = False) -> RobustnessStudy:
     if quick:
         cands = dict(list(cands.items())[:2])
     records = tuple(_envelope_record(name, c, points, duration) for name, c in cands.items())
-    default = FOFA()
+    default = FOFA.robust()
     cases = ("sine2",) if quick else env.CASES
-    reach = (_reach_record("default", default, cases),
-             _reach_record("default without the blend (reach_time = 0)", default.replace(reach_time=0.0), cases))
+    reach = (_reach_record("robust", default, cases),
+             _reach_record("robust without the blend (reach_time = 0)", default.replace(reach_time=0.0), cases))
     nominal = {}
     for case in cases:
         r = env.evaluate(default, [env.nominal_point(case)], duration=duration)
@@ -296,12 +296,12 @@ def render_markdown(study: RobustnessStudy, figure_names=("robust_factor_worst.p
               + ("No design tried meets the bar on every point." if best.n_meeting_bar < best.n
                  else "It meets the bar on every point.")]
     if d.stopped or d.over_bar:
-        lines += ["", "Where the default misses the bar:", ""]
+        lines += ["", "Where the robust set misses the bar:", ""]
         for i in d.stopped:
             lines.append(f"- {d.labels[i]}: **{d.status[i]}** at {d.t_stop[i]:.3g} s")
         for i in d.over_bar:
             lines.append(f"- {d.labels[i]}: {d.steady[i]:.2g} m")
-    lines += ["", "### Nominal plant, noise-free (default)", ""]
+    lines += ["", "### Nominal plant, noise-free (robust set)", ""]
     lines += [f"- {case}: {val:.2g} m ({'≤' if val <= NOMINAL_BAR else '>'} {NOMINAL_BAR:.0e} m)"
               for case, val in study.nominal.items()]
     lines += ["", "### Reaching from a 5 cm offset", ""]
@@ -310,11 +310,11 @@ def render_markdown(study: RobustnessStudy, figure_names=("robust_factor_worst.p
         lines.append(f"- {rr.name}: worst max |e| over t ≥ {REACH_BY:g} s = {_fmt(worst)} "
                      f"({'meets' if math.isfinite(worst) and worst <= REACH_BAR else 'misses'} {REACH_BAR:.0e} m); "
                      f"without the blend, s0 ≈ k1·k2·|e1(0)| gives 2√|s0|/β1 = {rr.reaching_estimate:.2g} s")
-    lines += ["", "### Theorem 1 for the default gains (ρ = 1)", "", "```", study.gain_report, "```"]
+    lines += ["", "### Theorem 1 for the robust gains (ρ = 1)", "", "```", study.gain_report, "```"]
     if not study.gain_ok:
-        lines.append(f"Failing: {', '.join(study.gain_failed)}: the default's adaptation is the composite "
+        lines.append(f"Failing: {', '.join(study.gain_failed)}: the robust set's adaptation is the composite "
                      "prediction-error gradient, which Theorem 1 does not cover.")
-    lines += ["", "### Convergence of θ̂ (noise-free, 20 s, default controller)", "",
+    lines += ["", "### Convergence of θ̂ (noise-free, 20 s, robust set)", "",
               "| plant | reference | θ̂/θ − 1 | within 10 % | cond(Gram Ψ) |", "|---|---|---|---|---|"]
     for c in study.convergence:
         rel = ", ".join(f"{x:+.1%}" for x in c.relative_error)
