@@ -179,7 +179,8 @@ def candidates() -> dict[str, FOFA]:
         "Γ = 0, θ0 nominal, paper k (calibration note)": FOFA(
             adaptation="paper", gamma=(0.0, 0.0, 0.0), theta0=NOMINAL_THETA, k1=PAPER_K1, k2=PAPER_K2,
             reach_time=default.reach_time),
-        "Γ = 0, θ0 nominal, default k": FOFA(adaptation="paper", gamma=(0.0, 0.0, 0.0), theta0=NOMINAL_THETA),
+        "Γ = 0, θ0 nominal, robust k": default.replace(adaptation="paper", gamma=(0.0, 0.0, 0.0),
+                                                       theta0=NOMINAL_THETA),
         "composite, θ̂1(0) nominal": default.replace(theta0=NOMINAL_THETA),
     }
 
