@@ -155,6 +155,15 @@ def input_at(g, table, scale):
 
 
 @njit(cache=True)
+def stage_inputs(g, force_tab, force_scale, flow_tab, flow_scale):
+    """L and Q_E at the start, middle and end of the RK4 step that begins at grid point ``g``:
+    (f0, fm, f1, q0, qm, q1)."""
+    return (input_at(g, force_tab, force_scale), input_at(g + 1, force_tab, force_scale),
+            input_at(g + 2, force_tab, force_scale), input_at(g, flow_tab, flow_scale),
+            input_at(g + 1, flow_tab, flow_scale), input_at(g + 2, flow_tab, flow_scale))
+
+
+@njit(cache=True)
 def saturate(u, u_max):
     """Clip ``u`` to ``[-u_max, u_max]``."""
     if u > u_max:
@@ -177,10 +186,7 @@ def sample_step(x, u, k, nsub, dt, force_tab, force_scale, flow_tab, flow_scale,
     y, vel, pl = x[0], x[1], x[2]
     for j in range(nsub):
         g = 2 * (k * nsub + j)
-        f0, fm, f1 = (input_at(g, force_tab, force_scale), input_at(g + 1, force_tab, force_scale),
-                      input_at(g + 2, force_tab, force_scale))
-        q0, qm, q1 = (input_at(g, flow_tab, flow_scale), input_at(g + 1, flow_tab, flow_scale),
-                      input_at(g + 2, flow_tab, flow_scale))
+        f0, fm, f1, q0, qm, q1 = stage_inputs(g, force_tab, force_scale, flow_tab, flow_scale)
         y, vel, pl, ok = rk4_step(y, vel, pl, a, a, a, f0, fm, f1, q0, qm, q1, h, p)
         if not ok:
             return st.PRESSURE_LIMIT

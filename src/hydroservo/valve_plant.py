@@ -21,7 +21,7 @@ from numba import njit
 
 from . import status as st
 from .fields import param, paramset
-from .plant import PlantParams, input_at, rk4_step, saturate
+from .plant import PlantParams, rk4_step, saturate, stage_inputs
 
 __all__ = ["ServoValvePlantParams"]
 
@@ -57,10 +57,7 @@ def sample_step(x, u, k, nsub, dt, force_tab, force_scale, flow_tab, flow_scale,
         xv = cmd
     for j in range(nsub):
         g = 2 * (k * nsub + j)
-        f0, fm, f1 = (input_at(g, force_tab, force_scale), input_at(g + 1, force_tab, force_scale),
-                      input_at(g + 2, force_tab, force_scale))
-        q0, qm, q1 = (input_at(g, flow_tab, flow_scale), input_at(g + 1, flow_tab, flow_scale),
-                      input_at(g + 2, flow_tab, flow_scale))
+        f0, fm, f1, q0, qm, q1 = stage_inputs(g, force_tab, force_scale, flow_tab, flow_scale)
         xm = cmd + (xv - cmd) * e_half
         x1 = cmd + (xv - cmd) * e_full
         y, vel, pl, ok = rk4_step(y, vel, pl, xv, xm, x1, f0, fm, f1, q0, qm, q1, h, p)
