@@ -1,6 +1,18 @@
-"""Linear analysis of the plant and of the sampled PID loop (small-signal, around rest)."""
+"""Linear analysis of the plant and of the sampled PID loop (small-signal, around rest).
+
+The loop analysis (:func:`pid_loop`, :func:`analyze_pid_loop`, :func:`analyze_pid_continuous`,
+:func:`max_stable_dt`) is python-control's: the linearised plant as a :class:`control.StateSpace`,
+``c2d`` with a zero-order hold, the PID exactly as :func:`hydroservo.controllers.pid.pid_step`
+computes it, an optional one-sample computation delay, ``feedback``, ``poles`` and
+``stability_margins``. The project's own :func:`pid_loop_matrix` is kept only because a test
+checks it against python-control's closed loop.
+"""
 
 from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass
 
 import numpy as np
 from scipy.linalg import expm
@@ -11,7 +23,8 @@ from .errors import ParameterError, ParameterTypeError
 from .plant import PlantParams
 
 __all__ = ["linearize", "discretize_zoh", "pid_loop_matrix", "pid_spectral_radius", "regressor_excitation",
-           "effective_disturbance"]
+           "effective_disturbance", "plant_ss", "pid_controller_ss", "pid_loop", "LoopAnalysis",
+           "analyze_pid_loop", "analyze_pid_continuous", "max_stable_dt"]
 
 
 def linearize(plant: PlantParams, u0: float = 0.0, p_load0: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
@@ -81,6 +94,143 @@ def pid_loop_matrix(plant: PlantParams, pid: PID, dt: float) -> np.ndarray:
 def pid_spectral_radius(plant: PlantParams, pid: PID, dt: float) -> float:
     """Largest |eigenvalue| of :func:`pid_loop_matrix`: the sampled loop is stable iff < 1."""
     return float(np.max(np.abs(np.linalg.eigvals(pid_loop_matrix(plant, pid, dt)))))
+
+
+@dataclass(frozen=True)
+class LoopAnalysis:
+    """Stability and margins of a linearised PID loop (python-control).
+
+    Attributes
+    ----------
+    dt : float or None
+        Sampling period [s]; None for the continuous-time loop.
+    delay_samples : int
+        Computation delay of the sampled loop [samples].
+    poles : numpy.ndarray
+        Closed-loop poles (z-plane if sampled, s-plane if continuous).
+    spectral_radius : float
+        max |pole| (sampled loop; stable iff < 1). For the continuous loop, exp(max Re(s)·1 s)
+        is not used: see ``max_real_part``.
+    max_real_part : float
+        max Re(pole) [1/s] of the continuous loop, or the equivalent ln(spectral radius)/dt of
+        the sampled one.
+    gain_margin : float
+        Gain margin of the open loop C·P (a factor; inf if the phase never crosses −180°).
+    phase_margin : float
+        Phase margin [deg].
+    crossover : float
+        Gain-crossover frequency [rad/s] (NaN if none).
+    """
+
+    dt: float | None
+    delay_samples: int
+    poles: np.ndarray
+    spectral_radius: float
+    max_real_part: float
+    gain_margin: float
+    phase_margin: float
+    crossover: float
+
+    @property
+    def stable(self) -> bool:
+        return self.max_real_part < 0.0
+
+
+def plant_ss(plant: PlantParams, u0: float = 0.0, p_load0: float = 0.0):
+    """The linearised plant of :func:`linearize` as a continuous python-control state space, u → y."""
+    import control
+
+    a, b = linearize(plant, u0, p_load0)
+    return control.ss(a, b.reshape(3, 1), np.array([[1.0, 0.0, 0.0]]), np.zeros((1, 1)))
+
+
+def pid_controller_ss(pid: PID, dt: float | None):
+    """The PID as a python-control state space from e to u.
+
+    Sampled (``dt`` > 0): exactly :func:`hydroservo.controllers.pid.pid_step` — state
+    (∫e, e_{k−1}, D_{k−1}), rectangular integral of past errors, backward-difference derivative
+    through the backward-Euler filter 1/(τ_d·s + 1). Continuous (``dt`` None):
+    kp + ki/s + kd·s/(τ_d·s + 1), which needs τ_d > 0 to be proper, so τ_d = 0 is realised as
+    the ideal PID's transfer function (improper) for pole computation only.
+    """
+    import control
+
+    if not isinstance(pid, PID):
+        raise ParameterTypeError("pid", pid, "a hydroservo.PID")
+    if dt is None:
+        s = control.tf("s")
+        deriv = pid.kd * s if pid.tau_d == 0.0 else pid.kd * s / (pid.tau_d * s + 1)
+        return pid.kp + pid.ki / s + deriv
+    dt = v.positive("dt", dt)
+    g = 1.0 / (pid.tau_d + dt)
+    a = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, -g, pid.tau_d * g]])
+    b = np.array([[dt], [1.0], [g]])
+    c = np.array([[pid.ki, -pid.kd * g, pid.kd * pid.tau_d * g]])
+    d = np.array([[pid.kp + pid.kd * g]])
+    return control.ss(a, b, c, d, dt)
+
+
+def pid_loop(plant: PlantParams, pid: PID, dt: float, delay_samples: int = 0):
+    """Open loop L = C·(z^−delay)·P_zoh and closed loop T = L/(1 + L) of the sampled PID, as
+    python-control systems (``c2d`` of :func:`plant_ss` with a zero-order hold; ``feedback``)."""
+    import control
+
+    dt = v.positive("dt", dt)
+    delay = v.integer("delay_samples", delay_samples, 0)
+    pd = control.c2d(plant_ss(plant), dt, "zoh")
+    if delay:
+        pd = control.ss(control.tf([1.0], [1.0] + [0.0] * delay, dt)) * pd
+    open_loop = control.series(pd, pid_controller_ss(pid, dt))
+    return open_loop, control.feedback(open_loop, 1)
+
+
+def _margins(open_loop) -> tuple[float, float, float]:
+    import control
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        gm, pm, _sm, _wpc, wgc, _wms = control.stability_margins(open_loop)
+    return float(gm), float(pm), float(wgc)
+
+
+def analyze_pid_loop(plant: PlantParams, pid: PID, dt: float, delay_samples: int = 0) -> LoopAnalysis:
+    """Poles, spectral radius and margins of the linearised sampled PID loop (python-control)."""
+    open_loop, closed = pid_loop(plant, pid, dt, delay_samples)
+    import control
+
+    poles = np.asarray(control.poles(closed))
+    rho = float(np.max(np.abs(poles)))
+    gm, pm, wgc = _margins(open_loop)
+    return LoopAnalysis(float(dt), int(delay_samples), poles, rho, math.log(rho) / dt if rho > 0 else -math.inf,
+                        gm, pm, wgc)
+
+
+def analyze_pid_continuous(plant: PlantParams, pid: PID) -> LoopAnalysis:
+    """Poles and margins of the continuous-time PID loop kp + ki/s + kd·s on the linearised plant."""
+    import control
+
+    open_loop = control.series(control.tf(plant_ss(plant)), pid_controller_ss(pid, None))
+    closed = control.feedback(open_loop, 1)
+    poles = np.asarray(control.poles(closed))
+    gm, pm, wgc = _margins(open_loop)
+    return LoopAnalysis(None, 0, poles, math.nan, float(np.max(poles.real)), gm, pm, wgc)
+
+
+def max_stable_dt(plant: PlantParams, pid: PID, lo: float = 1e-7, hi: float = 1e-2, delay_samples: int = 0,
+                  rel_tol: float = 1e-3) -> float:
+    """Largest sampling period in [lo, hi] at which the sampled PID loop is stable (bisection on
+    log dt; assumes one stability boundary). Returns ``hi`` if stable there, NaN if unstable at ``lo``."""
+    def stable(dt):
+        return analyze_pid_loop(plant, pid, dt, delay_samples).spectral_radius < 1.0
+
+    if stable(hi):
+        return float(hi)
+    if not stable(lo):
+        return math.nan
+    while hi / lo > 1.0 + rel_tol:
+        mid = math.sqrt(lo * hi)
+        lo, hi = (mid, hi) if stable(mid) else (lo, mid)
+    return float(lo)
 
 
 def regressor_excitation(result, window: float = 10.0) -> dict:
