@@ -1,4 +1,4 @@
-"""Command-line interface: ``hydroservo reproduce | run | check-gains``.
+"""Command-line interface: ``hydroservo reproduce | run | check-gains | tune``.
 
 Exit codes: 0 success; 1 a run stopped early (its data are still written), a warning fired
 under ``run --strict``, or a gain condition fails; 2 a usage, configuration or input-file error
@@ -253,6 +253,109 @@ def cmd_check_gains(args) -> int:
     return EXIT_OK if report.ok else EXIT_FAILED
 
 
+# --------------------------------------------------------------------------- tune
+
+
+def _float_list(flag: str, text: str) -> tuple[float, ...]:
+    try:
+        vals = tuple(float(x) for x in text.split(",") if x.strip())
+    except ValueError:
+        raise UsageError(f"{flag} {text!r} is not allowed: comma-separated numbers, e.g. 0,1e-5") from None
+    if not vals:
+        raise UsageError(f"{flag} {text!r} is not allowed: at least one number")
+    return vals
+
+
+def cmd_tune(args) -> int:
+    from .tune import Objective, tune, write_outputs
+
+    if args.budget is None or args.budget < 1:
+        raise UsageError(f"--budget {args.budget!r} is not allowed: a positive number of evaluations")
+    try:
+        objective = Objective.build(
+            cases=tuple(args.case or ("sine2",)), noise_std=_float_list("--noise", args.noise),
+            seeds=tuple(range(args.noise_seeds)), envelope_samples=args.envelope_samples,
+            envelope_seed=args.envelope_seed, objective=args.objective, duration=args.duration)
+    except (ParameterError, ParameterTypeError) as err:
+        flag = {"objective": "--objective", "objective.duration": "--duration",
+                "objective.envelope_samples": "--envelope-samples", "objective.seeds": "--noise-seeds",
+                "objective.noise_std": "--noise"}.get(str(err.field), f"--{err.field}")
+        raise _flag_error(flag, err) from None
+    try:
+        result = tune(args.controller, objective, budget=args.budget, seed=args.seed, popsize=args.popsize,
+                      stability_margin=args.stability_margin, progress=not args.quiet)
+    except (ParameterError, ParameterTypeError) as err:
+        flag = {"budget": "--budget", "popsize": "--popsize", "seed": "--seed",
+                "stability_margin": "--stability-margin"}.get(str(err.field))
+        if flag is None:
+            raise
+        raise _flag_error(flag, err) from None
+    out = Path(args.out)
+    try:
+        written = write_outputs(result, out)
+    except OSError as err:
+        raise UsageError(f"--out {out}: cannot write: {err.strerror or err}") from None
+    print(f"{args.controller}: best objective {result.best_value:.4g} (start {result.start_value:.4g}) after "
+          f"{result.evaluations} evaluations; {result.constraints.get('text', '')}")
+    for key, val in result.best_params.items():
+        print(f"  {key:<10} {val:.6g}")
+    print(f"wrote {out}: {', '.join(p.name for p in written)}")
+    return EXIT_OK if result.constraints.get("ok", True) else EXIT_FAILED
+
+
+def _add_tune_parser(sub) -> None:
+    from .registry import controllers
+
+    p = sub.add_parser(
+        "tune", formatter_class=_Formatter,
+        help="tune a controller's gains on an objective (CMA-ES through simulate_batch)",
+        description=(
+            "Tune a registered controller's gains (its declared search space, see\n"
+            "hydroservo.tune.DEFAULT_SPACES) by CMA-ES, each generation one batch of runs, and\n"
+            "write into DIR: tuned.toml (loadable by 'hydroservo run --config'), TUNING.md (the\n"
+            "objective, budget, best gains and constraint margins), tuning.json and\n"
+            "convergence.png. The objective is AGGREGATE over runs of METRIC: every --case on the\n"
+            "nominal plant at every --noise level × --noise-seeds seeds, plus --envelope-samples\n"
+            "random envelope points per case. A stopped run scores 1 m × (2 − t_stop/T). PID\n"
+            "candidates must have a stable sampled loop (spectral radius ≤ 1 − --stability-margin,\n"
+            "nominal plant at 0.5 ms with and without a one-sample delay, and every loop of the\n"
+            "objective). The same --seed gives the same gains. Exit code 1 if the best gains\n"
+            "break a constraint (FOFA: Theorem 1's conditions)."
+        ),
+        epilog=(
+            "examples:\n"
+            "  hydroservo tune --controller pid --case sine2 --budget 200 --seed 0 --out tuned-pid\n"
+            "  hydroservo tune --controller lofc --case sine1 --case sine2 --case p2p --noise 0,1e-5 \\\n"
+            "      --noise-seeds 2 --budget 400 --out tuned-lofc"
+        ),
+    )
+    p.add_argument("--controller", choices=tuple(controllers()), required=True, help="controller to tune")
+    p.add_argument("--case", action="append", choices=("sine1", "sine2", "p2p"), default=None,
+                   help="case of the objective (repeat for several; default sine2)")
+    p.add_argument("--budget", type=int, metavar="N", default=200,
+                   help="number of candidate evaluations (default 200; at least two generations)")
+    p.add_argument("--seed", type=int, metavar="N", default=0, help="seed of the search (default 0)")
+    p.add_argument("--popsize", type=int, metavar="N", default=None,
+                   help="CMA-ES population per generation (default 4 + 3 ln(dimensions))")
+    p.add_argument("--objective", metavar="AGG:METRIC", default="max:steady_max_abs_error",
+                   help="aggregate (max, mean, rms) and per-run metric (default max:steady_max_abs_error, "
+                        "the worst final-5 s max |e|)")
+    p.add_argument("--noise", metavar="S[,S...]", default="0",
+                   help="measurement noise levels σ_y [m] of the nominal runs (default 0)")
+    p.add_argument("--noise-seeds", type=int, metavar="N", default=1,
+                   help="noise seeds 0..N-1 per noisy level (default 1)")
+    p.add_argument("--envelope-samples", type=int, metavar="N", default=0,
+                   help="random envelope points per case added to the objective (default 0)")
+    p.add_argument("--envelope-seed", type=int, metavar="N", default=0, help="seed of those points (default 0)")
+    p.add_argument("--duration", type=float, metavar="S", default=None,
+                   help="duration of every run [s] (default: each case's own, 20 s / 15 s)")
+    p.add_argument("--stability-margin", type=float, metavar="M", default=1e-5,
+                   help="PID: spectral radius of every sampled loop ≤ 1 − M (default 1e-5)")
+    p.add_argument("--out", metavar="DIR", required=True, help="output directory")
+    p.add_argument("--quiet", action="store_true", help="do not print progress")
+    p.set_defaults(func=cmd_tune)
+
+
 # --------------------------------------------------------------------------- parser
 
 
@@ -420,6 +523,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="bound ρ on the lumped observer-error term |φ| of eq. (23); the paper gives "
                         "none; the default 0 is the noise-free, converged-observer limit")
     p.set_defaults(func=cmd_check_gains)
+    _add_tune_parser(sub)
     return parser
 
 

@@ -376,10 +376,15 @@ def _aggregate(values: np.ndarray, how: str) -> np.ndarray:
 
 
 # --------------------------------------------------------------------------- constraints
-def _loops(objective: Objective | None) -> list[tuple]:
-    """Distinct (plant, dt, delay) of the objective, the nominal plant at 0.5 ms first."""
+#: Loops a PID must be stable on besides the objective's own: the nominal plant at Ts = 0.5 ms,
+#: without and with the envelope's one-sample computation delay.
+DEFAULT_STABILITY_LOOPS = ((None, 5e-4, 0), (None, 5e-4, 1))
+
+
+def _loops(objective: Objective | None, extra=DEFAULT_STABILITY_LOOPS) -> list[tuple]:
+    """Distinct (plant, dt, delay): ``extra`` (plant None = nominal), then the objective's."""
     seen, out = set(), []
-    items = [(PlantParams(), 5e-4, 0)]
+    items = [(PlantParams() if pl is None else pl, dt, d) for pl, dt, d in extra]
     if objective is not None:
         items += [(p.plant(), p.dt, p.delay_samples) for p in objective.points]
     for plant, dt, delay in items:
@@ -398,11 +403,13 @@ def _pid_radius(plant, pid, dt, delay) -> float:
     return float(np.max(np.abs(control.poles(closed))))
 
 
-def constraint_report(ctrl, objective: Objective | None = None, stability_margin: float = 1e-5) -> dict:
+def constraint_report(ctrl, objective: Objective | None = None, stability_margin: float = 1e-5,
+                      stability_loops=DEFAULT_STABILITY_LOOPS) -> dict:
     """The constraints of a controller and their margins.
 
-    PID: the worst spectral radius of the linearised sampled loop over the objective's distinct
-    (plant, Ts, delay) and the nominal plant; ``ok`` if ≤ 1 − ``stability_margin``; with the
+    PID: the worst spectral radius of the linearised sampled loop over ``stability_loops``
+    ((plant or None for nominal, Ts, delay); default: nominal plant, 0.5 ms, delay 0 and 1) and
+    the objective's distinct (plant, Ts, delay); ``ok`` if ≤ 1 − ``stability_margin``; with the
     python-control gain and phase margins of the nominal loop. FOFA: Theorem 1
     (:func:`hydroservo.gains.check_gains`, ρ = 0). Others: no constraint.
     """
@@ -411,7 +418,7 @@ def constraint_report(ctrl, objective: Objective | None = None, stability_margin
     if isinstance(ctrl, PID):
         from .analysis import analyze_pid_loop
 
-        radii = [(_pid_radius(pl, ctrl, dt, d), dt, d) for pl, dt, d in _loops(objective)]
+        radii = [(_pid_radius(pl, ctrl, dt, d), dt, d) for pl, dt, d in _loops(objective, stability_loops)]
         worst = max(radii)
         nominal = analyze_pid_loop(PlantParams(), ctrl, 5e-4)
         nominal_delay = analyze_pid_loop(PlantParams(), ctrl, 5e-4, 1)
@@ -437,13 +444,13 @@ def constraint_report(ctrl, objective: Objective | None = None, stability_margin
     return {"kind": "none", "ok": True, "text": "no constraint declared for this controller"}
 
 
-def _violation(ctrl, objective, stability_margin, require_theorem1) -> float:
+def _violation(ctrl, objective, stability_margin, require_theorem1, stability_loops) -> float:
     """0 if the candidate meets the search constraints, else a positive excess."""
     from .controllers import FOFA, PID
 
     if isinstance(ctrl, PID):
         worst = 0.0
-        for pl, dt, d in _loops(objective):
+        for pl, dt, d in _loops(objective, stability_loops):
             worst = max(worst, _pid_radius(pl, ctrl, dt, d))
             if worst > 1.0 - stability_margin:
                 break
@@ -583,7 +590,8 @@ def toml_text(result: TuneResult) -> str:
 
 def tune(controller: str = "pid", objective: Objective | None = None, *, budget: int = 200, seed: int = 0,
          popsize: int | None = None, space: SearchSpace | None = None, bounds: dict | None = None,
-         stability_margin: float = 1e-5, require_theorem1: bool = False, sigma0: float = 0.25,
+         stability_margin: float = 1e-5, stability_loops=DEFAULT_STABILITY_LOOPS,
+         require_theorem1: bool = False, sigma0: float = 0.25,
          threads: int | None = None, progress: bool = False) -> TuneResult:
     """Tune a registered controller's gains on an objective.
 
@@ -604,6 +612,9 @@ def tune(controller: str = "pid", objective: Objective | None = None, *, budget:
         some of the default's.
     stability_margin : float
         PID constraint: spectral radius of every sampled loop ≤ 1 − margin.
+    stability_loops : sequence of (plant or None, dt, delay_samples)
+        Loops the PID must be stable on besides the objective's own (default: the nominal
+        plant at 0.5 ms with delay 0 and 1).
     require_theorem1 : bool
         FOFA: make Theorem 1's conditions a constraint (otherwise they are only reported).
 
@@ -650,7 +661,7 @@ def tune(controller: str = "pid", objective: Objective | None = None, *, budget:
     while used + pop <= budget:
         xs = es.ask()
         cands = [space.build(x) for x in xs]
-        viol = np.array([_violation(c, objective, stability_margin, require_theorem1) for c in cands])
+        viol = np.array([_violation(c, objective, stability_margin, require_theorem1, stability_loops) for c in cands])
         scores = np.empty(len(cands))
         feas = np.flatnonzero(viol == 0)
         if feas.size:
@@ -669,7 +680,7 @@ def tune(controller: str = "pid", objective: Objective | None = None, *, budget:
     best = space.build(best_u)
     return TuneResult(entry.name, best, best_f, space.values(best_u), float(start_score[0]), objective, space,
                       budget, seed, pop, used, tuple(history),
-                      constraint_report(best, objective, stability_margin), time.perf_counter() - t0)
+                      constraint_report(best, objective, stability_margin, stability_loops), time.perf_counter() - t0)
 
 
 def write_outputs(result: TuneResult, out_dir) -> list[Path]:
