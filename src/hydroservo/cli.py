@@ -275,11 +275,12 @@ def cmd_tune(args) -> int:
         objective = Objective.build(
             cases=tuple(args.case or ("sine2",)), noise_std=_float_list("--noise", args.noise),
             seeds=tuple(range(args.noise_seeds)), envelope_samples=args.envelope_samples,
-            envelope_seed=args.envelope_seed, objective=args.objective, duration=args.duration)
+            envelope_seed=args.envelope_seed, objective=args.objective, duration=args.duration,
+            steady_window=args.steady_window)
     except (ParameterError, ParameterTypeError) as err:
         flag = {"objective": "--objective", "objective.duration": "--duration",
                 "objective.envelope_samples": "--envelope-samples", "objective.seeds": "--noise-seeds",
-                "objective.noise_std": "--noise"}.get(str(err.field), f"--{err.field}")
+                "objective.noise_std": "--noise", "objective.steady_window": "--steady-window"}.get(str(err.field), f"--{err.field}")
         raise _flag_error(flag, err) from None
     try:
         result = tune(args.controller, objective, budget=args.budget, seed=args.seed, popsize=args.popsize,
@@ -349,6 +350,8 @@ def _add_tune_parser(sub) -> None:
     p.add_argument("--envelope-seed", type=int, metavar="N", default=0, help="seed of those points (default 0)")
     p.add_argument("--duration", type=float, metavar="S", default=None,
                    help="duration of every run [s] (default: each case's own, 20 s / 15 s)")
+    p.add_argument("--steady-window", type=float, metavar="S", default=5.0,
+                   help="final window of the steady metrics [s] (default 5)")
     p.add_argument("--stability-margin", type=float, metavar="M", default=1e-5,
                    help="PID: spectral radius of every sampled loop ≤ 1 − M (default 1e-5)")
     p.add_argument("--out", metavar="DIR", required=True, help="output directory")

@@ -188,7 +188,7 @@ def _lofc_space() -> SearchSpace:
     from .controllers.lofc import PAPER_LOFC_GAMMA
 
     return SearchSpace("lofc", (
-        Dimension("k1", 1.0, 1e3), Dimension("k2", 1.0, 1e3), Dimension("kL", 1.0, 1e3),
+        Dimension("k1", 1.0, 1e4), Dimension("k2", 1.0, 1e4), Dimension("kL", 1.0, 1e4),
         Dimension("omega0", 30.0, 3000.0), Dimension("gamma", 1e-10, 1e-2, scale=PAPER_LOFC_GAMMA),
     ), _nominal_theta(), doc="k1, k2, kL, ESO bandwidth ω0 and Γ as a factor of the printed Γ, log-scaled; "
                              "θ̂(0) = nominal θ")
@@ -198,7 +198,7 @@ def _fofa_space() -> SearchSpace:
     from .controllers.fofa import PAPER_GAMMA
 
     return SearchSpace("fofa", (
-        Dimension("k1", 10.0, 1e3), Dimension("k2", 10.0, 1e4), Dimension("beta1", 1.0, 1e3),
+        Dimension("k1", 10.0, 1e4), Dimension("k2", 10.0, 1e4), Dimension("beta1", 1.0, 1e4),
         Dimension("gamma", 1e-10, 1e-2, scale=PAPER_GAMMA),
     ), _nominal_theta(), doc="k1, k2, β1 (β2 = 2εβ1) and Γ as a factor of the printed Γ, log-scaled; "
                              "θ̂(0) = nominal θ")
@@ -257,15 +257,15 @@ class Objective:
         if not pts or not all(isinstance(p, EnvelopePoint) for p in pts):
             raise ParameterError("objective.points", self.points, "a non-empty list of envelope points")
         object.__setattr__(self, "points", pts)
+        object.__setattr__(self, "steady_window", v.positive("objective.steady_window", self.steady_window))
         if self.duration is not None:
             dur = v.positive("objective.duration", self.duration)
             if dur <= self.steady_window:
                 raise ParameterError("objective.duration", dur,
-                                     f"longer than the steady window ({self.steady_window:g} s)"
-                                     if self.metric.startswith("steady") else "> 0")
+                                     f"a duration longer than the steady window ({self.steady_window:g} s; "
+                                     "a shorter steady_window allows shorter runs)")
             object.__setattr__(self, "duration", dur)
         object.__setattr__(self, "penalty", v.positive("objective.penalty", self.penalty))
-        object.__setattr__(self, "steady_window", v.positive("objective.steady_window", self.steady_window))
 
     @classmethod
     def parse_name(cls, text: str) -> tuple[str, str]:

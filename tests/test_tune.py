@@ -1,0 +1,200 @@
+"""The tuner (hs.tune / hydroservo tune) and the python-control loop analysis."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import hydroservo as hs
+from hydroservo import analysis
+from hydroservo.cli import main
+from hydroservo.config import load_config
+from hydroservo.controllers import FOFA, PID
+from hydroservo.errors import ParameterError, ParameterTypeError
+from hydroservo.plant import PlantParams
+from hydroservo.tune import (DEFAULT_SPACES, Dimension, Objective, SearchSpace, constraint_report,
+                             evaluate_candidates, search_space, tune)
+
+# Short runs: 1.5 s with a 0.5 s steady window keep every tuning test to a second or two.
+FAST = dict(duration=1.5, steady_window=0.5)
+
+
+def _fast_objective(**kw):
+    return Objective.build(cases=("sine2",), **FAST, **kw)
+
+
+# --------------------------------------------------------------------------- python-control vs own
+@pytest.mark.parametrize("pid, dt", [
+    (PID(kp=10, ki=50, kd=4), 5e-4),
+    (PID(kp=10, ki=10000, kd=20), 5e-4),
+    (PID(kp=12, ki=6000, kd=9, tau_d=2e-4), 1e-4),
+    (PID.paper_literal(), 5e-4),  # unstable
+    (PID(kp=30, ki=3000, kd=5, tau_d=1e-3), 1e-3),
+])
+def test_pid_loop_matrix_agrees_with_python_control(pid, dt):
+    import control
+
+    own = np.linalg.eigvals(analysis.pid_loop_matrix(PlantParams(), pid, dt))
+    _, closed = analysis.pid_loop(PlantParams(), pid, dt)
+    pc = np.asarray(control.poles(closed))
+    # the own matrix carries one extra pole at 0 (the stored e_prev of an unfiltered derivative
+    # or the filter state); compare the spectral radius and the non-zero poles
+    assert analysis.pid_spectral_radius(PlantParams(), pid, dt) == pytest.approx(np.max(np.abs(pc)), rel=1e-9)
+    nz_own = np.sort_complex(own[np.abs(own) > 1e-9])
+    nz_pc = np.sort_complex(pc[np.abs(pc) > 1e-9])
+    assert nz_own.size == nz_pc.size
+    np.testing.assert_allclose(nz_own, nz_pc, rtol=1e-6, atol=1e-9)
+
+
+def test_delay_destabilises_the_hand_found_pid():
+    """(10, 10000, 20) is stable at 0.5 ms with almost no margin: one sample of delay breaks it."""
+    pid = PID(kp=10, ki=10000, kd=20)
+    a0 = analysis.analyze_pid_loop(PlantParams(), pid, 5e-4)
+    a1 = analysis.analyze_pid_loop(PlantParams(), pid, 5e-4, delay_samples=1)
+    assert a0.stable and a0.phase_margin < 1.0
+    assert not a1.stable and a1.spectral_radius > 1.0
+
+
+def test_printed_pid_is_stable_in_continuous_time_only_below_2us():
+    pid = PID.paper_literal()
+    cont = analysis.analyze_pid_continuous(PlantParams(), pid)
+    assert cont.stable
+    ts = analysis.max_stable_dt(PlantParams(), pid, 1e-7, 5e-4)
+    assert 1e-6 < ts < 5e-6
+    assert analysis.analyze_pid_loop(PlantParams(), pid, ts * 0.9).stable
+    assert not analysis.analyze_pid_loop(PlantParams(), pid, ts * 1.1).stable
+
+
+# --------------------------------------------------------------------------- the tuner
+def test_same_seed_same_gains_other_seed_other_gains():
+    obj = _fast_objective()
+    a = tune("pid", obj, budget=16, seed=3, popsize=8)
+    b = tune("pid", obj, budget=16, seed=3, popsize=8)
+    c = tune("pid", obj, budget=16, seed=4, popsize=8)
+    assert a.best_params == b.best_params and a.best_value == b.best_value
+    assert a.history == b.history
+    assert c.history != a.history
+    assert a.evaluations == 16 and len(a.history) == 2
+    assert a.best_value <= a.start_value  # never worse than the starting (default) controller
+
+
+def test_tuned_pid_respects_the_stability_constraint():
+    obj = _fast_objective()
+    margin = 1e-4
+    res = tune("pid", obj, budget=24, seed=0, popsize=8, stability_margin=margin)
+    assert res.constraints["ok"]
+    for delay in (0, 1):
+        rho = analysis.analyze_pid_loop(PlantParams(), res.best, 5e-4, delay).spectral_radius
+        assert rho <= 1 - margin
+
+
+def test_infeasible_candidates_are_penalised_not_simulated():
+    """A space of only unstable PIDs (the printed gains' neighbourhood): every candidate breaks
+    the constraint and scores above 10 × penalty."""
+    space = SearchSpace("pid", (Dimension("kp", 3000.0, 5000.0), Dimension("kd", 3000.0, 6000.0)),
+                        {"ki": 2000.0})
+    res = tune("pid", _fast_objective(), budget=8, seed=0, popsize=4, space=space)
+    assert all(row[4] == 4 for row in res.history)
+    assert all(row[2] >= 10.0 for row in res.history)
+    assert not res.constraints["ok"]
+
+
+def test_stopped_runs_score_the_penalty():
+    """The printed LOFC stops (θ̂1 → 0) within 0.1 s on sine2: penalty × (2 − t_stop/T) ∈ (1, 2)."""
+    obj = _fast_objective()
+    scores, values = evaluate_candidates([hs.LOFC.paper_literal(), hs.LOFC()], obj)
+    assert obj.penalty < scores[0] < 2 * obj.penalty
+    assert scores[1] < 1e-2
+    assert values.shape == (2, 1)
+
+
+def test_fofa_reports_theorem1():
+    rep = constraint_report(FOFA())
+    assert rep["kind"] == "Theorem 1" and rep["ok"]
+    bad = constraint_report(FOFA(beta1=1e-3))
+    assert not bad["ok"] and "(1) β1 bound" in bad["failed"] and "fail" in bad["text"]
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    (dict(objective="max:no_such_metric"), "METRIC one of"),
+    (dict(objective="median:steady_max_abs_error"), "AGGREGATE one of"),
+    (dict(objective=""), "AGGREGATE:METRIC"),
+    (dict(cases=("sine3",)), "one of sine1, sine2, p2p"),
+    (dict(cases=()), "at least one"),
+    (dict(noise_std=(-1.0,)), "noise_std"),
+    (dict(duration=0.4), "longer than the steady window"),
+])
+def test_bad_objective_is_refused(kwargs, match):
+    base = dict(cases=("sine2",), **FAST)
+    base.update(kwargs)
+    with pytest.raises(ParameterError, match=match):
+        Objective.build(**base)
+
+
+@pytest.mark.parametrize("budget, err, match", [
+    (3, ParameterError, "≥ 2 × popsize"),
+    (0, ParameterError, "≥ 2 × popsize"),
+    (-5, ParameterError, "≥ 2 × popsize"),
+    ("100", ParameterTypeError, "integer number of evaluations"),
+    (12.5, ParameterTypeError, "integer number of evaluations"),
+    (True, ParameterTypeError, "integer number of evaluations"),
+])
+def test_bad_budget_is_refused(budget, err, match):
+    with pytest.raises(err, match=match):
+        tune("pid", _fast_objective(), budget=budget, popsize=4)
+
+
+def test_bad_controller_and_space_are_refused():
+    with pytest.raises(ParameterError, match="one of fofa, lofc, pid"):
+        tune("mpc", _fast_objective(), budget=8)
+    with pytest.raises(ParameterError, match="a field of PID"):
+        SearchSpace("pid", (Dimension("kq", 1.0, 2.0),))
+    with pytest.raises(ParameterError, match="low > 0"):
+        Dimension("kp", 0.0, 1.0)
+    with pytest.raises(ParameterError, match="a dimension of the pid space"):
+        search_space("pid", bounds={"k1": (1, 2)})
+    with pytest.raises(TypeError):
+        tune("pid", "max:steady_max_abs_error", budget=8)
+
+
+def test_every_registered_builtin_has_a_search_space():
+    for name in hs.registry.controllers():
+        space = search_space(name)
+        base = space.base()
+        assert space.build(space.start()).__class__ is base.__class__
+        assert set(space.names) <= {f for f in DEFAULT_SPACES[name]().names}
+
+
+def test_model_based_spaces_start_from_nominal_theta():
+    for name in ("lofc", "fofa"):
+        assert search_space(name).base().theta0 == PlantParams().theta
+
+
+# --------------------------------------------------------------------------- CLI
+def test_cli_tune_writes_a_loadable_config(tmp_path, capsys):
+    out = tmp_path / "t"
+    code = main(["tune", "--controller", "pid", "--case", "sine2", "--budget", "16", "--popsize", "8", "--seed", "0",
+                 "--duration", "1.5", "--steady-window", "0.5", "--out", str(out), "--quiet"])
+    assert code == 0
+    for name in ("tuned.toml", "TUNING.md", "tuning.json", "convergence.png"):
+        assert (out / name).is_file()
+    cfg = load_config(out / "tuned.toml")
+    again = tune("pid", _fast_objective(), budget=16, seed=0, popsize=8)
+    assert cfg.pid == again.best
+    md = (out / "TUNING.md").read_text()
+    assert "budget 16" in md and "spectral radius" in md and "kp" in md
+    run = main(["run", "--config", str(out / "tuned.toml"), "--controller", "pid", "--case", "sine2",
+                "--duration", "1", "--no-figures", "--out", str(tmp_path / "run")])
+    assert run == 0
+
+
+@pytest.mark.parametrize("argv, match", [
+    (["--budget", "3"], "--budget 3 is not allowed"),
+    (["--budget", "0"], "--budget 0 is not allowed"),
+    (["--objective", "max:foo"], "--objective 'max:foo' is not allowed"),
+    (["--noise", "a,b"], "--noise 'a,b' is not allowed"),
+])
+def test_cli_tune_refuses_bad_input(tmp_path, capsys, argv, match):
+    code = main(["tune", "--controller", "pid", "--out", str(tmp_path / "x"), "--quiet", *argv])
+    assert code == 2
+    assert match in capsys.readouterr().err
