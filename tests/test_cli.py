@@ -265,11 +265,22 @@ def test_user_errors_exit_2_with_one_line(argv, needle, tmp_path, capsys, monkey
     assert not (tmp_path / "results").exists()
 
 
+OLD_LOFC_TOML = """[lofc]
+k1 = 8.0
+k2 = 5.0
+kL = 5.0
+omega0 = 300.0
+gamma = [2e-4, 0.392, 0.02]
+theta0 = [0.1, 200.0, 1.0]
+"""
+
+
 @pytest.mark.parametrize(
     "argv, codes",
     [
-        # the runs of issue 8 that printed "ok" and exited 0
-        (["--case", "sine2", "--controller", "lofc", "--noise", "1e-5"],
+        # the runs of issue 8 that printed "ok" and exited 0 (LOFC: its defaults before issue 6's
+        # fair tuning, which sit on a noise cliff; OLD_LOFC_TOML below)
+        (["--case", "sine2", "--controller", "lofc", "--noise", "1e-5", "--config", "OLD_LOFC"],
          ["u_saturated", "theta_at_bound", "theta_at_bound", "large_steady_error"]),
         (["--case", "sine1", "--controller", "pid", "--configuration", "paper", "--duration", "1"],
          ["u_saturated"]),
@@ -277,6 +288,10 @@ def test_user_errors_exit_2_with_one_line(argv, needle, tmp_path, capsys, monkey
 )
 def test_run_prints_the_warnings_and_strict_exits_1(argv, codes, tmp_path, capsys):
     out = tmp_path / "w"
+    if "OLD_LOFC" in argv:
+        cfg = tmp_path / "old_lofc.toml"
+        cfg.write_text(OLD_LOFC_TOML)
+        argv = [str(cfg) if a == "OLD_LOFC" else a for a in argv]
     assert main(["run", *argv, "--out", str(out), "--no-figures"]) == 0  # warnings alone: still 0
     printed = capsys.readouterr()
     lines = printed.out.splitlines()

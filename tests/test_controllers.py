@@ -289,7 +289,8 @@ def test_controller_replace_revalidates():
 # --------------------------------------------------------------------------- PID and its linear analysis
 
 
-@pytest.mark.parametrize("pid", [hs.PID(), hs.PID(tau_d=1e-3), hs.PID(kp=30.0, ki=5.0, kd=2.0, tau_d=5e-4)],
+@pytest.mark.parametrize("pid", [hs.PID(), hs.PID(kp=10.0, ki=50.0, kd=4.0, tau_d=1e-3),
+                                 hs.PID(kp=30.0, ki=5.0, kd=2.0, tau_d=5e-4)],
                          ids=["default", "filtered", "other"])
 def test_sampled_pid_small_signal_response_matches_the_loop_matrix(plant, pid):
     """analysis.pid_loop_matrix iterated from the same initial state reproduces the

@@ -162,7 +162,8 @@ def test_closed_loop_observer_tracks_the_true_states(plant, case, discretisation
 
 @pytest.mark.parametrize("make", [
     lambda p, d: hs.FOFA(theta0=p.theta, gamma=(0.0, 0.0, 0.0), discretisation=d),
-    lambda p, d: hs.LOFC(theta0=p.theta, gamma=(0.0, 0.0, 0.0), discretisation=d),
+    lambda p, d: hs.LOFC(theta0=p.theta, gamma=(0.0, 0.0, 0.0), discretisation=d, k1=8.0, k2=5.0, kL=5.0,
+                         omega0=300.0),  # the ESO at 300 rad/s, where the half-sample lag shows
 ], ids=["FOFA", "LOFC"])
 def test_taylor_discretisation_removes_eulers_half_sample_lag(plant, make):
     """sine1, exact θ, no adaptation: Euler's x̂2 error is τ/2·ẍ; 'taylor' is ≥ 10× smaller."""

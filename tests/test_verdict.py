@@ -21,10 +21,14 @@ def csv_offset_run():
     return hs.simulate(hs.PlantParams(), hs.FOFA(), ref, duration=3.0)
 
 
+#: The LOFC defaults before the fair tuning (issue 6): the printed k1, k2, kL, Γ = printed × 1e-4,
+#: θ̂(0) as printed. They sit on a noise cliff; the tuned defaults do not (tests/test_fairness.py).
+OLD_LOFC = hs.LOFC(k1=8.0, k2=5.0, kL=5.0, omega0=300.0, gamma=(2e-4, 0.392, 0.02), theta0=(0.1, 200.0, 1.0))
+
 RUNS = {
     # the issue's runs, at their full length: a 20 s run costs ~15 ms once compiled
-    # the noise cliff of the default LOFC: from 3e-6 m some realisations fall off it; at 1e-5 m every seed tried
-    "lofc sine2 noise 1e-5": lambda: run_scenario("sine2", "lofc", noise_std=1e-5, seed=0),
+    # the noise cliff of the old default LOFC: from 3e-6 m some realisations fall off it; at 1e-5 m every seed tried
+    "lofc sine2 noise 1e-5": lambda: run_scenario("sine2", OLD_LOFC, noise_std=1e-5, seed=0),
     "paper pid sine1": lambda: run_scenario("sine1", "pid", "paper"),
     "paper pid sine2, 1 s": lambda: run_scenario("sine2", "pid", "paper", duration=1.0),
     "csv 10 cm from the plant": csv_offset_run,

@@ -15,6 +15,7 @@ from .registry import register_controller, register_plant
 from .results import OpenLoopResult, SimulationResult
 from .simulator import simulate, simulate_open_loop
 from .status import Status
+from .tuning import tune
 from .valve_plant import ServoValvePlantParams
 from .verdict import RunWarning, assess
 
@@ -25,7 +26,7 @@ __all__ = [
     "paper_disturbance", "Status", "registry", "register_controller", "register_plant",
     "reference", "Sine", "PointToPoint", "CallableReference", "SampledReference", "ReferenceWarning",
     "simulate", "simulate_open_loop", "simulate_batch", "BatchResult", "SimulationResult", "OpenLoopResult",
-    "metrics", "assess", "RunWarning",
+    "metrics", "assess", "RunWarning", "tune",
     "levant_differentiator", "project_rate", "projected_update",
     "HydroservoError", "ParameterError", "ParameterTypeError", "ConfigError", "HydroservoWarning",
 ]

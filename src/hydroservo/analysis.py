@@ -24,7 +24,7 @@ from .plant import PlantParams
 
 __all__ = ["linearize", "discretize_zoh", "pid_loop_matrix", "pid_spectral_radius", "regressor_excitation",
            "effective_disturbance", "plant_ss", "pid_controller_ss", "pid_loop", "LoopAnalysis",
-           "analyze_pid_loop", "analyze_pid_continuous", "max_stable_dt"]
+           "analyze_pid_loop", "analyze_pid_continuous", "max_stable_dt", "sampled_spectral_radius"]
 
 
 def linearize(plant: PlantParams, u0: float = 0.0, p_load0: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
@@ -216,12 +216,20 @@ def analyze_pid_continuous(plant: PlantParams, pid: PID) -> LoopAnalysis:
     return LoopAnalysis(None, 0, poles, math.nan, float(np.max(poles.real)), gm, pm, wgc)
 
 
+def sampled_spectral_radius(plant: PlantParams, pid: PID, dt: float, delay_samples: int = 0) -> float:
+    """max |pole| of python-control's closed sampled loop (:func:`pid_loop`), without the margins."""
+    import control
+
+    _, closed = pid_loop(plant, pid, dt, delay_samples)
+    return float(np.max(np.abs(control.poles(closed))))
+
+
 def max_stable_dt(plant: PlantParams, pid: PID, lo: float = 1e-7, hi: float = 1e-2, delay_samples: int = 0,
                   rel_tol: float = 1e-3) -> float:
     """Largest sampling period in [lo, hi] at which the sampled PID loop is stable (bisection on
     log dt; assumes one stability boundary). Returns ``hi`` if stable there, NaN if unstable at ``lo``."""
     def stable(dt):
-        return analyze_pid_loop(plant, pid, dt, delay_samples).spectral_radius < 1.0
+        return sampled_spectral_radius(plant, pid, dt, delay_samples) < 1.0
 
     if stable(hi):
         return float(hi)

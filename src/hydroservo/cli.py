@@ -267,7 +267,7 @@ def _float_list(flag: str, text: str) -> tuple[float, ...]:
 
 
 def cmd_tune(args) -> int:
-    from .tune import Objective, tune, write_outputs
+    from .tuning import Objective, tune, write_outputs
 
     if args.budget is None or args.budget < 1:
         raise UsageError(f"--budget {args.budget!r} is not allowed: a positive number of evaluations")
@@ -312,7 +312,7 @@ def _add_tune_parser(sub) -> None:
         help="tune a controller's gains on an objective (CMA-ES through simulate_batch)",
         description=(
             "Tune a registered controller's gains (its declared search space, see\n"
-            "hydroservo.tune.DEFAULT_SPACES) by CMA-ES, each generation one batch of runs, and\n"
+            "hydroservo.tuning.DEFAULT_SPACES) by CMA-ES, each generation one batch of runs, and\n"
             "write into DIR: tuned.toml (loadable by 'hydroservo run --config'), TUNING.md (the\n"
             "objective, budget, best gains and constraint margins), tuning.json and\n"
             "convergence.png. The objective is AGGREGATE over runs of METRIC: every --case on the\n"

@@ -22,6 +22,7 @@ from ..projection import projected_euler_kernel
 from ._common import (
     ESTIMATE_NAMES,
     N_STATE,
+    PAPER_THETA0,
     PAPER_THETA_MIN,
     S_TH,
     S_WORK,
@@ -36,23 +37,37 @@ from ._common import (
 PAPER_LOFC_GAMMA = (2.0, 3920.0, 200.0)
 
 
+#: The nominal plant's θ (``PlantParams().theta``): the LOFC default starts from it, as FOFA's
+#: tuning does (the same knowledge for both model-based controllers).
+NOMINAL_THETA0 = (0.185, 407.0, 5.3)
+
+
 @paramset
 class LOFC(ModelBasedParams):
-    """Gains of the ESO-based linear output-feedback controller with adaptation."""
+    """Gains of the ESO-based linear output-feedback controller with adaptation.
 
-    gamma: tuple = param((2e-4, 0.392, 0.02), "nonnegative", size=3,
-                         doc="Adaptation rate Γ; 0 disables a component. Paper: (2, 3920, 200).")
-    k1: float = param(8.0, "positive", unit="1/s", doc="Backstepping gain of eq. (17). Paper: 8.")
-    k2: float = param(5.0, "positive", unit="1/s", doc="Backstepping gain of eq. (17). Paper: 5.")
-    kL: float = param(5.0, "positive", unit="1/s", doc="Linear gain on e3. Paper: 5.")
-    omega0: float = param(300.0, "positive", unit="rad/s", doc="ESO bandwidth: observer poles all at −ω0. "
-                          "Not printed.")
+    The defaults are the fair tuning of issue 6 (:mod:`hydroservo.studies.fairness`: CMA-ES,
+    budget 1000, seed 0, the same objective as PID and FOFA — the worst final-5 s max |e| over
+    the three cases, nominal plant, noise-free and σ_y = 1e-5 m), from θ̂(0) = the nominal θ, at
+    full precision so that they are exactly the tuned point of ``studies/fairness_tuned.json``.
+    The tuner drove Γ to ~1e-9 × the printed rates: adaptation off in effect.
+    """
+
+    gamma: tuple = param((3.242026941088507e-09, 6.354372804533474e-06, 3.242026941088507e-07), "nonnegative",
+                         size=3, doc="Adaptation rate Γ; 0 disables a component. Paper: (2, 3920, 200).")
+    theta0: tuple = param(NOMINAL_THETA0, "real", size=3,
+                          doc="Initial estimate θ̂(0): the nominal plant's θ. Paper: (0.1, 200, 1).")
+    k1: float = param(1832.5857801001885, "positive", unit="1/s", doc="Backstepping gain of eq. (17). Paper: 8.")
+    k2: float = param(19.98450918214553, "positive", unit="1/s", doc="Backstepping gain of eq. (17). Paper: 5.")
+    kL: float = param(11.640633371751088, "positive", unit="1/s", doc="Linear gain on e3. Paper: 5.")
+    omega0: float = param(40.957980285253356, "positive", unit="rad/s",
+                          doc="ESO bandwidth: observer poles all at −ω0. Not printed (300 before the tuning).")
 
     @classmethod
     def paper_literal(cls) -> "LOFC":
-        """The printed gains and bounds; ω0 (not printed) at the project's value, explicit Euler."""
-        return cls(gamma=PAPER_LOFC_GAMMA, theta_min=PAPER_THETA_MIN, allow_nonpositive_theta1=True,
-                   discretisation="euler")
+        """The printed gains and bounds; ω0 (not printed) at 300 rad/s, explicit Euler."""
+        return cls(gamma=PAPER_LOFC_GAMMA, theta0=PAPER_THETA0, theta_min=PAPER_THETA_MIN,
+                   allow_nonpositive_theta1=True, discretisation="euler", k1=8.0, k2=5.0, kL=5.0, omega0=300.0)
 
 
 S = LOFC.SLOTS

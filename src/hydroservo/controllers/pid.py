@@ -23,13 +23,19 @@ class PID(ParamSet):
     ``tau_d = 0`` is the unfiltered difference. The integral is the rectangular sum of past
     errors. No anti-windup: the paper prints none. The printed gains 4000, 2000, 4500 are
     unstable when sampled at 0.5 ms (docs/interpretation.md, "PID").
+
+    The defaults are the fair tuning of issue 6 (:mod:`hydroservo.studies.fairness`: CMA-ES,
+    budget 1000, seed 0, the same objective as LOFC and FOFA — the worst final-5 s max |e| over
+    the three cases, nominal plant, noise-free and σ_y = 1e-5 m — with the linearised sampled
+    loop stable at 0.5 ms with and without a one-sample delay), at full precision so that they
+    are exactly the tuned point of ``studies/fairness_tuned.json``.
     """
 
-    kp: float = param(10.0, "nonnegative", unit="V/m", doc="Proportional gain. Paper: 4000.")
-    ki: float = param(50.0, "nonnegative", unit="V/(m·s)", doc="Integral gain. Paper: 2000.")
-    kd: float = param(4.0, "nonnegative", unit="V·s/m", doc="Derivative gain. Paper: 4500.")
-    tau_d: float = param(0.0, "nonnegative", unit="s", doc="Derivative filter time constant; 0 = none. "
-                         "Not printed.")
+    kp: float = param(11.349108219029501, "nonnegative", unit="V/m", doc="Proportional gain. Paper: 4000.")
+    ki: float = param(6649.955932695502, "nonnegative", unit="V/(m·s)", doc="Integral gain. Paper: 2000.")
+    kd: float = param(9.6084425145801, "nonnegative", unit="V·s/m", doc="Derivative gain. Paper: 4500.")
+    tau_d: float = param(8.454769832456956e-06, "nonnegative", unit="s",
+                         doc="Derivative filter time constant; 0 = none. Not printed.")
     u_max: float = param(10.0, "positive", unit="V", doc="Saturation of the commanded voltage.")
 
     @classmethod

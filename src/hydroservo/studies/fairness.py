@@ -4,7 +4,7 @@ then ranked on the robustness envelope (issue 6, items 4-5).
 Two steps, because they cost very different amounts of time:
 
 * :func:`run_tuning` (``python3 -m hydroservo.studies.fairness --tune``, minutes) tunes every
-  controller with :func:`hydroservo.tune.tune` on :func:`fair_objective` with one budget and
+  controller with :func:`hydroservo.tuning.tune` on :func:`fair_objective` with one budget and
   seed, and writes the results, with the objective, budget, seed and each search's history, to
   :data:`TUNED_PATH` (committed as data). It also simulates the printed PID at Ts = 1 µs on
   every case (the continuous-time PID study, ~1 min).
@@ -50,7 +50,7 @@ def fair_objective():
     """The one objective every controller is tuned on: the worst final-5 s max |e| over the three
     cases on the nominal plant at Ts = 0.5 ms, noise-free and with σ_y = 1e-5 m (the envelope's
     largest noise; seeds 0 and 1). The envelope itself is kept for the ranking (out of sample)."""
-    from ..tune import Objective
+    from ..tuning import Objective
 
     return Objective.build(cases=("sine1", "sine2", "p2p"), noise_std=(0.0, 1e-5), seeds=(0, 1))
 
@@ -60,7 +60,7 @@ def run_tuning(budget: int = FAIR_BUDGET, seed: int = FAIR_SEED, path=TUNED_PATH
     """Tune every controller on :func:`fair_objective` with the same budget and seed; write and
     return the data (gains, objective, budget, seed, constraints, histories)."""
     from .. import __version__
-    from ..tune import tune
+    from ..tuning import tune
 
     objective = fair_objective()
     data = {"hydroservo_version": __version__, "budget": budget, "seed": seed, "objective": objective.to_dict(),
@@ -264,7 +264,7 @@ def study(path=TUNED_PATH, n: int = 12, seed: int = 1, pid_continuous: bool = Tr
             tv, cons = rec["best_value"], rec["constraints"].get("text", "")
         else:
             params = {"k1": ctrl.k1, "k2": ctrl.k2, "beta1": ctrl.beta1, "gamma": ctrl.gamma, "theta0": ctrl.theta0}
-            from ..tune import constraint_report
+            from ..tuning import constraint_report
 
             tv, cons = None, constraint_report(ctrl)["text"]
         results.append(ControllerResult(label, name, source, params, tv, cons, worst, labels[worst_i],
@@ -319,7 +319,7 @@ def render_markdown(records: FairnessRecords) -> str:
     """The study as a Markdown section (figures referenced as figures/fairness_*.png)."""
     r = records
     lines = ["## Fair baselines: one tuner, one objective, one budget", "",
-             f"Every controller was tuned by `hydroservo.tune` (CMA-ES, seed {r.seed}, budget {r.budget} evaluations "
+             f"Every controller was tuned by `hs.tune` (CMA-ES, seed {r.seed}, budget {r.budget} evaluations "
              f"each) on the same objective: {r.objective}. Model-based controllers start from θ̂(0) = nominal θ. "
              "The PID is held to a stable linearised sampled loop (nominal plant, Ts = 0.5 ms, with and without "
              "a one-sample delay). FOFA's current defaults are ranked too, for the record. The gains are data "
@@ -343,7 +343,9 @@ def render_markdown(records: FairnessRecords) -> str:
     lines += ["", r.sentence, ""]
     for c in r.results:
         if c.stopped_points:
-            lines.append(f"- {c.label} stops at: " + "; ".join(c.stopped_points) + ".")
+            shown = "; ".join(c.stopped_points[:3])
+            more = f"; and {len(c.stopped_points) - 3} more" if len(c.stopped_points) > 3 else ""
+            lines.append(f"- {c.label} stops early at {len(c.stopped_points)} points: {shown}{more}.")
     lines += ["", "Constraints of the tuned gains:", ""]
     for c in r.results:
         lines.append(f"- {c.label}: {c.constraints}.")

@@ -133,7 +133,7 @@ class SearchSpace:
             raise ParameterError("space.dimensions", (), "at least one dimension")
         for d in self.dimensions:
             if not isinstance(d, Dimension):
-                raise ParameterTypeError("space.dimensions", d, "hydroservo.tune.Dimension objects")
+                raise ParameterTypeError("space.dimensions", d, "hydroservo.tuning.Dimension objects")
             if d.field not in names:
                 raise ParameterError("dimension", d.field, f"a field of {entry.cls.__name__}: {', '.join(sorted(names))}")
         object.__setattr__(self, "controller", entry.name)
@@ -222,7 +222,7 @@ def search_space(controller: str, bounds: dict | None = None, base_overrides: di
     if entry.name not in DEFAULT_SPACES:
         raise ParameterError("controller", controller,
                              f"a controller with a declared search space ({', '.join(DEFAULT_SPACES)}); "
-                             "declare one with hydroservo.tune.register_search_space or pass space=")
+                             "declare one with hydroservo.tuning.register_search_space or pass space=")
     space = DEFAULT_SPACES[entry.name]()
     if bounds:
         space = space.with_bounds(bounds)
@@ -396,11 +396,9 @@ def _loops(objective: Objective | None, extra=DEFAULT_STABILITY_LOOPS) -> list[t
 
 
 def _pid_radius(plant, pid, dt, delay) -> float:
-    from .analysis import pid_loop
-    import control
+    from .analysis import sampled_spectral_radius
 
-    _, closed = pid_loop(plant, pid, dt, delay)
-    return float(np.max(np.abs(control.poles(closed))))
+    return sampled_spectral_radius(plant, pid, dt, delay)
 
 
 def constraint_report(ctrl, objective: Objective | None = None, stability_margin: float = 1e-5,
@@ -630,7 +628,7 @@ def tune(controller: str = "pid", objective: Objective | None = None, *, budget:
     if objective is None:
         objective = Objective.build()
     if not isinstance(objective, Objective):
-        raise ParameterTypeError("objective", objective, "a hydroservo.tune.Objective")
+        raise ParameterTypeError("objective", objective, "a hydroservo.tuning.Objective")
     if space is None:
         space = search_space(entry.name, bounds)
     elif bounds:
@@ -656,7 +654,9 @@ def tune(controller: str = "pid", objective: Objective | None = None, *, budget:
                                                      "verbose": -9, "verb_log": 0, "verb_disp": 0,
                                                      "maxfevals": budget, "tolfun": 0, "tolx": 1e-12,
                                                      "tolfunhist": 0, "tolstagnation": 10 ** 9})
-    best_u, best_f = x0.copy(), float(start_score[0])
+    start_ok = _violation(space.build(x0), objective, stability_margin, require_theorem1, stability_loops) == 0
+    # an infeasible start is never the answer: any feasible candidate replaces it
+    best_u, best_f = x0.copy(), float(start_score[0]) if start_ok else math.inf
     history, used = [], 0
     while used + pop <= budget:
         xs = es.ask()
@@ -678,6 +678,8 @@ def tune(controller: str = "pid", objective: Objective | None = None, *, budget:
         if progress:
             print(f"  {entry.name}: {used}/{budget} evaluations, best {best_f:.4g}", flush=True)
     best = space.build(best_u)
+    if not math.isfinite(best_f):  # no feasible candidate: report the start, flagged by its constraints
+        best_f = float(start_score[0])
     return TuneResult(entry.name, best, best_f, space.values(best_u), float(start_score[0]), objective, space,
                       budget, seed, pop, used, tuple(history),
                       constraint_report(best, objective, stability_margin, stability_loops), time.perf_counter() - t0)
