@@ -15,6 +15,13 @@ Two steps, because they cost very different amounts of time:
   :func:`write_figures` render the records.
 
 Every model-based controller gets the same knowledge: θ̂(0) = the nominal plant's θ.
+
+Wiring into the report (~25 s on 2 cores, of which ~7 s the printed PID at 1 µs on sine2)::
+
+    from hydroservo.studies import fairness
+    rec = fairness.study()                      # FairnessRecords
+    markdown = fairness.render_markdown(rec)    # a "## Fair baselines" section
+    fairness.write_figures(rec, figdir)         # fairness_envelope.png, fairness_convergence.png
 """
 
 from __future__ import annotations
@@ -129,6 +136,7 @@ class ControllerResult:
     median: float  # over all points, a stopped run counting as inf
     per_case_worst: dict  # case -> (worst completed, number stopped)
     stopped_points: tuple
+    stop_reasons: dict  # status -> count, of the runs that stopped early
     nominal: dict  # case -> noise-free nominal final-5 s max |e|
     noisy: dict  # case -> σ_y = 1e-5 nominal
     values: np.ndarray = field(repr=False, compare=False)  # per point (inf: stopped)
@@ -269,7 +277,8 @@ def study(path=TUNED_PATH, n: int = 12, seed: int = 1, pid_continuous: bool = Tr
             tv, cons = None, constraint_report(ctrl)["text"]
         results.append(ControllerResult(label, name, source, params, tv, cons, worst, labels[worst_i],
                                         int(fin.sum()), len(pts), float(np.median(vals)), per_case,
-                                        tuple(labels[i] for i in np.flatnonzero(~fin)), nominal, noisy, vals))
+                                        tuple(labels[i] for i in np.flatnonzero(~fin)), _reasons(ev, fin), nominal,
+                                        noisy, vals))
     results.sort(key=lambda r: (r.n_points - r.completed, r.worst if math.isfinite(r.worst) else math.inf, r.median))
     table = np.array([r.values for r in results])
     best = np.argmin(table, axis=0)
@@ -290,6 +299,15 @@ def study(path=TUNED_PATH, n: int = 12, seed: int = 1, pid_continuous: bool = Tr
     hist = {name: rec.get("history", []) for name, rec in data["controllers"].items()}
     return FairnessRecords(int(data["budget"]), int(data["seed"]), data["objective"]["description"], env_desc, labels,
                            tuple(results), wins, tuple(beats), sentence, pc, hist)
+
+
+def _reasons(ev, finite) -> dict:
+    out: dict[str, int] = {}
+    for st, f in zip(ev.status, finite):
+        if not f:
+            key = str(st) if st != "ok" else "ok, metric undefined"
+            out[key] = out.get(key, 0) + 1
+    return out
 
 
 def _e(x: float) -> str:
@@ -345,7 +363,8 @@ def render_markdown(records: FairnessRecords) -> str:
         if c.stopped_points:
             shown = "; ".join(c.stopped_points[:3])
             more = f"; and {len(c.stopped_points) - 3} more" if len(c.stopped_points) > 3 else ""
-            lines.append(f"- {c.label} stops early at {len(c.stopped_points)} points: {shown}{more}.")
+            why = ", ".join(f"{k} {v}" for k, v in c.stop_reasons.items())
+            lines.append(f"- {c.label} stops early at {len(c.stopped_points)} points ({why}): {shown}{more}.")
     lines += ["", "Constraints of the tuned gains:", ""]
     for c in r.results:
         lines.append(f"- {c.label}: {c.constraints}.")
