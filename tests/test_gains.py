@@ -25,7 +25,7 @@ def test_paper_literal_fails_exactly_the_theta1_condition():
 
 
 def test_paper_beta1_bound_at_rho_zero_is_1_25():
-    """ε = 1e-4, λ = 1e-3, ρ = 0: (4e-8 + 1e-3)²/(8e-7) = 1.2501 (≈ 1.25, reading-the-paper.md)."""
+    """ε = 1e-4, λ = 1e-3, ρ = 0: (4e-8 + 1e-3)²/(8e-7) = 1.2501 (≈ 1.25; Theorem 1, eq. A8)."""
     by_hand = (4e-8 + 1e-3) ** 2 / 8e-7
     assert by_hand == pytest.approx(1.25, rel=1e-4)
     assert beta1_bound(1e-4, 1e-3, 0.0) == pytest.approx(by_hand, rel=1e-14)

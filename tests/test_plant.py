@@ -124,7 +124,7 @@ def test_theta_is_eq10(B):
     theta2 = 4 * p.beta_e / (p.m * p.Vt) * (p.A**2 + B * p.Ct)
     theta3 = 4 * p.beta_e / p.Vt * p.Ct + B / p.m
     assert p.theta == pytest.approx((theta1, theta2, theta3), rel=1e-14)
-    # the same numbers in closed form for the printed values (reading-the-paper.md)
+    # the same numbers in closed form for the printed values (eq. 10; docs/interpretation.md, "B")
     assert p.theta == pytest.approx((0.185, 400.0 + 0.07 * B, 2.8 + B / 40.0), rel=1e-12)
 
 
