@@ -343,10 +343,13 @@ def test_unknown_controller_and_command_exit_2(capsys):
 # --------------------------------------------------------------------------- check-gains
 
 
-def test_check_gains_default_holds(capsys):
-    assert main(["check-gains"]) == 0
+def test_check_gains_default_fails_only_gamma(capsys):
+    # The default adapts by the composite prediction-error law with the (A14) term off (Γ = 0),
+    # which Theorem 1 does not cover: the check says so, and nothing else fails.
+    assert main(["check-gains"]) == 1
     out = capsys.readouterr().out
-    assert "Theorem 1" in out and "all conditions hold" in out and "FAIL" not in out
+    fails = [ln for ln in out.splitlines() if "[FAIL]" in ln]
+    assert "Theorem 1" in out and len(fails) == 1 and "Γ > 0" in fails[0] and "does not cover" in fails[0]
 
 
 def test_check_gains_paper_fails(capsys):

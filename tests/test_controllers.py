@@ -9,6 +9,7 @@ import hydroservo as hs
 from hydroservo.analysis import pid_loop_matrix, pid_spectral_radius
 from hydroservo.controllers.fofa import PAPER_GAMMA
 from hydroservo.controllers.lofc import PAPER_LOFC_GAMMA
+from hydroservo.references import blend7
 from hydroservo.scenarios import make_controller, run_scenario
 
 from _core_helpers import all_finite, result_arrays
@@ -31,8 +32,11 @@ def assert_in_bounds(res):
 # --------------------------------------------------------------------------- FOFA
 
 
-def test_fofa_exact_theta_no_adaptation_tracks_case_2(plant):
-    ctrl = hs.FOFA(theta0=plant.theta, gamma=(0.0, 0.0, 0.0))
+@pytest.mark.parametrize("base", [hs.FOFA, hs.FOFA.scaled_paper_law], ids=["default", "A14-preset"])
+def test_fofa_exact_theta_no_adaptation_tracks_case_2(plant, base):
+    # Adaptation off (Γ = 0 and, for the default's composite law, Γpe = 0): the default gains
+    # (k1/k2 = 60/300) and the v0.1 gains (120/700) both track with the exact θ.
+    ctrl = base(theta0=plant.theta, gamma=(0.0, 0.0, 0.0), gamma_pe=(0.0, 0.0, 0.0))
     res = hs.simulate(plant, ctrl, "sine2", duration=8.0)
     assert res.status == "ok"
     np.testing.assert_array_equal(res.theta_hat, np.broadcast_to(plant.theta, res.theta_hat.shape))
@@ -44,7 +48,7 @@ def spow(x, a):
     return np.abs(x) ** a * np.sign(x)
 
 
-def replay_model_based(res, plant):
+def replay_model_based(res, plant, blend=True):
     """Recompute every logged FOFA/LOFC quantity from the logged inputs, from the paper.
 
     Uses x̂_k, θ̂_k (logged before the update with sample k), y_k and P_L,k and the reference,
@@ -54,6 +58,11 @@ def replay_model_based(res, plant):
     c = res.controller
     xh, th, y, p_meas, ref, dt = res.x_hat, res.theta_hat, res.y_meas, res.x[:, 2], res.x_ref, res.dt
     xd, xd1, xd2, xd3 = ref.T
+    if blend and getattr(c, "reach_time", 0.0) > 0.0:  # the smoothed initial reference x_d + δ0·(1 − b(t/T))
+        T, d0 = c.reach_time, xh[0, 0] - xd[0]
+        b = np.array([blend7(k * dt / T) for k in range(len(xd))])
+        xd, xd1 = xd + d0 * (1.0 - b[:, 0]), xd1 - d0 * b[:, 1] / T
+        xd2, xd3 = xd2 - d0 * b[:, 2] / T**2, xd3 - d0 * b[:, 3] / T**3
     x1h, x2h, x3h, x4h = xh.T
     fofa = isinstance(c, hs.FOFA)
     if fofa:  # eq. (16), lines 1-2 (rates of x̂1, x̂2)
@@ -101,16 +110,36 @@ def replay_model_based(res, plant):
         xh_next[:, 0] += dt**2 / 2 * x3h + dt**3 / 6 * jerk
         xh_next[:, 1] += dt**2 / 2 * jerk
     rate = np.array(c.gamma) * phi * w[:, None]
+    if fofa and c.adaptation == "composite":  # module docstring of controllers/fofa.py
+        a = 1.0 - np.exp(-c.pe_filter * dt)
+        zf, pf = np.empty(len(x4h)), np.empty_like(phi)
+        z_prev, p_prev = 0.0, np.zeros(3)
+        for k in range(len(x4h)):  # first-order filters on x̂4 and Φ, from 0
+            z_prev, p_prev = z_prev + a * (x4h[k] - z_prev), p_prev + a * (phi[k] - p_prev)
+            zf[k], pf[k] = z_prev, p_prev
+        w_dz = np.where(np.abs(s) < c.s_dead_zone, 0.0, w)
+        q = np.array(c.theta_scale)
+        psi = q * pf
+        dz = np.sign(zf) * np.maximum(np.abs(zf) - c.pe_dead_zone, 0.0)
+        g = dz / (c.pe_norm + np.sum(psi**2, axis=1))
+        rate = (np.array(c.gamma) * phi * w_dz[:, None] + q * np.array(c.gamma_pe) * psi * g[:, None]
+                - c.sigma * (th - np.array(c.theta0)))
     lo, hi = np.array(c.theta_min), np.array(c.theta_max)
     rate = np.where(((th >= hi) & (rate > 0)) | ((th <= lo) & (rate < 0)), 0.0, rate)  # eq. (13)
     th_next = np.clip(th + dt * rate, lo, hi)
     return u, s, xh_next, th_next
 
 
+# The (A14) cases use the law-A14 preset (the v0.1 default); "fofa-default" is the project
+# default (composite law, blend), "fofa-composite-all" switches on every term of the composite law
+# (its dead zone on s holds 40-55 % of the samples of these runs).
 REPLAY_CASES = {
-    "fofa-euler": hs.FOFA(discretisation="euler"),
-    "fofa-taylor": hs.FOFA(),
-    "fofa-c1c2": hs.FOFA(c1=2.0, c2=0.01, beta2=3e-3, gamma=(1e-3, 2e4, 5e2)),
+    "fofa-euler": hs.FOFA.scaled_paper_law(discretisation="euler"),
+    "fofa-taylor": hs.FOFA.scaled_paper_law(),
+    "fofa-c1c2": hs.FOFA.scaled_paper_law(c1=2.0, c2=0.01, beta2=3e-3, gamma=(1e-3, 2e4, 5e2)),
+    "fofa-default": hs.FOFA(),
+    "fofa-composite-all": hs.FOFA(gamma=(1e-3, 2e4, 5e2), s_dead_zone=0.02, pe_dead_zone=2.0, sigma=0.5,
+                                  discretisation="euler"),
     "fofa-paper": hs.FOFA.paper_literal(),
     "lofc-euler": hs.LOFC(discretisation="euler"),
     "lofc-taylor": hs.LOFC(),
@@ -124,6 +153,21 @@ def test_logged_run_obeys_the_control_observer_and_adaptation_laws(plant, name, 
     recomputed sample by sample from the logged arrays, equal the kernel's."""
     ctrl = REPLAY_CASES[name]
     res = hs.simulate(plant, ctrl, case, duration=1.0, noise_std=1e-7, seed=2)
+    _check_replay(res, plant)
+
+
+def test_replay_from_an_initial_offset_covers_the_blend(plant):
+    """The default removes an initial offset along the blend of reach_time: the replay of the
+    logged run with the blended reference equals the kernel's, and the blend is active."""
+    res = hs.simulate(plant, hs.FOFA(), "sine1", duration=1.0, x0=(0.01, 0.0, 0.0), noise_std=1e-7, seed=2)
+    assert res.status == "ok"
+    _check_replay(res, plant)
+    # without the blend the same replay disagrees: it is not vacuous
+    u_raw, *_ = replay_model_based(res, plant, blend=False)
+    assert np.max(np.abs(u_raw - res.u)) > 1e-3
+
+
+def _check_replay(res, plant):
     assert res.t.size > 10
     u, s, xh_next, th_next = replay_model_based(res, plant)
     np.testing.assert_allclose(res.aux, s, rtol=1e-7, atol=1e-9 * np.max(np.abs(s)))
@@ -134,8 +178,12 @@ def test_logged_run_obeys_the_control_observer_and_adaptation_laws(plant, name, 
     np.testing.assert_allclose(res.theta_hat[1:], th_next[:-1], rtol=1e-9, atol=0)
 
 
-def test_fofa_sliding_variable_converges(plant):
-    ctrl = hs.FOFA(theta0=plant.theta, gamma=(0.0, 0.0, 0.0))
+@pytest.mark.parametrize("name", ["default", "A14-preset-exact-theta"])
+def test_fofa_sliding_variable_converges(plant, name):
+    # The default as it is, and the v0.1 test subject: the A14 preset with the exact θ and no
+    # adaptation. (At the default k1/k2 = 60/300 with the exact θ and no adaptation the ratio
+    # below is 0.107, just over the 0.1 this test asks; with its own θ0 and adaptation, 0.079.)
+    ctrl = hs.FOFA() if name == "default" else hs.FOFA.scaled_paper_law(theta0=plant.theta, gamma=(0.0, 0.0, 0.0))
     res = hs.simulate(plant, ctrl, "sine1", duration=1.0)
     s = res.aux
     assert np.all(np.isfinite(s))
@@ -145,7 +193,8 @@ def test_fofa_sliding_variable_converges(plant):
 
 CTRL_FOR_BOUNDS = {
     "fofa-default": hs.FOFA(),
-    "fofa-printed-gamma": hs.FOFA(gamma=PAPER_GAMMA),
+    "fofa-a14-preset": hs.FOFA.scaled_paper_law(),
+    "fofa-printed-gamma": hs.FOFA.scaled_paper_law(gamma=PAPER_GAMMA),  # law A14 with the printed Γ
     "fofa-paper-literal": hs.FOFA.paper_literal(),
     "lofc-default": hs.LOFC(),
     "lofc-printed-gamma": hs.LOFC(gamma=PAPER_LOFC_GAMMA),
@@ -163,19 +212,24 @@ def test_adaptation_keeps_theta_hat_in_its_bounds(plant, name, noise_std):
 
 def test_printed_gamma_actually_drives_theta_hat_onto_its_bounds(plant):
     """The bound test above is not vacuous: with the printed Γ the projection is active."""
-    res = hs.simulate(plant, hs.FOFA(gamma=PAPER_GAMMA), "sine1", duration=3.0)
+    res = hs.simulate(plant, CTRL_FOR_BOUNDS["fofa-printed-gamma"], "sine1", duration=3.0)
     lo, hi = np.array(res.controller.theta_min), np.array(res.controller.theta_max)
     at_bound = (res.theta_hat == lo) | (res.theta_hat == hi)
     assert at_bound.any(axis=0).sum() >= 2
     assert_in_bounds(res)
 
 
-def test_adaptation_moves_theta_hat(plant):
-    """Γ > 0 changes θ̂ from θ0, Γ = 0 does not, component by component."""
+@pytest.mark.parametrize("field", ["gamma", "gamma_pe"])
+def test_adaptation_moves_theta_hat(plant, field):
+    """A rate > 0 changes θ̂ from θ0, a rate of 0 does not, component by component: Γ of law
+    (A14) (on its preset, the v0.1 default) and Γpe of the default's composite law."""
+    base = hs.FOFA.scaled_paper_law() if field == "gamma" else hs.FOFA()
+    assert min(getattr(base, field)) > 0
     for i in range(3):
-        gamma = [0.0, 0.0, 0.0]
-        gamma[i] = hs.FOFA().gamma[i]
-        res = hs.simulate(plant, hs.FOFA(gamma=tuple(gamma)), "sine1", duration=2.0)
+        rates = [0.0, 0.0, 0.0]
+        rates[i] = getattr(base, field)[i]
+        res = hs.simulate(plant, base.replace(**{field: tuple(rates)}), "sine1", duration=2.0)
+        assert res.status == "ok"
         moved = np.any(res.theta_hat != res.theta_hat[0], axis=0)
         assert moved[i] and not np.delete(moved, i).any()
 

@@ -52,22 +52,38 @@ def test_rho_max_makes_condition_1_tight(beta1, eps, lam):
     assert check_gains(ctrl).rho_max == pytest.approx(r, rel=1e-15)
 
 
+# Theorem 1 is proved for law (A14) with Γ > 0; the project default adapts by the composite
+# law with Γ = 0 (test_default_fofa_fails_only_the_gamma_condition), so the tests of the
+# theorem's conditions use the A14 preset, where every other condition is in play.
+A14 = hs.FOFA.scaled_paper_law
+
+
 def test_rho_max_is_zero_when_beta1_is_below_the_rho_zero_bound():
     assert rho_max(1.0, 1e-4, 1e-3) == 0.0  # 1.0 < 1.2501
-    report = check_gains(hs.FOFA(beta1=1.0))
+    report = check_gains(A14(beta1=1.0))
     assert [c.name for c in report.failed] == ["(1) β1 bound"]
     assert report.rho_max == 0.0
 
 
-def test_default_fofa_satisfies_every_condition_at_rho_zero():
-    report = check_gains(hs.FOFA())
+def test_a14_preset_satisfies_every_condition_at_rho_zero():
+    # This was a property of the v0.1 default (law A14, Γ = printed × 1e-4), now FOFA.scaled_paper_law().
+    report = check_gains(A14())
     assert report.ok and report.failed == ()
     assert "all conditions hold" in str(report)
     assert report.rho == 0.0
 
 
+def test_default_fofa_fails_only_the_gamma_condition():
+    # The default's (A14) term is off (Γ = 0); it adapts on the prediction error, which the
+    # theorem does not cover. Every other condition holds, and the report says why Γ fails.
+    report = check_gains(hs.FOFA())
+    assert [c.name for c in report.failed] == ["Γ > 0"]
+    assert "composite" in report.failed[0].detail and "Theorem 1 does not cover" in report.failed[0].detail
+    assert "does not cover" not in str(check_gains(A14()))
+
+
 def test_beta2_condition():
-    ctrl = hs.FOFA(beta1=10.0, eps=1e-4)
+    ctrl = A14(beta1=10.0, eps=1e-4)
     assert ctrl.beta2_effective == pytest.approx(2e-3, rel=1e-15)  # condition (2) by default
     assert check_gains(ctrl.replace(beta2=2e-3)).ok
     report = check_gains(ctrl.replace(beta2=1e-3))
@@ -79,12 +95,12 @@ def test_beta2_condition():
     (dict(theta_min=(-1.0, 100.0, -10.0), allow_nonpositive_theta1=True), "θ1_min > 0"),
 ])
 def test_sign_conditions(changes, name):
-    report = check_gains(hs.FOFA(**changes))
+    report = check_gains(A14(**changes))
     assert [c.name for c in report.failed] == [name]
 
 
 def test_condition_margins_have_the_right_sign():
-    for c in check_gains(hs.FOFA()).conditions:
+    for c in check_gains(A14()).conditions:
         if c.name.startswith("(1)"):
             assert c.margin == pytest.approx(10.0 - bound_by_hand(1e-4, 1e-3, 0.0))
         assert c.holds

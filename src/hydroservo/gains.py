@@ -113,7 +113,10 @@ def check_gains(ctrl: FOFA, rho: float = 0.0, rel_tol: float = 1e-9) -> GainRepo
         ),
         GainCondition(
             "Γ > 0", "adaptation rate positive definite (eq. A3 needs Γ⁻¹)", min(ctrl.gamma) > 0,
-            min(ctrl.gamma), 0.0, f"Γ = diag{tuple(ctrl.gamma)}",
+            min(ctrl.gamma), 0.0, f"Γ = diag{tuple(ctrl.gamma)}" + (
+                "" if ctrl.adaptation == "paper" else
+                f"; adaptation = {ctrl.adaptation!r} (prediction-error rates Γpe = diag{tuple(ctrl.gamma_pe)}), "
+                "which Theorem 1 does not cover: it is proved for law (A14) alone"),
         ),
         GainCondition(
             "θ1_min > 0", "Ω_θ keeps θ̂1 > 0 so that u of eq. (21) is defined", ctrl.theta_min[0] > 0,

@@ -74,26 +74,30 @@ ADAPT_PAPER, ADAPT_COMPOSITE = 0, 1
 class FOFA(ModelBasedParams):
     """Gains of the finite-time output-feedback controller with parameter adaptation.
 
-    The defaults are the project's working configuration (law A14 with Γ = printed × 1e-4);
-    :meth:`robust` gives the configuration chosen on the robustness envelope (the candidate for
-    the project default, issue 6) and :meth:`paper_literal` exactly the values printed in Section 4. Every default that differs from the print is listed,
-    with its reason, in docs/interpretation.md ("Project defaults").
+    The defaults are the configuration chosen on the robustness envelope (issue 6; evidence in
+    :mod:`hydroservo.studies.robustness` and docs/interpretation.md, "Robust adaptation"): the
+    composite law with the (A14) term off (Γ = 0), θ0 = nominal θ with θ̂1 doubled, Ω_θ from the
+    envelope, k1/k2 = 60/300 and a 0.3 s blend for initial offsets. :meth:`paper_literal` gives
+    exactly the values printed in Section 4, and :meth:`scaled_paper_law` the project's v0.1
+    default (law A14 with Γ = printed × 1e-4). Every default that differs from the print is
+    listed, with its reason, in docs/interpretation.md ("Project defaults") and in the report.
     """
 
-    gamma: tuple = param((8e-4, 1e4, 1e3), "nonnegative", size=3,
+    gamma: tuple = param((0.0, 0.0, 0.0), "nonnegative", size=3,
                          doc="Diagonal of the adaptation rate Γ of eq. (14) (the (A14) term); 0 switches it "
-                             "off for that component. Paper: (8, 1e8, 1e7).")
-    theta0: tuple = param(PAPER_THETA0, "real", size=3,
+                             "off for that component. Paper: (8, 1e8, 1e7). Default: 0 (the composite law adapts on "
+                             "the prediction error instead).")
+    theta0: tuple = param(DEFAULT_THETA0, "real", size=3,
                           doc="Initial estimate θ̂(0) (eq. 12). Paper: (0.1, 200, 1). Default: the nominal "
                               "plant's θ with θ̂1 doubled.")
-    theta_min: tuple = param((0.01, 100.0, -10.0), "real", size=3,
+    theta_min: tuple = param(DEFAULT_THETA_MIN, "real", size=3,
                              doc="Lower bounds of Ω_θ (eq. 12). Paper: (-1, 100, -10). Default: the envelope's "
                                  "range of θ, widened.")
-    theta_max: tuple = param(PAPER_THETA_MAX, "real", size=3,
+    theta_max: tuple = param(DEFAULT_THETA_MAX, "real", size=3,
                              doc="Upper bounds of Ω_θ (eq. 12). Paper: (10, 1e4, 100). Default: the envelope's "
                                  "range of θ, widened.")
-    k1: float = param(PAPER_K1, "positive", unit="1/s", doc="Backstepping gain of eq. (17). Paper: 120.")
-    k2: float = param(PAPER_K2, "positive", unit="1/s", doc="Backstepping gain of eq. (17). Paper: 700.")
+    k1: float = param(60.0, "positive", unit="1/s", doc="Backstepping gain of eq. (17). Paper: 120.")
+    k2: float = param(300.0, "positive", unit="1/s", doc="Backstepping gain of eq. (17). Paper: 700.")
     c1: float = param(0.0, "nonnegative", doc="Sliding-surface coefficient of eq. (20), s = c1·e1 + c2·e2 + e3. "
                       "Not printed.")
     c2: float = param(0.0, "nonnegative", doc="Sliding-surface coefficient of eq. (20). Not printed.")
@@ -106,11 +110,11 @@ class FOFA(ModelBasedParams):
     lam: float = param(1e-3, "positive", doc="λ of Theorem 1 and eq. (A5). Paper: 1e-3.")
     v: tuple = param(LEVANT_GAINS, "positive", size=4,
                      doc="Observer gains v1..v4 of eq. (16). Not printed; Levant's (3, 2, 1.5, 1.1).")
-    adaptation: str = param("paper", "choice", choices=ADAPTATIONS,
+    adaptation: str = param("composite", "choice", choices=ADAPTATIONS,
                             doc="Adaptation law: \"paper\" is (A14) exactly as printed; \"composite\" adds the "
                                 "dead zone on s, the normalised prediction-error gradient and the leakage below "
                                 "(module docstring).")
-    gamma_pe: tuple = param((0.0, 0.0, 0.0), "nonnegative", size=3, unit="1/s",
+    gamma_pe: tuple = param((35.0, 35.0, 35.0), "nonnegative", size=3, unit="1/s",
                             doc="Rates Γpe of the normalised prediction-error gradient, in the scaled "
                                 "coordinates θ̂_i/θs_i (composite law only; 0 switches it off).")
     pe_filter: float = param(150.0, "positive", unit="rad/s",
@@ -124,7 +128,7 @@ class FOFA(ModelBasedParams):
                                doc="Dead zone on s for the (A14) term: |s| below it adapts nothing (composite law).")
     sigma: float = param(0.0, "nonnegative", unit="1/s",
                          doc="σ-modification: leakage −σ(θ̂ − θ0) of the estimates toward θ0 (composite law).")
-    reach_time: float = param(0.0, "nonnegative", unit="s",
+    reach_time: float = param(0.3, "nonnegative", unit="s",
                               doc="Time T over which an initial offset y(0) − x_d(0) is removed along a C³ "
                                   "blend added to the reference; 0 tracks x_d from the first sample (the paper).")
 
@@ -169,11 +173,18 @@ class FOFA(ModelBasedParams):
 
     @classmethod
     def robust(cls, **changes) -> "FOFA":
-        """The robust configuration chosen on the robustness envelope (issue 6; evidence in
-        :mod:`hydroservo.studies.robustness` and docs/interpretation.md, "Robust adaptation"):
-        the composite law, θ0 = nominal θ with θ̂1 doubled, Ω_θ from the envelope, k1/k2 = 60/300
-        and a 0.3 s blend for initial offsets. ``changes`` override fields."""
-        return cls(**{**ROBUST, **changes})
+        """Alias of the class defaults, kept for code written against the robustness study:
+        ``FOFA.robust(**changes) == FOFA(**changes)``."""
+        return cls(**changes)
+
+    @classmethod
+    def scaled_paper_law(cls, **changes) -> "FOFA":
+        """The project's v0.1 default: law (A14) as printed with Γ = printed × 1e-4, θ1_min =
+        0.01, the printed θ0, θ_max, k1, k2 and no blend (the Taylor observer step of the
+        defaults). The subject of the report's Γ-scaling and observer studies, and the law the
+        user-style re-implementation in ``benchmarks/reference_loops.py`` follows. ``changes``
+        override fields."""
+        return cls(**{**SCALED_PAPER_LAW, **changes})
 
     @classmethod
     def paper_literal(cls) -> "FOFA":
@@ -186,10 +197,13 @@ class FOFA(ModelBasedParams):
 
 S = FOFA.SLOTS
 
-#: The fields of :meth:`FOFA.robust` (the rest at the class defaults).
-ROBUST = dict(adaptation="composite", gamma=(0.0, 0.0, 0.0), gamma_pe=(35.0, 35.0, 35.0), pe_filter=150.0,
-              theta0=DEFAULT_THETA0, theta_min=DEFAULT_THETA_MIN, theta_max=DEFAULT_THETA_MAX, k1=60.0, k2=300.0,
-              reach_time=0.3)
+#: Γ of :meth:`FOFA.scaled_paper_law`: the printed Γ × this factor.
+SCALED_GAMMA_FACTOR = 1e-4
+#: The fields of :meth:`FOFA.scaled_paper_law` (the project's v0.1 default; the rest at the class
+#: defaults, which the paper law does not read: gamma_pe, pe_*, s_dead_zone, sigma).
+SCALED_PAPER_LAW = dict(adaptation="paper", gamma=tuple(g * SCALED_GAMMA_FACTOR for g in PAPER_GAMMA),
+                        theta0=PAPER_THETA0, theta_min=(0.01, 100.0, -10.0), theta_max=PAPER_THETA_MAX,
+                        k1=PAPER_K1, k2=PAPER_K2, gamma_pe=(0.0, 0.0, 0.0), reach_time=0.0)
 
 
 class FOFATag(NamedTuple):

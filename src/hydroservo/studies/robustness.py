@@ -19,7 +19,6 @@ import numpy as np
 from .. import envelope as env
 from ..analysis import regressor_excitation
 from ..controllers import FOFA
-from ..controllers._common import PAPER_THETA0, PAPER_THETA_MAX
 from ..controllers.fofa import NOMINAL_THETA, PAPER_K1, PAPER_K2
 from ..gains import check_gains
 from ..plant import PlantParams
@@ -145,7 +144,7 @@ class ConvergenceRecord:
 @dataclass(frozen=True)
 class RobustnessStudy:
     theta_range: ThetaRange
-    envelope: tuple  # EnvelopeRecord per candidate, FOFA.robust() first
+    envelope: tuple  # EnvelopeRecord per candidate, FOFA() first
     reach: tuple  # ReachRecord: default, then without the blend
     nominal: dict  # case -> final-5 s max |e| of the default, nominal plant, noise-free
     convergence: tuple
@@ -170,12 +169,10 @@ def theta_range(nominal: PlantParams | None = None) -> ThetaRange:
 
 def candidates() -> dict[str, FOFA]:
     """The designs compared: the default first, then the paper's law and the steps between."""
-    default = FOFA.robust()
+    default = FOFA()
     return {
         "robust (composite law)": default,
-        "previous default (law A14, Γ = printed × 1e-4)": FOFA(
-            adaptation="paper", gamma=(8e-4, 1e4, 1e3), theta0=PAPER_THETA0, theta_min=(0.01, 100.0, -10.0),
-            theta_max=PAPER_THETA_MAX, k1=PAPER_K1, k2=PAPER_K2, reach_time=0.0),
+        "previous default (law A14, Γ = printed × 1e-4)": FOFA.scaled_paper_law(),
         "Γ = 0, θ0 nominal, paper k (calibration note)": FOFA(
             adaptation="paper", gamma=(0.0, 0.0, 0.0), theta0=NOMINAL_THETA, k1=PAPER_K1, k2=PAPER_K2,
             reach_time=default.reach_time),
@@ -231,7 +228,7 @@ def _convergence(quick: bool) -> tuple:
     plants = [("nominal", PlantParams()), ("m ×0.5, kt ×1.5", PlantParams(m=20.0, kt=1.5 * PlantParams().kt))]
     refs = ("multisine",) if quick else ("multisine", "sine2")
     out = []
-    ctrl = FOFA.robust()
+    ctrl = FOFA()
     for (label, plant), ref in itertools.product(plants[:1] if quick else plants, refs):
         res = simulate(plant, ctrl, ref, duration=20.0)
         ok = str(res.status) == "ok"
@@ -250,7 +247,7 @@ def run_study(quick: bool = False) -> RobustnessStudy:
     if quick:
         cands = dict(list(cands.items())[:2])
     records = tuple(_envelope_record(name, c, points, duration) for name, c in cands.items())
-    default = FOFA.robust()
+    default = FOFA()
     cases = ("sine2",) if quick else env.CASES
     reach = (_reach_record("robust", default, cases),
              _reach_record("robust without the blend (reach_time = 0)", default.replace(reach_time=0.0), cases))
