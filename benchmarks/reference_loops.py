@@ -21,7 +21,11 @@ numba kernels, in plain Python scalars and small NumPy arrays:
   ±u_max, advance the controller's own state by one step of Ts using the applied u_k, then hold
   u_k and integrate the plant over [t_k, t_k+1) by one classical RK4 step with Q_E evaluated at
   t_k, t_k + Ts/2 and t_k + Ts. The last sample is controlled but not integrated.
-* **FOFA** (eqs. 16-21, A14): Levant's observer (16) with the model term θ̂ᵀΦ, Φ = (R·u, −x̂2, −x̂3)
+* **FOFA** (eqs. 16-21, A14), on the law-(A14) preset ``hs.FOFA.scaled_paper_law()`` (the project's
+  v0.1 default: Γ = printed × 1e-4). The project default ``hs.FOFA()`` adapts by the composite
+  prediction-error law and removes an initial offset along a blend (controllers/fofa.py), which
+  are not re-implemented here: ``FofaLaw`` refuses a FOFA with ``adaptation != "paper"`` or
+  ``reach_time > 0``. Levant's observer (16) with the model term θ̂ᵀΦ, Φ = (R·u, −x̂2, −x̂3)
   built with the applied u; backstepping errors of eq. (17) with ẍ̂1 read as the observer rate of
   x̂2; s = c1 e1 + c2 e2 + e3; super-twisting law (21) with β2 = 2εβ1 (Theorem 1) and the
   integral state u_n advanced by −Ts·β2·sign(s)/2; adaptation τ = Φ[χ1(λ + 4ε²) − 4χ2ε] (A14).
@@ -264,6 +268,12 @@ class FofaLaw(_AdaptiveLaw):
     labels = ["x1h", "x2h", "x3h", "x4h", "th1", "th2", "th3", "u_n"]
     n_extra = 1
 
+    def __init__(self, ctrl, plant: hs.PlantParams):
+        if ctrl.adaptation != "paper" or ctrl.reach_time > 0.0:
+            raise ValueError(f"FofaLaw re-implements law (A14) only: adaptation = {ctrl.adaptation!r}, "
+                             f"reach_time = {ctrl.reach_time!r}; use hs.FOFA.scaled_paper_law()")
+        super().__init__(ctrl, plant)
+
     def step(self, state, ref, y, p_meas, dt):
         c = self.c
         xh, th, un = state[0:4], state[4:7], state[7]
@@ -496,7 +506,7 @@ def main() -> None:
             f"{'ratio':>8} {'max|Δy| [m]':>12} {'max|Δu| [V]':>12}")
     print(head)
     print("-" * len(head))
-    for ctrl in (hs.FOFA(), hs.LOFC(), hs.PID()):
+    for ctrl in (hs.FOFA.scaled_paper_law(), hs.LOFC(), hs.PID()):
         ours(ctrl, plant, args.reference, 0.01, dt)  # warm-up: compile / load the numba cache
         cases = [("numpy", numpy_loop, args.numpy_duration)]
         if control_version is not None:

@@ -137,7 +137,9 @@ def test_differentiator_rejects_bad_input(call, match):
 
 
 def exact_fofa(plant, discretisation="taylor"):
-    return hs.FOFA(theta0=plant.theta, gamma=(0.0, 0.0, 0.0), discretisation=discretisation)
+    """FOFA with the exact θ and no adaptation, on the law-A14 preset (the v0.1 default's gains,
+    k1/k2 = 120/700, which these observer bounds and docs/interpretation.md's numbers are about)."""
+    return hs.FOFA.scaled_paper_law(theta0=plant.theta, gamma=(0.0, 0.0, 0.0), discretisation=discretisation)
 
 
 @pytest.mark.parametrize("case", ["sine1", "p2p"])
@@ -161,7 +163,7 @@ def test_closed_loop_observer_tracks_the_true_states(plant, case, discretisation
 
 
 @pytest.mark.parametrize("make", [
-    lambda p, d: hs.FOFA(theta0=p.theta, gamma=(0.0, 0.0, 0.0), discretisation=d),
+    lambda p, d: exact_fofa(p, d),
     lambda p, d: hs.LOFC(theta0=p.theta, gamma=(0.0, 0.0, 0.0), discretisation=d),
 ], ids=["FOFA", "LOFC"])
 def test_taylor_discretisation_removes_eulers_half_sample_lead(plant, make):

@@ -18,7 +18,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
 import reference_loops as rl  # noqa: E402
 
 DT = 5e-4
-CONTROLLERS = [hs.FOFA(), hs.LOFC(), hs.PID()]
+# FOFA on the law-(A14) preset: the benchmark's FofaLaw re-implements (A14), not the default's
+# composite law (it refuses the default: test_fofa_law_refuses_the_composite_default).
+CONTROLLERS = [hs.FOFA.scaled_paper_law(), hs.LOFC(), hs.PID()]
 IDS = [c.name for c in CONTROLLERS]
 
 
@@ -64,3 +66,8 @@ def test_agrees_to_rounding_without_disturbance(ctrl, loop):
 def test_python_control_loop_agrees(ctrl):
     pytest.importorskip("control")
     _check(_ours(ctrl, 0.2), rl.control_loop(ctrl, hs.PlantParams(), "sine2", 0.2, DT))
+
+
+def test_fofa_law_refuses_the_composite_default():
+    with pytest.raises(ValueError, match="law \\(A14\\) only"):
+        rl.make_law(hs.FOFA(), hs.PlantParams())

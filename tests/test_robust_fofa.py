@@ -48,11 +48,16 @@ def test_paper_literal_gives_the_numbers_of_main(key, expected):
             assert float(got[metric]) == pytest.approx(value, rel=1e-12, abs=0.0), metric
 
 
-def test_default_is_unchanged_and_robust_is_the_chosen_set():
-    assert hs.FOFA().adaptation == "paper" and hs.FOFA().gamma == (8e-4, 1e4, 1e3)
-    r = hs.FOFA.robust()
+def test_default_is_the_chosen_set_and_the_a14_preset_is_the_previous_default():
+    r = hs.FOFA()
     assert (r.adaptation, r.k1, r.k2, r.reach_time, r.gamma) == ("composite", 60.0, 300.0, 0.3, (0.0, 0.0, 0.0))
     assert r.theta0[0] == pytest.approx(2 * hs.PlantParams().theta[0])
+    assert hs.FOFA.robust() == r and hs.FOFA.robust(k1=50.0) == r.replace(k1=50.0)  # the alias
+    old = hs.FOFA.scaled_paper_law()
+    assert (old.adaptation, old.gamma, old.theta_min, old.k1, old.k2, old.reach_time) == (
+        "paper", (8e-4, 1e4, 1e3), (0.01, 100.0, -10.0), 120.0, 700.0, 0.0)
+    assert old.gamma == tuple(g * 1e-4 for g in hs.FOFA.paper_literal().gamma)
+    assert (old.theta0, old.theta_max, old.discretisation) == ((0.1, 200.0, 1.0), (10.0, 1e4, 100.0), "taylor")
 
 
 def test_paper_literal_pins_every_changed_default():
@@ -79,11 +84,11 @@ def test_default_omega_theta_holds_the_envelope_theta():
 @pytest.fixture(scope="module")
 def thinned_default():
     points = env.thinned(2)
-    return points, env.evaluate(hs.FOFA.robust(), points)
+    return points, env.evaluate(hs.FOFA(), points)
 
 
 def test_nominal_noise_free_meets_1e_6():
-    r = env.evaluate(hs.FOFA.robust(), [env.nominal_point(c) for c in env.CASES])
+    r = env.evaluate(hs.FOFA(), [env.nominal_point(c) for c in env.CASES])
     assert list(r.status) == ["ok"] * 3
     assert np.all(r.metrics["steady_max_abs_error"] <= rb.NOMINAL_BAR)
 
@@ -97,7 +102,7 @@ def test_noise_free_points_of_the_thinned_envelope_complete_and_meet_the_bar(thi
     assert not bad
 
 
-@pytest.mark.xfail(strict=True, reason="measured: with 10 µm noise FOFA.robust() stops on p2p at the nominal plant "
+@pytest.mark.xfail(strict=True, reason="measured: with 10 µm noise FOFA() stops on p2p at the nominal plant "
                    "(pressure limit at 7.8 s) and reaches 7.1e-5 m on sine2, 1.2e-4 m at the all-high corner")
 def test_every_thinned_point_completes_and_meets_the_bar(thinned_default):
     points, r = thinned_default
@@ -120,7 +125,7 @@ def test_default_beats_the_previous_default_on_the_thinned_envelope(thinned_defa
 @pytest.mark.xfail(strict=True, reason="measured: θ1 ×1/8 (m ×2, kt ×0.5, βe ×0.5) reaches the pressure limit "
                    "at 1.3 s on sine1, noise-free, for every design tried (robustness study)")
 def test_theta1_one_eighth_corner_completes():
-    r = env.evaluate(hs.FOFA.robust(), [env.nominal_point("sine1", **{"plant.m": 2.0, "plant.kt": 0.5,
+    r = env.evaluate(hs.FOFA(), [env.nominal_point("sine1", **{"plant.m": 2.0, "plant.kt": 0.5,
                                                               "plant.beta_e": 0.5})])
     assert r.ok.all()
 
@@ -128,9 +133,9 @@ def test_theta1_one_eighth_corner_completes():
 def test_theta1_times_eight_corner_completes_noise_free():
     # the corner that stops every Γ = 0 design with θ̂1(0) nominal within 60 ms
     pts = [env.nominal_point(c, **{"plant.m": 0.5, "plant.kt": 2.0, "plant.beta_e": 2.0}) for c in env.CASES]
-    r = env.evaluate(hs.FOFA.robust(), pts)
+    r = env.evaluate(hs.FOFA(), pts)
     assert r.ok.all() and np.all(r.metrics["steady_max_abs_error"] <= rb.STEADY_BAR)
-    r0 = env.evaluate(hs.FOFA.robust(adaptation="paper", gamma=(0.0, 0.0, 0.0), theta0=hs.PlantParams().theta), pts)
+    r0 = env.evaluate(hs.FOFA(adaptation="paper", gamma=(0.0, 0.0, 0.0), theta0=hs.PlantParams().theta), pts)
     assert not r0.ok.any()
 
 
@@ -150,14 +155,14 @@ def _after_reach(ctrl, points):
 
 
 def test_5cm_offset_is_below_1e_4_within_1s():
-    r = _after_reach(hs.FOFA.robust(), REACH_POINTS)
+    r = _after_reach(hs.FOFA(), REACH_POINTS)
     assert r.ok.all()
     assert np.all(r.metrics["steady_max_abs_error"] <= rb.REACH_BAR)
 
 
 def test_without_the_blend_the_printed_beta1_is_slow():
     # the cause: s0 ≈ k1·k2·e1(0) and reaching time 2√|s0|/β1 (6 s at the default k, β1 = 10)
-    ctrl = hs.FOFA.robust(reach_time=0.0)
+    ctrl = hs.FOFA(reach_time=0.0)
     pts = [env.nominal_point(c, **{"simulation.x0_offset": 0.05}) for c in env.CASES]
     r = _after_reach(ctrl, pts)
     assert 2.0 * math.sqrt(ctrl.k1 * ctrl.k2 * 0.05) / ctrl.beta1 > 3.0
@@ -181,7 +186,7 @@ def test_multisine_is_a_named_reference_with_consistent_derivatives():
 @pytest.mark.parametrize("plant", [hs.PlantParams(), hs.PlantParams(m=20.0, kt=1.5 * 9.25e-8)],
                          ids=["nominal", "m0.5-kt1.5"])
 def test_theta_hat_converges_within_10_percent_on_the_multisine(plant):
-    res = hs.simulate(plant, hs.FOFA.robust(), "multisine", duration=20.0)
+    res = hs.simulate(plant, hs.FOFA(), "multisine", duration=20.0)
     assert res.status == "ok"
     theta = np.array(plant.theta)
     assert np.all(np.abs(res.theta_hat[-1] / theta - 1.0) <= rb.CONVERGENCE_TOL)
@@ -191,8 +196,8 @@ def test_theta_hat_converges_within_10_percent_on_the_multisine(plant):
 
 def test_sine2_does_not_excite_the_scale_of_theta():
     plant = hs.PlantParams(m=20.0, kt=1.5 * 9.25e-8)
-    rs = hs.simulate(plant, hs.FOFA.robust(), "sine2", duration=20.0)
-    rm = hs.simulate(plant, hs.FOFA.robust(), "multisine", duration=20.0)
+    rs = hs.simulate(plant, hs.FOFA(), "sine2", duration=20.0)
+    rm = hs.simulate(plant, hs.FOFA(), "multisine", duration=20.0)
     theta = np.array(plant.theta)
     assert np.max(np.abs(rs.theta_hat[-1] / theta - 1.0)) > rb.CONVERGENCE_TOL
     assert regressor_excitation(rs)["condition_number"] > 20 * regressor_excitation(rm)["condition_number"]

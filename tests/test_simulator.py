@@ -87,9 +87,10 @@ def test_initial_state_is_respected(plant):
 
 def test_closed_loop_voltage_is_saturated(plant):
     """The controller clips its command to its own u_max."""
-    res = hs.simulate(plant, hs.FOFA(u_max=0.2), "sine1", duration=2.0)
-    assert np.all(np.abs(res.u) <= 0.2)
-    assert np.max(np.abs(res.u)) == 0.2
+    # 0.05 V: below the default's unclipped peak on sine1 (0.13 V), so the clip is active
+    res = hs.simulate(plant, hs.FOFA(u_max=0.05), "sine1", duration=2.0)
+    assert np.all(np.abs(res.u) <= 0.05)
+    assert np.max(np.abs(res.u)) == 0.05
 
 
 def test_the_valve_clips_to_the_true_plants_u_max(plant):

@@ -191,9 +191,9 @@ def test_cli_refuses_a_bad_file_before_any_run(tmp_path):
 
 
 def test_runs_that_diverge_or_raise_are_stored_and_the_sweep_goes_on(tmp_path):
-    d = hs.FOFA()
-    high = tuple((t + h) / 2 for t, h in zip(d.theta0, d.theta_max))  # valid theta0 with the default bounds
-    low_max = tuple((t + x) / 2 for t, x in zip(d.theta0, high))  # valid theta_max with the default theta0
+    d = hs.FOFA.paper_literal()  # the sweep's configuration
+    high = tuple((t + h) / 2 for t, h in zip(d.theta0, d.theta_max))  # valid theta0 with the printed bounds
+    low_max = tuple((t + x) / 2 for t, x in zip(d.theta0, high))  # valid theta_max with the printed theta0
     sw = Sweep(name="fail", cases=("sine1",), controllers=("fofa", "pid"), duration=1.0, steady_window=0.5,
                configuration="paper", seeds=1,
                grid={"fofa.theta0": [d.theta0, high], "fofa.theta_max": [d.theta_max, low_max]})

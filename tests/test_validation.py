@@ -52,8 +52,8 @@ VALUE_ERRORS = {
     "fofa replace unknown": (lambda: hs.FOFA().replace(gama=1.0), E("FOFA.gama = 'gama'")),
     "reference unknown field": (lambda: hs.reference("sine1", omgea=1.0), E("Sine.omgea = 'omgea'")),
     # adaptation bounds
-    "theta_min = theta_max": (lambda: hs.FOFA(theta_min=(10.0, 100.0, -10.0)),
-                              r"FOFA\.theta_min\[0\] = 10\.0 .*theta_max\[0\] = 10\.0"),
+    "theta_min = theta_max": (lambda: hs.FOFA(theta_min=(2.2, 65.0, -5.0)),  # the default theta_max[0] = 2.2
+                              r"FOFA\.theta_min\[0\] = 2\.2 .*theta_max\[0\] = 2\.2"),
     "theta_min > theta_max": (lambda: hs.LOFC(theta_max=(10.0, 50.0, 100.0)),
                               r"LOFC\.theta_min\[1\] = 100\.0 .*theta_max\[1\] = 50\.0"),
     "theta0 above": (lambda: hs.FOFA(theta0=(0.1, 2e4, 1.0)), r"FOFA\.theta0\[1\] = 20000\.0 .*inside"),

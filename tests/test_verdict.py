@@ -14,11 +14,11 @@ from hydroservo import verdict
 from hydroservo.scenarios import run_scenario
 
 
-def csv_offset_run():
+def csv_offset_run(ctrl):
     """A reference read as samples that rests at 0.1 m while the plant starts at 0 (issue 8)."""
     t = np.arange(0.0, 3.0 + 1e-12, 1e-3)
     ref = hs.SampledReference(t, np.full_like(t, 0.1), smoothing=0.0)
-    return hs.simulate(hs.PlantParams(), hs.FOFA(), ref, duration=3.0)
+    return hs.simulate(hs.PlantParams(), ctrl, ref, duration=3.0)
 
 
 RUNS = {
@@ -27,7 +27,10 @@ RUNS = {
     "lofc sine2 noise 1e-5": lambda: run_scenario("sine2", "lofc", noise_std=1e-5, seed=0),
     "paper pid sine1": lambda: run_scenario("sine1", "pid", "paper"),
     "paper pid sine2, 1 s": lambda: run_scenario("sine2", "pid", "paper", duration=1.0),
-    "csv 10 cm from the plant": csv_offset_run,
+    # issue 8's run was made with the v0.1 default (law A14, no blend): FOFA.scaled_paper_law()
+    "csv 10 cm from the plant": lambda: csv_offset_run(hs.FOFA.scaled_paper_law()),
+    # the default removes the offset along its 0.3 s blend
+    "csv 10 cm from the plant, default": lambda: csv_offset_run(hs.FOFA()),
     "default fofa sine2": lambda: run_scenario("sine2", "fofa"),
     "default fofa sine2, noise 1e-6": lambda: run_scenario("sine2", "fofa", noise_std=1e-6, seed=0),
 }
@@ -45,6 +48,8 @@ def run(name):
         ("paper pid sine1", {"u_saturated"}),
         ("paper pid sine2, 1 s", {"u_saturated"}),
         ("csv 10 cm from the plant", {"large_steady_error", "not_settled", "initial_offset"}),
+        # settled, yet large_steady_error: a 3 s run's "steady" window is the whole run, offset included
+        ("csv 10 cm from the plant, default", {"large_steady_error", "initial_offset"}),
         ("default fofa sine2", set()),
         ("default fofa sine2, noise 1e-6", set()),
     ],
@@ -87,6 +92,13 @@ def test_the_figures_of_the_issue_runs_agree_with_metrics():
     e = np.abs(run("csv 10 cm from the plant").error)
     assert 0.05 < e[-1] < 0.1  # still centimetres off at the end
     assert csv["not_settled"].value == pytest.approx(e.max() - e[-(e.size // 5):].max())
+    # the default from the same offset: below 1e-4 m within 1 s (issue 6's bar), and the
+    # large_steady_error it gets is the initial offset itself (the window is the whole 3 s run)
+    res = run("csv 10 cm from the plant, default")
+    e = np.abs(res.error)
+    assert e[res.t >= 1.0].max() < 1e-4
+    w = {w.code: w for w in hs.assess(res)}["large_steady_error"]
+    assert w.value == pytest.approx(e.max()) and e.max() == pytest.approx(0.1)
 
 
 # --------------------------------------------------------------------------- each rule on edited runs
