@@ -136,7 +136,8 @@ def test_differing_fields_lists_exactly_the_fields_that_differ():
     assert {d["field"] for d in diffs if d["owner"] == "PlantParams"} == plant_diff
     # the known ones have a reason and evidence in the report
     for key in (("FOFA", "gamma"), ("LOFC", "gamma"), ("FOFA", "theta_min"), ("FOFA", "discretisation"),
-                ("PID", "kp")):
+                ("PID", "kp"), ("FOFA", "adaptation"), ("FOFA", "gamma_pe"), ("FOFA", "theta0"),
+                ("FOFA", "theta_max"), ("FOFA", "k1"), ("FOFA", "k2"), ("FOFA", "reach_time")):
         d = next(d for d in diffs if (d["owner"], d["field"]) == key)
         assert d["evidence"] and "docs/interpretation.md" not in d["reason"]
 
@@ -354,3 +355,25 @@ def test_result_plot_refuses_an_unknown_kind():
     r = run_scenario("sine2", "fofa", "default", duration=0.5)
     with pytest.raises(hs_errors.ParameterError, match=r"kind = 'bode'"):
         r.plot("bode")
+
+
+def test_robustness_section_carries_its_study_and_figures(produced):
+    out, _, text, data = produced
+    section = text.split("## 5. Robustness envelope (FOFA)", 1)[1].split("\n## ", 1)[0]
+    assert "`FOFA.scaled_paper_law()`" in section and "Quick run" in section  # a shortened report: quick study
+    for name in report.studies.ROBUST_FIGURES:
+        assert f"(figures/{name})" in section and name in data["figures"] and (out / "figures" / name).is_file()
+    # the defaults table's evidence for the chosen FOFA fields points at it, with the study's counts
+    defaults = text.split("## 3.", 1)[1].split("\n### ", 1)[0]
+    row = next(ln for ln in defaults.splitlines() if ln.startswith("| FOFA.adaptation |"))
+    assert report.studies.ROBUST_ANCHOR in row and "points, quick" in row
+
+
+def test_gamma_scan_of_fofa_uses_the_a14_preset(produced):
+    _, _, _, data = produced
+    scan = [r for r in data["runs"] if r["group"] == "gamma_scan" and r["controller"] == "fofa"]
+    for r in scan:
+        if r["base"] == "default":
+            assert r["overrides"]["adaptation"] == "paper" and r["overrides"]["k1"] == FOFA.scaled_paper_law().k1
+        else:
+            assert "adaptation" not in r["overrides"]

@@ -42,6 +42,8 @@ __all__ = [
     "plot_valve_study",
     "plot_pid_stability",
     "plot_discretisation",
+    "plot_robustness_factors",
+    "plot_robustness_status",
 ]
 
 DPI = 120
@@ -1142,4 +1144,89 @@ def plot_discretisation(results: dict, path=None, *, title: str | None = None, e
     ax1.legend(fontsize=8, loc="lower right", ncol=2)
     ax2.set_xlim(0.0, max(r.duration for r in results.values()))
     fig.suptitle(title or "observer discretisation: exact θ, no adaptation")
+    return _save(fig, path)
+
+
+def plot_robustness_factors(designs, path=None, *, bar: float, title: str | None = None) -> Figure:
+    """Robustness study: for each design, the worst final-window error over the cases at each
+    envelope factor taken alone to an extreme (log bars; a stopped run is a hatched bar to the top).
+
+    Parameters
+    ----------
+    designs : dict
+        design name -> {factor label: worst steady max |e| [m], ``inf`` where a run stopped};
+        every design with the same factor labels, in the order drawn.
+    bar : float
+        The bar on the steady error [m], drawn dashed.
+    path : str or Path, optional
+    title : str, optional
+    """
+    designs = dict(designs)
+    if not designs:
+        raise ValueError("designs is empty")
+    keys = list(next(iter(designs.values())))
+    fig, ax = _figure(figsize=(11.0, 5.6))
+    width = 0.8 / len(designs)
+    finite = [v for d in designs.values() for v in d.values() if np.isfinite(v) and v > 0]
+    top = 10 ** np.ceil(np.log10(max(finite + [bar]) * 3))
+    for j, (name, vals) in enumerate(designs.items()):
+        xs = np.arange(len(keys)) + (j - (len(designs) - 1) / 2) * width
+        v = np.array([vals[k] for k in keys], dtype=float)
+        bars = ax.bar(xs, np.where(np.isfinite(v), v, top), width, label=name, color=_CYCLE[j % len(_CYCLE)],
+                      log=True)
+        for b, x in zip(bars, v):
+            if not np.isfinite(x):
+                b.set_hatch("//")
+                b.set_edgecolor("k")
+    ax.axhline(bar, color="k", ls="--", lw=1, label=f"bar {_tex_number(bar, 1)} m")
+    ax.set_ylim(top=top * 1.5)
+    ax.set_xticks(np.arange(len(keys)), [k.replace("_", " ") for k in keys], rotation=60, ha="right", fontsize=8)
+    ax.set_xlabel("factor at an extreme, the others nominal [× nominal, or its value in SI units]")
+    ax.set_ylabel("worst steady max |e| over the cases [m]")
+    ax.grid(alpha=0.3, axis="y", which="major")
+    ax.plot([], [], " ", label="hatched, to the top: a run stopped")
+    fig.legend(loc="outside lower center", fontsize=8, ncol=3)
+    fig.suptitle(title or "FOFA designs, one envelope factor at a time at its extremes")
+    return _save(fig, path)
+
+
+def plot_robustness_status(designs, cases, path=None, *, title: str | None = None) -> Figure:
+    """Robustness study: the outcome of every design at every envelope point, points grouped by
+    case (red: stopped, yellow: above the bar, green: meets it).
+
+    Parameters
+    ----------
+    designs : dict
+        design name -> sequence of outcomes per point, each 0 (stopped), 1 (above the bar) or
+        2 (meets it); every design on the same points.
+    cases : sequence of str
+        The case of each point (points of one case are drawn together, in their order).
+    path : str or Path, optional
+    title : str, optional
+    """
+    from matplotlib.colors import ListedColormap
+
+    designs = dict(designs)
+    cases = list(cases)
+    if not designs or not cases:
+        raise ValueError("designs and cases must not be empty")
+    order = sorted(range(len(cases)), key=lambda i: (list(dict.fromkeys(cases)).index(cases[i]), i))
+    grid = np.array([[list(v)[i] for i in order] for v in designs.values()], dtype=float)
+    fig, ax = _figure(figsize=(12.0, 1.6 + 0.45 * len(designs)))
+    ax.imshow(grid, aspect="auto", cmap=ListedColormap(["tab:red", "gold", "tab:green"]), vmin=0, vmax=2,
+              interpolation="nearest")
+    ax.set_yticks(range(len(designs)), list(designs), fontsize=7)
+    sorted_cases = [cases[i] for i in order]
+    start = 0
+    for case in dict.fromkeys(sorted_cases):
+        n = sorted_cases.count(case)
+        ax.axvline(start - 0.5, color="k", lw=1.5)
+        ax.text(start + n / 2 - 0.5, -0.6, f"{case} ({n})", ha="center", va="bottom", fontsize=9)
+        start += n
+    counts = [f"{int(np.sum(row == 2))} green" for row in grid]
+    for y, text in enumerate(counts):
+        ax.text(len(cases) - 0.5 + 0.5, y, " " + text, va="center", fontsize=7)
+    ax.set_xlabel("envelope point, grouped by case [index within the study]")
+    ax.set_ylabel("design [row of the table]")
+    fig.suptitle(title or "FOFA designs on the envelope: red stopped, yellow above the bar, green meets it")
     return _save(fig, path)

@@ -2,8 +2,10 @@
 
 :func:`reproduce` runs the paper's three cases with the three controllers in two
 configurations ("paper": exactly the printed values; "default": the project's), the studies
-that justify each project default that differs from the print, and two studies of dynamics
-the paper leaves out (servo-valve spool lag, computation delay), and writes
+that justify each project default that differs from the print (the Γ-scaling study of law
+A14, the robustness envelope study of FOFA's defaults, :mod:`hydroservo.studies.robustness`),
+and two studies of dynamics the paper leaves out (servo-valve spool lag, computation delay),
+and writes
 
 * ``REPORT.md``: the table, the findings, the list of differing defaults with their
   evidence, the studies, figures per case, the Theorem 1 check and how to rerun;
@@ -141,6 +143,14 @@ def reproduce(out_dir="results", progress: bool = True, *, duration_scale: float
                              status=r.metrics["status"], steady_max_abs_error=r.metrics.get("steady_max_abs_error"),
                              steady_u_total_variation_per_s=r.metrics.get("steady_u_total_variation_per_s"))
                         for r in st.delay],
+        "robustness": None if st.robustness is None else {
+            "quick": st.robustness.quick,
+            "designs": [dict(name=r.name, n=r.n, completed=r.n_ok, meeting_bar=r.n_meeting_bar,
+                             points=[dict(label=lab, case=c, status=s, steady_max_abs_error=e)
+                                     for lab, c, s, e in zip(r.labels, r.cases, r.status, r.steady)])
+                        for r in st.robustness.envelope],
+            "nominal": st.robustness.nominal,
+            "reach": [dict(name=r.name, worst_after=r.worst, blend=r.blend) for r in st.robustness.reach]},
         "figures": figs,
         "runs": _run_entries(st),
     }

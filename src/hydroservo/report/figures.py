@@ -10,7 +10,8 @@ from pathlib import Path
 
 from .. import plotting
 from .paper import PAPER_FIGURES, paper_quotes
-from .studies import CASES, CONFIGURATIONS, CONTROLLERS, PID_ZOOM, Studies, adaptive_controllers, display
+from .studies import (CASES, CONFIGURATIONS, CONTROLLERS, GAMMA_SUBJECT, PID_ZOOM, Studies, adaptive_controllers,
+                      display)
 
 __all__ = ["write_figures", "paper_lines"]
 
@@ -30,7 +31,8 @@ def _gamma_rows(st: Studies, ctrl: str) -> list[dict]:
     return [dict(scale=r.scale, case=r.case, noise_std=r.noise_std, status=r.metrics["status"],
                  t_stop=r.metrics["t_stop"], steady_max_abs_error=r.metrics["steady_max_abs_error"],
                  at_floor=bool(r.metrics.get("theta1_hat_at_floor")),
-                 base=CONFIG_TITLES[r.base] + " (other fields)")
+                 base=("law-A14 preset" if r.base == "default" and r.controller in GAMMA_SUBJECT
+                       else CONFIG_TITLES[r.base]) + " (other fields)")
             for r in st.gamma if r.controller == ctrl]
 
 
@@ -99,6 +101,11 @@ def write_figures(st: Studies, figdir: Path) -> list[str]:
     save("pid_printed_control.png", "plot_control", {"PID (printed gains)": r_pid}, zoom=(z0, z0 + PID_ZOOM),
          title="printed PID on sine1: valve input u(t)")
 
+    if st.robustness is not None:
+        from ..studies import robustness as rb
+
+        rb.write_figures(st.robustness, figdir)
+        names.extend(rb.FIGURE_NAMES)
     if st.valve:
         save("valve_study.png", "plot_valve_study", _valve_rows(st),
              title=r"servo-valve study: default gains against the spool time constant $\tau_v$")

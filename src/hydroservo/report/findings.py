@@ -20,7 +20,7 @@ from .studies import (CASES, CONTROLLERS, CONVERGED_REL_ERROR, NOISE_CONTROLLERS
 __all__ = ["AgreementFinding", "StopFinding", "ConvergenceFinding", "ExcitationFinding", "GammaLine",
            "GammaAboveDefault", "GammaReference", "NoiseLevelFinding", "NoiseFinding", "Theta1BoundFinding",
            "DiscretisationFinding", "OmegaFinding", "PidFinding", "ValveLevel", "ValveControllerFinding", "ValveFinding",
-           "DelayFinding", "Findings", "ratio_to_paper", "find", "AGREEMENT_FACTOR"]
+           "DelayFinding", "RobustDesign", "RobustFinding", "robust_finding", "Findings", "ratio_to_paper", "find", "AGREEMENT_FACTOR"]
 
 #: "Within a factor of" of the agreement count.
 AGREEMENT_FACTOR = 2.0
@@ -200,6 +200,7 @@ class GammaReference:
     total: int
     floor_untouched: bool  # θ̂1 stayed above the default lower bound
     theta1_min_default: float
+    differs_in: tuple = ()  # fields in which this variant differs from the project default
 
 
 def gamma_reference(st: Studies, controller: str = "fofa") -> GammaReference | None:
@@ -217,9 +218,15 @@ def gamma_reference(st: Studies, controller: str = "fofa") -> GammaReference | N
             total += 1
             closer += abs(math.log(a / abs(q.value))) < abs(math.log(b / abs(q.value)))
     floor_ok = all((r.metrics["theta1_hat_min"] or 0.0) > st.theta1_min_default for r in rows)
+    from .. import registry
+    from .studies import differing_fields
+
+    entry = registry.controller_entry(controller)
+    variant = entry.make("paper", gamma=tuple(g * gd.scale for g in entry.make("paper").gamma))
+    differs = tuple(f for f, _, _ in differing_fields(entry.make("default"), variant))
     return GammaReference(controller, gd.exponent, tuple((r.case, r.metrics["steady_max_abs_error"],
                                                           r.metrics["max_abs_error"]) for r in rows),
-                          closer, total, floor_ok, st.theta1_min_default)
+                          closer, total, floor_ok, st.theta1_min_default, differs)
 
 
 @dataclass(frozen=True)
@@ -458,6 +465,66 @@ def delay(st: Studies) -> DelayFinding | None:
 
 
 @dataclass(frozen=True)
+class RobustDesign:
+    name: str
+    n: int
+    n_ok: int
+    n_meeting_bar: int
+
+
+@dataclass(frozen=True)
+class RobustFinding:
+    """What the robustness envelope study says about the FOFA defaults (the evidence of the
+    fields it chose), from its records."""
+
+    quick: bool
+    n_points: int
+    bar: float
+    default: RobustDesign
+    a14: RobustDesign | None  # law A14, Γ = printed × 1e-4 (the v0.1 default)
+    gamma0_paper_k: RobustDesign | None  # Γ = 0, θ0 nominal, printed k1/k2
+    gamma0_robust_k: RobustDesign | None  # Γ = 0, θ0 nominal, the default's k1/k2
+    theta0_nominal: RobustDesign | None  # the default with θ̂1(0) = θ1 nominal
+    best: str  # the design meeting the bar at most points
+    theta_low: tuple
+    theta_high: tuple
+    bounds_hold_envelope: bool  # FOFA()'s Ω_θ strictly contains θ over the envelope
+    reach_with: float  # worst max |e| after REACH_BY, with the blend [m]
+    reach_without: float  # ... with reach_time = 0
+    reach_bar: float
+    reach_by: float
+    reaching_estimate: float  # 2√|s0|/β1 without the blend [s]
+    nominal_bar: float
+    convergence_tol: float  # relative error of θ̂ counted as converged
+
+
+def robust(st: Studies) -> RobustFinding | None:
+    return None if st.robustness is None else robust_finding(st.robustness)
+
+
+def robust_finding(s) -> RobustFinding:
+    """The finding of a :class:`hydroservo.studies.robustness.RobustnessStudy`."""
+    from ..controllers import FOFA
+    from ..studies import robustness as rb
+
+    def des(name):
+        r = s.design(name)
+        return None if r is None else RobustDesign(r.name, r.n, r.n_ok, r.n_meeting_bar)
+
+    d = FOFA()
+    tr = s.theta_range
+    holds = all(lo < a and b < hi for lo, a, b, hi in zip(d.theta_min, tr.low, tr.high, d.theta_max))
+    with_blend = next(r for r in s.reach if r.blend)
+    without = next(r for r in s.reach if not r.blend)
+    best = max(s.envelope, key=lambda r: (r.n_meeting_bar, r.n_ok)).name
+    return RobustFinding(s.quick, s.envelope[0].n, rb.STEADY_BAR, des(rb.DESIGN_DEFAULT), des(rb.DESIGN_A14),
+                         des(rb.DESIGN_G0_PAPER_K), des(rb.DESIGN_G0_ROBUST_K), des(rb.DESIGN_THETA0_NOMINAL), best,
+                         tr.low, tr.high, holds, with_blend.worst, without.worst, rb.REACH_BAR, rb.REACH_BY,
+                         without.reaching_estimate, rb.NOMINAL_BAR,
+                         rb.CONVERGENCE_TOL)
+
+
+@dataclass(frozen=True)
 class Findings:
     agreement: AgreementFinding
     stops: tuple  # StopFinding per configuration (paper, default)
@@ -472,11 +539,12 @@ class Findings:
     pid: PidFinding
     valve: ValveFinding | None
     delay: DelayFinding | None
+    robust: RobustFinding | None = None
 
 
 def find(st: Studies) -> Findings:
     """Every conclusion of the report, from the records."""
     return Findings(agreement(st), (stops(st, "paper"), stops(st, "default")), convergence(st), excitation(st),
                     gamma_lines(st), gamma_reference(st), theta1_bound(st), noise(st), discretisation(st), omega(st),
-                    pid(st), valve(st), delay(st))
+                    pid(st), valve(st), delay(st), robust(st))
 

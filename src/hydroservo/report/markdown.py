@@ -13,11 +13,12 @@ import math
 from .findings import (AgreementFinding, DelayFinding, DiscretisationFinding, Findings, NoiseFinding, StopFinding,
                        ValveFinding, ratio_to_paper)
 from .paper import PAPER_FIGURES, PAPER_QUOTES, QUANTITY_WORDS
-from .studies import (CASES, CONFIGURATIONS, CONTROLLERS, DT, NOISE_CONTROLLERS, NOISE_LEVELS, OMEGA_SCAN,
+from .studies import (CASES, CONFIGURATIONS, CONTROLLERS, DT, GAMMA_SUBJECT, NOISE_CONTROLLERS, NOISE_LEVELS,
+                      OMEGA_SCAN, ROBUST_ANCHOR, ROBUST_FIGURES,
                       PID_ZOOM, SCAN_EXPONENTS, SCAN_NOISE, STEADY_WINDOW, Studies, adaptive_controllers, display)
 
 __all__ = ["STATUS_SHORT", "format_value", "format_cell", "format_table", "render", "valve_section",
-           "delay_section", "valve_sentence", "delay_sentence"]
+           "delay_section", "valve_sentence", "delay_sentence", "robustness_section"]
 
 CASE_TITLES = {"sine1": "Case 1: sine, π rad/s", "sine2": "Case 2: sine, 0.5π rad/s", "p2p": "Point to point"}
 CONFIG_TITLES = {"paper": "printed configuration", "default": "project default"}
@@ -198,7 +199,7 @@ def convergence_text(st: Studies, f: Findings) -> str:
             + ("closer to d + (θ − θ̂)ᵀΦ than to d, so it estimates the disturbance together with the parameter "
                "mismatch" if d.rms_x4_minus_effective < d.rms_x4_minus_d else
                "not closer to d + (θ − θ̂)ᵀΦ than to d")
-            + " (observer figures in section 5).")
+            + " (observer figures in section 6).")
     lines.append("")
     lines.append(excitation_text(st, f))
     return "\n".join(lines) + "\n"
@@ -246,7 +247,7 @@ def scan_table(st: Studies, ctrl: str, base: str) -> str:
     lines = [_row(["printed Γ ×"] + [f"{c}, σ = {n:g} m" for n in (0.0, SCAN_NOISE) for c in CASES]),
              _rule(1 + 2 * len(CASES))]
     for k in SCAN_EXPONENTS:
-        tag = " (printed)" if k == 0 else (" (project default)" if k == default_k and base == "default" else "")
+        tag = " (printed)" if k == 0 else (" (this configuration's Γ)" if k == default_k and base == "default" else "")
         cells = [_scan_cell(st.gamma_of(ctrl, base, k, noise, case).metrics) for noise in (0.0, SCAN_NOISE)
                  for case in CASES]
         lines.append(_row([("1" if k == 0 else f"1e-{k}") + tag] + cells))
@@ -302,6 +303,15 @@ def omega_text(st: Studies, f: Findings) -> str:
     return "Reading the table: " + "; ".join(parts) + "."
 
 
+def scan_base_title(ctrl: str, base: str) -> str:
+    """What the Γ study's base configuration is, for one controller."""
+    if base == "paper":
+        return CONFIG_TITLES["paper"]
+    if ctrl in GAMMA_SUBJECT:
+        return "law-(A14) preset `FOFA.scaled_paper_law()` (the v0.1 default)"
+    return CONFIG_TITLES["default"]
+
+
 def _stop_list(items) -> str:
     return "; ".join(f"{case}: {_status(status)} at {t:.3g} s" for case, status, t in items)
 
@@ -312,7 +322,7 @@ def gamma_text(f: Findings) -> list[str]:
     out = []
     for g in f.gamma:
         if isinstance(g, GammaLine):
-            where = "printed configuration" if g.base == "paper" else "project configuration"
+            where = scan_base_title(g.controller, g.base)
             text = f"- **{display(g.controller)}, printed Γ, {where}, no noise:** "
             text += (f"{len(g.stopped)} of {g.n_cases} cases stopped ({_stop_list(g.stopped)})" if g.stopped
                      else f"all {g.n_cases} cases completed")
@@ -332,7 +342,7 @@ def gamma_text(f: Findings) -> list[str]:
                     for case, status, t, _floor, err in fails))
             out.append(
                 f"- **{display(g.controller)}, factors above the default (1e-{g.default_exponent}), "
-                f"σ = {g.noise_std:g} m, project configuration:** " + "; ".join(bad) + ". At the default factor: "
+                f"σ = {g.noise_std:g} m, {scan_base_title(g.controller, 'default')}:** " + "; ".join(bad) + ". At the default factor: "
                 + ("all cases completed with θ̂1 above its bound, steady max |e| "
                    + ", ".join(format_value(e) for _, e in g.default_errors) + " m."
                    if g.default_clean else "not all cases completed cleanly (see the table)."))
@@ -350,10 +360,11 @@ def gamma_reference_text(f: Findings) -> str:
             + ", ".join(f"{format_value(s)} m ({case})" for case, s, _ in g.values) + " and its max |e| "
             + ", ".join(f"{format_value(m)} m ({case})" for case, _, m in g.values) + ". "
             f"For {g.closer} of the {g.total} quoted {c} numbers this variant is closer (in ratio) to the paper than "
-            f"the project default. It differs from the project default in the observer discretisation and in "
-            f"θ1_min" + (f" (θ̂1 stayed above {g.theta1_min_default:g} in these runs, so the bound played no part)"
-                         if g.floor_untouched else "")
-            + "; see [Observer discretisation](#observer-discretisation).\n")
+            f"the project default. It differs from the project default in "
+            + _list([f"`{x}`" for x in g.differs_in])
+            + (f" (θ̂1 stayed above {g.theta1_min_default:g} in these runs, so the θ1 bound played no part)"
+               if g.floor_untouched else "")
+            + "; see section 3.\n")
 
 
 def disc_table(st: Studies) -> str:
@@ -499,11 +510,128 @@ def delay_section(st: Studies, d: DelayFinding | None) -> str:
         delay_table(st), "", delay_sentence(d) + "\n"])
 
 
+# --------------------------------------------------------------------------- robustness envelope
+
+
+def _fmt_len(x) -> str:
+    """A length of the robustness section: 2 significant digits, "stopped" for inf, "—" for NaN."""
+    if x is None or not math.isfinite(x):
+        return "stopped" if x == math.inf else "—"
+    return f"{x:.2g} m"
+
+
+def robustness_section(study, r, figure_names=("robust_factor_worst.png", "robust_status_map.png"),
+                       figdir: str = "figures", title: str = "## Robustness envelope (FOFA)") -> str:
+    """The robustness study's section from its records (``study``, a
+    :class:`hydroservo.studies.robustness.RobustnessStudy`) and its finding ``r``
+    (:class:`~.findings.RobustFinding`)."""
+    _fmt = _fmt_len
+    tr = study.theta_range
+    d = study.envelope[0]
+    lines = [title, "", f"The project default `FOFA()` is the first design (\"{d.name}\"); the second is law (A14) "
+             "with Γ = printed × 1e-4 (`FOFA.scaled_paper_law()`, the v0.1 default). The study is "
+             "`hydroservo.studies.robustness.run_study()`.", ""]
+    n_cases = len(set(d.cases))
+    lines.append(f"{d.n} points ({n_cases} case{'s' if n_cases > 1 else ''}): the thinned envelope (nominal, each "
+                 "factor alone at each extreme, the all-low and all-high corners, random points) and the corners "
+                 "along the scale of θ1, each noise-free, with 10 µm noise, with 10 µm noise at Ts = 1 ms and one "
+                 "sample of delay, and from a 5 cm offset. Bar: final-5 s max |e| ≤ "
+                 f"{r.bar:.0e} m." + (" (Quick run: sines 10 s.)" if study.quick else ""))
+    lines += ["", f"θ over the envelope: θ1 {tr.low[0]:.3g}…{tr.high[0]:.3g} (nominal {tr.nominal[0]:.3g}), "
+              f"θ2 {tr.low[1]:.3g}…{tr.high[1]:.3g} ({tr.nominal[1]:.3g}), θ3 {tr.low[2]:.3g}…{tr.high[2]:.3g} "
+              f"({tr.nominal[2]:.3g}): θ1 spans a factor {tr.high[0] / tr.low[0]:.0f}.", ""]
+    lines += ["| design | completed | meets the bar | above the bar | stopped | worst completed | worst point |",
+              "|---|---|---|---|---|---|---|"]
+    for e in study.envelope:
+        wc, wcl = e.worst_completed()
+        w, wl = e.worst()
+        lines.append(f"| {e.name} | {e.n_ok}/{e.n} | {e.n_meeting_bar} | {len(e.over_bar)} | {len(e.stopped)} | "
+                     f"{_fmt(wc)} ({wcl}) | {_fmt(w)}: {wl} |")
+    best = next(e for e in study.envelope if e.name == r.best)
+    lines += ["", f"Most points meeting the bar: **{best.name}** ({best.n_meeting_bar} of {best.n}). "
+              + ("No design tried meets the bar on every point." if best.n_meeting_bar < best.n
+                 else "It meets the bar on every point.")]
+    if d.stopped or d.over_bar:
+        lines += ["", "Where the robust set misses the bar:", ""]
+        for i in d.stopped:
+            lines.append(f"- {d.labels[i]}: **{d.status[i]}** at {d.t_stop[i]:.3g} s")
+        for i in d.over_bar:
+            lines.append(f"- {d.labels[i]}: {d.steady[i]:.2g} m")
+    lines += ["", "### Nominal plant, noise-free (robust set)", ""]
+    lines += [f"- {case}: {val:.2g} m ({'≤' if val <= r.nominal_bar else '>'} {r.nominal_bar:.0e} m)"
+              for case, val in study.nominal.items()]
+    lines += ["", "### Reaching from a 5 cm offset", ""]
+    for rr in study.reach:
+        worst = rr.worst
+        lines.append(f"- {rr.name}: worst max |e| over t ≥ {r.reach_by:g} s = {_fmt(worst)} "
+                     f"({'meets' if math.isfinite(worst) and worst <= r.reach_bar else 'misses'} {r.reach_bar:.0e} m)"
+                     + ("" if rr.blend else f"; without the blend, s0 ≈ k1·k2·|e1(0)| gives a reaching time "
+                                            f"2√|s0|/β1 = {rr.reaching_estimate:.2g} s"))
+    lines += ["", "### Theorem 1 for the robust gains (ρ = 1)", "", "```", study.gain_report, "```"]
+    if not study.gain_ok:
+        lines.append(f"Failing: {', '.join(study.gain_failed)}: the robust set's adaptation is the composite "
+                     "prediction-error gradient, which Theorem 1 does not cover.")
+    lines += ["", "### Convergence of θ̂ (noise-free, 20 s, robust set)", "",
+              f"| plant | reference | θ̂/θ − 1 | within {100 * r.convergence_tol:g} % | cond(Gram Ψ) |", "|---|---|---|---|---|"]
+    for c in study.convergence:
+        rel = ", ".join(f"{100 * x:+.1f} %" for x in c.relative_error)
+        lines.append(f"| {c.plant_label} | {c.reference} | {rel} | {'yes' if c.converged else 'no'} | "
+                     f"{c.condition_number:.3g} |")
+    ms = [c for c in study.convergence if c.reference == "multisine"]
+    other = [c for c in study.convergence if c.reference != "multisine"]
+    if ms:
+        text = (f"θ̂ converges to within {100 * r.convergence_tol:g} % on the multisine for every plant run"
+                if all(c.converged for c in ms) else
+                f"θ̂ does not converge to within {100 * r.convergence_tol:g} % on the multisine for every plant")
+        if other:
+            text += (f"; on {', '.join(sorted({c.reference for c in other}))} it converges for "
+                     f"{sum(c.converged for c in other)} of {len(other)}, with the Gram matrix's condition number "
+                     f"{min(c.condition_number for c in other):.3g}…{max(c.condition_number for c in other):.3g} "
+                     f"against {max(c.condition_number for c in ms):.3g} at most on the multisine")
+        lines += ["", text + "."]
+    lines += ["", *[f"![{n}]({figdir}/{n})" for n in figure_names], ""]
+    return "\n".join(lines)
+
+
+
 # --------------------------------------------------------------------------- defaults
+
+
+def _design(d) -> str:
+    return "not run (quick study)" if d is None else f"{d.n_meeting_bar} of {d.n} ({d.n_ok} completed)"
+
+
+def _robust_evidence(r, field: str) -> str | None:
+    """The robustness study's evidence for a FOFA field it chose (None: not one of them)."""
+    if r is None:
+        return None
+    head = f"Envelope ({r.n_points} points{', quick' if r.quick else ''}), meeting the bar {r.bar:.0e} m: "
+    if field in ("adaptation", "gamma", "gamma_pe"):
+        return (head + f"the default {_design(r.default)}; law A14 with Γ = printed × 1e-4 {_design(r.a14)}; "
+                f"no adaptation (Γ = 0, θ0 nominal, same k) {_design(r.gamma0_robust_k)}.")
+    if field == "theta0":
+        return head + f"θ̂1(0) = 2θ1 (default) {_design(r.default)}; θ̂1(0) = θ1 {_design(r.theta0_nominal)}."
+    if field in ("k1", "k2"):
+        return (head + f"with Γ = 0 and θ0 nominal, k1/k2 = 60/300 {_design(r.gamma0_robust_k)}, printed 120/700 "
+                f"{_design(r.gamma0_paper_k)}; the default {_design(r.default)}.")
+    if field in ("theta_min", "theta_max"):
+        return (f"θ over the envelope: {_vec(r.theta_low)} … {_vec(r.theta_high)}; the default Ω_θ "
+                + ("contains it." if r.bounds_hold_envelope else "does not contain it all."))
+    if field == "reach_time":
+        return (f"5 cm initial offset, worst max |e| from t = {r.reach_by:g} s: {format_value(r.reach_with)} m with "
+                f"the blend, {format_value(r.reach_without)} m without (reaching time 2√|s0|/β1 = "
+                f"{r.reaching_estimate:.2g} s); bar {r.reach_bar:.0e} m.")
+    return None
 
 
 def _evidence(st: Studies, f: Findings, owner: str, field: str) -> str:
     """A generated sentence of this run's evidence for one differing default."""
+    if owner == "FOFA":
+        ev = _robust_evidence(f.robust, field)
+        if ev is not None and field not in ("theta_min",):
+            return ev
+        if field == "theta_min" and ev is not None:
+            return f"θ1 = {st.plant_theta[0]:.4g} > 0; the printed bound is {st.theta1_min_printed:g}. " + ev
     if field == "gamma":
         gd = st.gamma_default(owner.lower())
         b = f.theta1_bound
@@ -544,7 +672,12 @@ def theta1_text(st: Studies, f: Findings) -> str:
     return (f"θ1 = 4Aβe·kt/(m·Vt) = {st.plant_theta[0]:.4g} > 0 for any physical parameter set, and eq. (21) "
             f"divides by θ̂1·R. The printed lower bound θ1_min = {st.theta1_min_printed:g} lets the projection "
             f"carry θ̂1 through 0: of the {b.n_printed_stops} adaptive runs of the printed configuration that stopped, "
-            f"{every} stopped on θ̂1 → 0. The default bound is {st.theta1_min_default:g}. {after}\n")
+            f"{every} stopped on θ̂1 → 0. The bound of the law-(A14) configurations of the Γ study "
+            f"(`FOFA.scaled_paper_law()`, `LOFC()`) is {st.theta1_min_default:g}"
+            + ("" if st.theta1_min_fofa_default is None else
+               f"; the project default FOFA's Ω_θ is the envelope's range of θ, widened (θ̂1 ≥ "
+               f"{st.theta1_min_fofa_default:g}, [Robustness envelope]({ROBUST_ANCHOR}))")
+            + f". {after}\n")
 
 
 def pid_text(st: Studies, f: Findings) -> str:
@@ -638,20 +771,22 @@ def render(st: Studies, f: Findings, *, version: str, date: str) -> str:
     add("")
 
     add("### Gamma scaling study\n")
-    scales = [f"× {'%g' % g.scale if g.scale else 'not a common factor'} ({display(g.controller)})"
-              for g in st.gamma_defaults]
+    scales = [f"× {'%g' % g.scale if g.scale else 'not a common factor'} ({display(g.controller)}, "
+              f"{scan_base_title(g.controller, 'default')})" for g in st.gamma_defaults]
     add(f"The printed Γ of " + _list([display(g.controller) for g in st.gamma_defaults])
         + f" multiplied by 10⁻ᵏ, k = 0…{SCAN_EXPONENTS[-1]}, put into each configuration (all other fields "
         f"unchanged), three cases, measurement noise σ = 0 and {SCAN_NOISE:g} m (seed 0). Cells: steady max |e| [m] "
-        f"over the final {STEADY_WINDOW:g} s of a completed run, or ✗ and where it stopped. The project default Γ "
-        f"is the printed one " + _list(scales) + ".\n")
+        f"over the final {STEADY_WINDOW:g} s of a completed run, or ✗ and where it stopped. The scan is of law (A14): "
+        f"FOFA's project default adapts by the composite law with Γ = 0 ([Robustness envelope]({ROBUST_ANCHOR})), "
+        f"so its project-side scan uses the law-(A14) preset. The Γ of the law-(A14) configurations is the printed "
+        f"one " + _list(scales) + ".\n")
     add("What the scan shows (generated from the statuses):\n")
     L.extend(gamma_text(f))
     add("")
     for g in st.gamma_defaults:
         ctrl = g.controller
         for base in ("default", "paper"):
-            add(f"**{display(ctrl)}, Γ put into the {CONFIG_TITLES[base]}:**\n")
+            add(f"**{display(ctrl)}, Γ put into the {scan_base_title(ctrl, base)}:**\n")
             add(scan_table(st, ctrl, base))
             add("")
         add(_fig(f"gamma_scan_{ctrl}.png", f"{display(ctrl)}: Γ-scaling study (top: steady error of completed "
@@ -703,7 +838,12 @@ def render(st: Studies, f: Findings, *, version: str, date: str) -> str:
     add(delay_section(st, f.delay))
 
     # --- 5. per case
-    add("## 5. Per case\n")
+    if st.robustness is not None and f.robust is not None:
+        add(robustness_section(st.robustness, f.robust, figure_names=ROBUST_FIGURES,
+                               title="## 5. Robustness envelope (FOFA)"))
+        add("")
+
+    add("## 6. Per case\n")
     for case in CASES:
         add(f"### {CASE_TITLES[case]} ({case})\n")
         add(_fig(f"default_{case}_fofa_tracking.png", f"FOFA, project default, {case}: tracking "
@@ -719,7 +859,7 @@ def render(st: Studies, f: Findings, *, version: str, date: str) -> str:
 
     # --- 6. Theorem 1
     t = st.theorem
-    add("## 6. Theorem 1 check\n")
+    add("## 7. Theorem 1 check\n")
     add("`str(hydroservo.gains.check_gains(FOFA.paper_literal()))`, i.e. the printed gains, with the bound ρ of "
         "the lumped observer-error term set to 0 (the paper gives no value):\n")
     add("```\n" + str(t.printed) + "\n```\n")
@@ -728,7 +868,7 @@ def render(st: Studies, f: Findings, *, version: str, date: str) -> str:
     add("```\n" + str(t.default) + "\n```\n")
 
     # --- 7. rerun
-    add("## 7. How to rerun or change\n")
+    add("## 8. How to rerun or change\n")
     add("Rerun the whole report with `hydroservo reproduce` or `python -m hydroservo.report [OUT_DIR]`, or "
         "from Python `hydroservo.report.reproduce(\"results\")`. One case: "
         "`hydroservo run --case sine2 --controller fofa` (add `--configuration paper` for the printed values, "

@@ -24,6 +24,7 @@ from .. import registry
 from ..analysis import effective_disturbance, pid_spectral_radius, regressor_excitation
 from ..batch import simulate_batch
 from ..controllers import FOFA, LOFC, PID
+from ..controllers.fofa import SCALED_PAPER_LAW
 from ..gains import GainReport, check_gains
 from ..metrics import metrics, steady_mask
 from ..plant import PlantParams
@@ -31,8 +32,8 @@ from ..references import reference
 from ..valve_plant import ServoValvePlantParams
 from .paper import PAPER_CASES, PAPER_CONTROLLERS, PAPER_PLANT
 
-__all__ = [
-    "CASES", "CONTROLLERS", "CONFIGURATIONS", "DT", "STEADY_WINDOW", "SCAN_NOISE", "SCAN_EXPONENTS",
+__all__ = ["gamma_subject", "ROBUST_ANCHOR", "ROBUST_FIGURES",
+    "CASES", "CONTROLLERS", "CONFIGURATIONS", "GAMMA_SUBJECT", "NO_ADAPTATION", "DT", "STEADY_WINDOW", "SCAN_NOISE", "SCAN_EXPONENTS",
     "NOISE_LEVELS", "NOISE_CONTROLLERS", "OMEGA_SCAN", "VALVE_TAUS", "DELAYS",
     "RunSpec", "Outcome", "MainRecord", "GammaScanRecord", "NoiseRecord", "OmegaRecord", "DiscretisationRecord",
     "ValveRecord", "DelayRecord", "PidStabilityRecord", "TheoremRecord", "ConvergenceRecord",
@@ -56,10 +57,20 @@ SCAN_NOISE = 1e-6
 SCAN_EXPONENTS = tuple(range(7))
 #: Position-noise levels [m] of the robustness study.
 NOISE_LEVELS = (0.0, 1e-7, 1e-6, 1e-5)
-#: Controllers of the robustness study: label -> (name, overrides of the default configuration).
+#: The Γ-scaling study scans the printed Γ with law (A14): in the project's configuration of
+#: each adaptive controller that uses that law. FOFA's default adapts by the composite law
+#: (Γ = 0), so its scan is put into the law-(A14) preset :meth:`FOFA.scaled_paper_law` (the
+#: v0.1 default): controller -> overrides of its default configuration.
+GAMMA_SUBJECT = {"fofa": dict(SCALED_PAPER_LAW)}
+#: Overrides that switch a controller's adaptation off (θ̂ = θ̂0 throughout).
+NO_ADAPTATION = {"fofa": {"gamma": (0.0, 0.0, 0.0), "gamma_pe": (0.0, 0.0, 0.0)}, "lofc": {"gamma": (0.0, 0.0, 0.0)}}
+#: Controllers of the measurement-noise study: label -> (name, overrides of the default
+#: configuration). The first two labels are the adaptive default and the same loop without
+#: adaptation (the finding compares them).
 NOISE_CONTROLLERS = {
     "FOFA": ("fofa", {}),
-    "FOFA, Γ = 0 (no adaptation)": ("fofa", {"gamma": (0.0, 0.0, 0.0)}),
+    "FOFA, no adaptation (Γ = Γpe = 0)": ("fofa", NO_ADAPTATION["fofa"]),
+    "FOFA, law A14 (v0.1 default)": ("fofa", GAMMA_SUBJECT["fofa"]),
     "LOFC": ("lofc", {}),
     "PID": ("pid", {}),
 }
@@ -141,6 +152,11 @@ def _scan_gammas() -> dict:
     return {c: registry.controller_entry(c).make("paper").gamma for c in adaptive_controllers()}
 
 
+def gamma_subject(name: str):
+    """The configuration whose Γ the Γ-scaling study's "default" base scans (law A14)."""
+    return registry.controller_entry(name).make("default", **GAMMA_SUBJECT.get(name, {}))
+
+
 def plan() -> list[RunSpec]:
     """Every run of the report, study by study."""
     specs: list[RunSpec] = []
@@ -153,9 +169,10 @@ def plan() -> list[RunSpec]:
             for k in SCAN_EXPONENTS:
                 scale = 10.0 ** (-k)
                 gamma = tuple(g * scale for g in printed)
+                over = {**(GAMMA_SUBJECT.get(ctrl, {}) if base == "default" else {}), "gamma": gamma}
                 for noise in (0.0, SCAN_NOISE):
                     for case in CASES:
-                        specs.append(RunSpec("gamma_scan", case, ctrl, base, {"gamma": gamma}, noise,
+                        specs.append(RunSpec("gamma_scan", case, ctrl, base, over, noise,
                                              label=f"Γ scan: printed Γ × 1e-{k} in {base}, noise {noise:g} m",
                                              info={"scale": scale, "exponent": k, "base": base}))
     for label, (ctrl, overrides) in NOISE_CONTROLLERS.items():
@@ -173,7 +190,7 @@ def plan() -> list[RunSpec]:
         for disc in ("euler", "taylor"):
             for case in CASES:
                 specs.append(RunSpec("discretisation", case, ctrl, "default",
-                                     {"gamma": (0.0, 0.0, 0.0), "theta0": theta, "discretisation": disc},
+                                     {**NO_ADAPTATION[ctrl], "theta0": theta, "discretisation": disc},
                                      series=True, label=f"exact θ, no adaptation, {disc}",
                                      info={"discretisation": disc}))
     for tau in VALVE_TAUS:
@@ -415,13 +432,16 @@ class Studies:
     plant_theta: tuple
     printed_theta_bounds: tuple  # (theta_min, theta_max) printed
     theta1_min_printed: float
-    theta1_min_default: float
+    theta1_min_default: float  # of the Γ study's law-(A14) configurations (gamma_subject)
     u_max: float
     omega0_default: float
     n_runs: int
     batch_calls: tuple
     duration_scale: float
     outcomes: tuple = field(default=(), repr=False, compare=False)
+    #: :class:`hydroservo.studies.robustness.RobustnessStudy` (quick mode in a shortened report)
+    robustness: object = field(default=None, repr=False, compare=False)
+    theta1_min_fofa_default: float | None = None  # FOFA()'s Ω_θ lower bound of θ1
 
     @property
     def valve_taus(self) -> tuple:
@@ -495,10 +515,25 @@ def differing_fields(default, printed) -> list[tuple[str, object, object]]:
 
 #: What each known difference is about, and the report section with its evidence (the
 #: evidence itself is generated from this run's records).
+ROBUST_ANCHOR = "#5-robustness-envelope-fofa"
+#: The robustness study's figures (:func:`hydroservo.studies.robustness.write_figures`).
+ROBUST_FIGURES = ("robust_factor_worst.png", "robust_status_map.png")
 REASONS = {
-    ("FOFA", "gamma"): ("adaptation gain Γ, chosen from the Γ-scaling study", "#gamma-scaling-study"),
+    ("FOFA", "gamma"): ("rate Γ of the (A14) term: off (0) in the composite law; law A14's own Γ "
+                        "(`FOFA.scaled_paper_law()`) was chosen by the Γ-scaling study", ROBUST_ANCHOR),
+    ("FOFA", "adaptation"): ("adaptation law: composite (normalised prediction-error gradient) instead of (A14), "
+                             "chosen on the robustness envelope", ROBUST_ANCHOR),
+    ("FOFA", "gamma_pe"): ("rates of the composite law's prediction-error gradient (not in the paper; 0 there)",
+                           ROBUST_ANCHOR),
+    ("FOFA", "theta0"): ("initial estimate θ̂(0): the nominal plant's θ with θ̂1 doubled", ROBUST_ANCHOR),
+    ("FOFA", "theta_max"): ("upper bounds of Ω_θ: the envelope's range of θ, widened", ROBUST_ANCHOR),
+    ("FOFA", "k1"): ("backstepping gains k1/k2 = 60/300, chosen on the robustness envelope", ROBUST_ANCHOR),
+    ("FOFA", "k2"): ("backstepping gains k1/k2 = 60/300, chosen on the robustness envelope", ROBUST_ANCHOR),
+    ("FOFA", "reach_time"): ("blend removing an initial offset (the paper's runs start on the reference)",
+                             ROBUST_ANCHOR),
     ("LOFC", "gamma"): ("adaptation gain Γ, chosen from the Γ-scaling study", "#gamma-scaling-study"),
-    ("FOFA", "theta_min"): ("lower bound of θ̂1: the control law divides by θ̂1·R", "#lower-bound-of-theta1"),
+    ("FOFA", "theta_min"): ("lower bounds of Ω_θ: θ̂1 > 0 (the control law divides by θ̂1·R), the envelope's "
+                            "range of θ, widened", "#lower-bound-of-theta1"),
     ("LOFC", "theta_min"): ("lower bound of θ̂1: the control law divides by θ̂1·R", "#lower-bound-of-theta1"),
     ("FOFA", "allow_nonpositive_theta1"): ("the flag that accepts the printed θ1 lower bound",
                                            "#lower-bound-of-theta1"),
@@ -571,8 +606,9 @@ def not_printed() -> list[NotPrintedRecord]:
 
 
 def _gamma_default(name: str) -> GammaDefault:
+    """The Γ of the Γ study's law-(A14) configuration (:func:`gamma_subject`) against the print."""
     entry = registry.controller_entry(name)
-    default, printed = entry.make("default"), entry.make("paper")
+    default, printed = gamma_subject(name), entry.make("paper")
     ratios = [d / p for d, p in zip(default.gamma, printed.gamma) if p != 0]
     scale = ratios[0] if ratios and all(math.isclose(r, ratios[0], rel_tol=1e-9) for r in ratios) else None
     k = None if scale is None or scale <= 0 else round(-math.log10(scale))
@@ -654,7 +690,7 @@ def _disc_record(o: Outcome) -> DiscretisationRecord:
                                 None if not obs else float(obs[1]), lag, r)
 
 
-def compute(outcomes: list[Outcome], calls=(), duration_scale: float = 1.0) -> Studies:
+def compute(outcomes: list[Outcome], calls=(), duration_scale: float = 1.0, robustness=None) -> Studies:
     """The records of every study from the runs' outcomes (and the analyses that need no run)."""
     by = {}
     for o in outcomes:
@@ -686,14 +722,23 @@ def compute(outcomes: list[Outcome], calls=(), duration_scale: float = 1.0) -> S
         defaults=tuple(defaults_differences()), not_printed=tuple(not_printed()),
         plant_theta=tuple(map(float, PlantParams().theta)),
         printed_theta_bounds=(tuple(printed.theta_min), tuple(printed.theta_max)),
-        theta1_min_printed=float(printed.theta_min[0]), theta1_min_default=float(default.theta_min[0]),
+        theta1_min_printed=float(printed.theta_min[0]),
+        theta1_min_default=float(min(gamma_subject(c).theta_min[0] for c in adaptive_controllers())),
         u_max=float(PlantParams().u_max), omega0_default=float(LOFC().omega0),
         n_runs=len(outcomes), batch_calls=tuple(calls), duration_scale=float(duration_scale),
-        outcomes=tuple(outcomes))
+        outcomes=tuple(outcomes), robustness=robustness, theta1_min_fofa_default=float(default.theta_min[0]))
 
 
 def run_studies(*, duration_scale: float = 1.0, progress: bool = False, threads: int | None = None) -> Studies:
     """Plan, run (in batches) and compute every study."""
+    from ..studies import robustness as rb
+
     specs = plan()
     outcomes, calls = run_all(specs, duration_scale=duration_scale, progress=progress, threads=threads)
-    return compute(outcomes, calls, duration_scale)
+    quick = duration_scale < 1.0
+    if progress:
+        print(f"robustness envelope study{' (quick)' if quick else ''} ...", end="", file=sys.stderr, flush=True)
+    study = rb.run_study(quick=quick)
+    if progress:
+        print(f" {sum(r.n for r in study.envelope)} runs", file=sys.stderr, flush=True)
+    return compute(outcomes, calls, duration_scale, robustness=study)

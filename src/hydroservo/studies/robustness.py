@@ -118,6 +118,12 @@ class ReachRecord:
     cases: tuple
     max_after: tuple  # one per (case, offset), NaN where stopped
     reaching_estimate: float  # 2√|s0|/β1 for the largest offset, without the blend [s]
+    blend: bool = True  # the controller's reach_time > 0
+
+    @property
+    def worst(self) -> float:
+        """The largest max |e| after REACH_BY over the cases and offsets (inf if one stopped)."""
+        return max((x if math.isfinite(x) else math.inf) for x in self.max_after)
 
 
 @dataclass(frozen=True)
@@ -154,6 +160,10 @@ class RobustnessStudy:
     quick: bool
     duration: float | None
 
+    def design(self, name: str) -> EnvelopeRecord | None:
+        """The envelope record of a design of :func:`candidates` (None if not run, as in quick mode)."""
+        return next((r for r in self.envelope if r.name == name), None)
+
 
 def theta_range(nominal: PlantParams | None = None) -> ThetaRange:
     """The range of θ over every corner of the envelope's plant factors."""
@@ -167,18 +177,26 @@ def theta_range(nominal: PlantParams | None = None) -> ThetaRange:
     return ThetaRange(tuple(arr.min(0).tolist()), tuple(arr.max(0).tolist()), tuple(nom))
 
 
+#: Names of the designs of :func:`candidates` (the report's evidence looks them up).
+DESIGN_DEFAULT = "robust (composite law)"
+DESIGN_A14 = "previous default (law A14, Γ = printed × 1e-4)"
+DESIGN_G0_PAPER_K = "Γ = 0, θ0 nominal, paper k (calibration note)"
+DESIGN_G0_ROBUST_K = "Γ = 0, θ0 nominal, robust k"
+DESIGN_THETA0_NOMINAL = "composite, θ̂1(0) nominal"
+
+
 def candidates() -> dict[str, FOFA]:
     """The designs compared: the default first, then the paper's law and the steps between."""
     default = FOFA()
     return {
-        "robust (composite law)": default,
-        "previous default (law A14, Γ = printed × 1e-4)": FOFA.scaled_paper_law(),
-        "Γ = 0, θ0 nominal, paper k (calibration note)": FOFA(
+        DESIGN_DEFAULT: default,
+        DESIGN_A14: FOFA.scaled_paper_law(),
+        DESIGN_G0_PAPER_K: FOFA(
             adaptation="paper", gamma=(0.0, 0.0, 0.0), theta0=NOMINAL_THETA, k1=PAPER_K1, k2=PAPER_K2,
             reach_time=default.reach_time),
-        "Γ = 0, θ0 nominal, robust k": default.replace(adaptation="paper", gamma=(0.0, 0.0, 0.0),
+        DESIGN_G0_ROBUST_K: default.replace(adaptation="paper", gamma=(0.0, 0.0, 0.0),
                                                        theta0=NOMINAL_THETA),
-        "composite, θ̂1(0) nominal": default.replace(theta0=NOMINAL_THETA),
+        DESIGN_THETA0_NOMINAL: default.replace(theta0=NOMINAL_THETA),
     }
 
 
@@ -221,7 +239,7 @@ def _reach_record(name, ctrl, cases, offsets=(-0.05, 0.05), duration=3.0) -> Rea
     # s0 = e3(0) ≈ k1·k2·e1(0) for a plant at rest on an offset (eq. 17 with x̂2 = x̂3 = 0)
     s0 = ctrl.k1 * ctrl.k2 * max(abs(o) for o in offsets)
     return ReachRecord(name, tuple(offsets), tuple(cases), tuple(float(x) for x in vals),
-                       2.0 * math.sqrt(s0) / ctrl.beta1)
+                       2.0 * math.sqrt(s0) / ctrl.beta1, ctrl.reach_time > 0.0)
 
 
 def _convergence(quick: bool) -> tuple:
@@ -268,119 +286,41 @@ def _fmt(x: float) -> str:
 
 
 def render_markdown(study: RobustnessStudy, figure_names=("robust_factor_worst.png", "robust_status_map.png"),
-                    figdir: str = "figures") -> str:
-    """The report section, every number from the records."""
-    tr = study.theta_range
-    d = study.envelope[0]
-    lines = ["## Robustness envelope (FOFA)", ""]
-    n_cases = len(set(d.cases))
-    lines.append(f"{d.n} points ({n_cases} case{'s' if n_cases > 1 else ''}): the thinned envelope (nominal, each "
-                 "factor alone at each extreme, the all-low and all-high corners, random points) and the corners "
-                 "along the scale of θ1, each noise-free, with 10 µm noise, with 10 µm noise at Ts = 1 ms and one "
-                 "sample of delay, and from a 5 cm offset. Bar: final-5 s max |e| ≤ "
-                 f"{STEADY_BAR:.0e} m." + (" (Quick run: sines 10 s.)" if study.quick else ""))
-    lines += ["", f"θ over the envelope: θ1 {tr.low[0]:.3g}…{tr.high[0]:.3g} (nominal {tr.nominal[0]:.3g}), "
-              f"θ2 {tr.low[1]:.3g}…{tr.high[1]:.3g} ({tr.nominal[1]:.3g}), θ3 {tr.low[2]:.3g}…{tr.high[2]:.3g} "
-              f"({tr.nominal[2]:.3g}): θ1 spans a factor {tr.high[0] / tr.low[0]:.0f}.", ""]
-    lines += ["| design | completed | meets the bar | above the bar | stopped | worst completed | worst point |",
-              "|---|---|---|---|---|---|---|"]
+                    figdir: str = "figures", title: str = "## Robustness envelope (FOFA)") -> str:
+    """The report section, every number from the records: the report's own renderer
+    (:func:`hydroservo.report.markdown.robustness_section`) on this study's finding."""
+    from ..report.findings import robust_finding
+    from ..report.markdown import robustness_section
+
+    return robustness_section(study, robust_finding(study), figure_names=figure_names, figdir=figdir, title=title)
+
+
+def figure_data(study: RobustnessStudy) -> tuple[dict, dict]:
+    """What the two figures draw: (design -> {factor: worst steady error over the points that
+    change only that factor, inf where one stopped}, design -> outcome per point (0 stopped,
+    1 above the bar, 2 meets it))."""
+    keys = list(study.envelope[0].one_at_a_time)
+    factors, status = {}, {}
     for r in study.envelope:
-        wc, wcl = r.worst_completed()
-        w, wl = r.worst()
-        lines.append(f"| {r.name} | {r.n_ok}/{r.n} | {r.n_meeting_bar} | {len(r.over_bar)} | {len(r.stopped)} | "
-                     f"{_fmt(wc)} ({wcl}) | {_fmt(w)}: {wl} |")
-    best = max(study.envelope, key=lambda r: (r.n_meeting_bar, r.n_ok))
-    lines += ["", f"Most points meeting the bar: **{best.name}** ({best.n_meeting_bar} of {best.n}). "
-              + ("No design tried meets the bar on every point." if best.n_meeting_bar < best.n
-                 else "It meets the bar on every point.")]
-    if d.stopped or d.over_bar:
-        lines += ["", "Where the robust set misses the bar:", ""]
-        for i in d.stopped:
-            lines.append(f"- {d.labels[i]}: **{d.status[i]}** at {d.t_stop[i]:.3g} s")
-        for i in d.over_bar:
-            lines.append(f"- {d.labels[i]}: {d.steady[i]:.2g} m")
-    lines += ["", "### Nominal plant, noise-free (robust set)", ""]
-    lines += [f"- {case}: {val:.2g} m ({'≤' if val <= NOMINAL_BAR else '>'} {NOMINAL_BAR:.0e} m)"
-              for case, val in study.nominal.items()]
-    lines += ["", "### Reaching from a 5 cm offset", ""]
-    for rr in study.reach:
-        worst = max((x for x in rr.max_after), key=lambda x: x if math.isfinite(x) else math.inf)
-        lines.append(f"- {rr.name}: worst max |e| over t ≥ {REACH_BY:g} s = {_fmt(worst)} "
-                     f"({'meets' if math.isfinite(worst) and worst <= REACH_BAR else 'misses'} {REACH_BAR:.0e} m); "
-                     f"without the blend, s0 ≈ k1·k2·|e1(0)| gives 2√|s0|/β1 = {rr.reaching_estimate:.2g} s")
-    lines += ["", "### Theorem 1 for the robust gains (ρ = 1)", "", "```", study.gain_report, "```"]
-    if not study.gain_ok:
-        lines.append(f"Failing: {', '.join(study.gain_failed)}: the robust set's adaptation is the composite "
-                     "prediction-error gradient, which Theorem 1 does not cover.")
-    lines += ["", "### Convergence of θ̂ (noise-free, 20 s, robust set)", "",
-              "| plant | reference | θ̂/θ − 1 | within 10 % | cond(Gram Ψ) |", "|---|---|---|---|---|"]
-    for c in study.convergence:
-        rel = ", ".join(f"{x:+.1%}" for x in c.relative_error)
-        lines.append(f"| {c.plant_label} | {c.reference} | {rel} | {'yes' if c.converged else 'no'} | "
-                     f"{c.condition_number:.3g} |")
-    ms = [c for c in study.convergence if c.reference == "multisine"]
-    other = [c for c in study.convergence if c.reference != "multisine"]
-    if ms:
-        text = ("θ̂ converges to within 10 % on the multisine for every plant run"
-                if all(c.converged for c in ms) else "θ̂ does not converge to within 10 % on the multisine for every plant")
-        if other:
-            text += (f"; on {', '.join(sorted({c.reference for c in other}))} it converges for "
-                     f"{sum(c.converged for c in other)} of {len(other)}, with the Gram matrix's condition number "
-                     f"{min(c.condition_number for c in other):.3g}…{max(c.condition_number for c in other):.3g} "
-                     f"against {max(c.condition_number for c in ms):.3g} at most on the multisine")
-        lines += ["", text + "."]
-    lines += ["", *[f"![{n}]({figdir}/{n})" for n in figure_names], ""]
-    return "\n".join(lines)
+        factors[r.name] = {k: max(math.inf if r.status[i] != "ok" else r.steady[i] for i in r.one_at_a_time[k])
+                           for k in keys}
+        status[r.name] = [0 if s != "ok" else (1 if e > STEADY_BAR else 2) for s, e in zip(r.status, r.steady)]
+    return factors, status
+
+
+FIGURE_NAMES = ("robust_factor_worst.png", "robust_status_map.png")  # = report.studies.ROBUST_FIGURES
 
 
 def write_figures(study: RobustnessStudy, figdir) -> list[str]:
-    """Worst final-5 s error per one-at-a-time factor for each design, and the status map."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
+    """Worst final-5 s error per one-at-a-time factor for each design, and the status map
+    (drawn by :func:`hydroservo.plotting.plot_robustness_factors` and
+    :func:`~hydroservo.plotting.plot_robustness_status`); returns the paths written."""
+    from .. import plotting
 
     figdir = Path(figdir)
     figdir.mkdir(parents=True, exist_ok=True)
-    paths = []
-    keys = list(study.envelope[0].one_at_a_time)
-    fig = Figure(figsize=(10, 4.8))
-    FigureCanvasAgg(fig)
-    ax = fig.add_subplot(1, 1, 1)
-    width = 0.8 / len(study.envelope)
-    top = 1.0
-    for j, r in enumerate(study.envelope):
-        vals = []
-        for k in keys:
-            idx = r.one_at_a_time[k]
-            v = [math.inf if r.status[i] != "ok" else r.steady[i] for i in idx]
-            vals.append(max(v))
-        xs = np.arange(len(keys)) + (j - (len(study.envelope) - 1) / 2) * width
-        finite = [v if math.isfinite(v) else top for v in vals]
-        bars = ax.bar(xs, finite, width, label=r.name, log=True)
-        for b, v in zip(bars, vals):
-            if not math.isfinite(v):
-                b.set_hatch("//")
-    ax.axhline(STEADY_BAR, color="k", ls="--", lw=1, label=f"bar {STEADY_BAR:.0e} m")
-    ax.set_xticks(np.arange(len(keys)), keys, rotation=60, ha="right", fontsize=8)
-    ax.set_ylabel("worst final-5 s max |e| over cases [m] (hatched: stopped)")
-    ax.set_title("FOFA designs, one factor at a time at its extremes")
-    ax.legend(fontsize=7)
-    fig.tight_layout()
-    p = figdir / "robust_factor_worst.png"
-    fig.savefig(p, dpi=110)
-    paths.append(str(p))
-
-    fig = Figure(figsize=(12, 0.6 + 0.5 * len(study.envelope)))
-    FigureCanvasAgg(fig)
-    ax = fig.add_subplot(1, 1, 1)
-    grid = np.array([[0 if s != "ok" else (1 if e > STEADY_BAR else 2) for s, e in zip(r.status, r.steady)]
-                     for r in study.envelope])
-    from matplotlib.colors import ListedColormap
-    ax.imshow(grid, aspect="auto", cmap=ListedColormap(["tab:red", "gold", "tab:green"]), vmin=0, vmax=2,
-              interpolation="nearest")
-    ax.set_yticks(range(len(study.envelope)), [r.name for r in study.envelope], fontsize=7)
-    ax.set_xlabel("envelope point (red: stopped, yellow: above the bar, green: meets it)")
-    fig.tight_layout()
-    p = figdir / "robust_status_map.png"
-    fig.savefig(p, dpi=110)
-    paths.append(str(p))
-    return paths
+    factors, status = figure_data(study)
+    paths = [figdir / FIGURE_NAMES[0], figdir / FIGURE_NAMES[1]]
+    plotting.plot_robustness_factors(factors, path=paths[0], bar=STEADY_BAR)
+    plotting.plot_robustness_status(status, study.envelope[0].cases, path=paths[1])
+    return [str(p) for p in paths]
