@@ -144,7 +144,8 @@ def reproduce(out_dir="results", progress: bool = True, *, duration_scale: float
                              steady_u_total_variation_per_s=r.metrics.get("steady_u_total_variation_per_s"))
                         for r in st.delay],
         "robustness": None if st.robustness is None else {
-            "quick": st.robustness.quick,
+            "quick": st.robustness.quick, "steady_bar": fs.robust.bar, "reach_bar": fs.robust.reach_bar,
+            "reach_by": fs.robust.reach_by,
             "designs": [dict(name=r.name, n=r.n, completed=r.n_ok, meeting_bar=r.n_meeting_bar,
                              points=[dict(label=lab, case=c, status=s, steady_max_abs_error=e)
                                      for lab, c, s, e in zip(r.labels, r.cases, r.status, r.steady)])
