@@ -109,9 +109,12 @@ def test_stopped_runs_score_the_penalty():
 
 
 def test_fofa_reports_theorem1():
-    rep = constraint_report(FOFA())
+    rep = constraint_report(FOFA.scaled_paper_law())  # law (A14), which Theorem 1 is about
     assert rep["kind"] == "Theorem 1" and rep["ok"]
-    bad = constraint_report(FOFA(beta1=1e-3))
+    # the default's composite law is outside the theorem: reported, not hidden
+    default = constraint_report(FOFA())
+    assert default["kind"] == "Theorem 1" and not default["ok"] and "Γ > 0" in default["failed"]
+    bad = constraint_report(FOFA.scaled_paper_law(beta1=1e-3))
     assert not bad["ok"] and "(1) β1 bound" in bad["failed"] and "fail" in bad["text"]
 
 
