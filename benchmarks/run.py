@@ -1,0 +1,429 @@
+"""hydroservo's benchmark suite (issue 5, item 7): one command, a printed table and a JSON file.
+
+Run::
+
+    PYTHONPATH=src python3 benchmarks/run.py [--quick] [--out benchmarks/results.json] [--readme README.md]
+
+What is measured, all in this one process unless said otherwise (medians after compilation; the
+machine this project runs on is shared and noisy, so medians and ratios are what to read):
+
+1. **ns per closed-loop sample**, FOFA, LOFC and PID, single thread (``numba.set_num_threads(1)``),
+   sine2 for its default 20 s at Ts = 0.5 ms, noise-free, d = 2 sin t:
+   *metrics-only* = ``hs.simulate_batch(plant, ctrl, "sine2", keep="metrics", seeds=range(R),
+   threads=1)`` over R runs, the whole call divided by R × duration/Ts; *full logs* = the whole
+   ``hs.simulate(plant, ctrl, "sine2")`` call divided by duration/Ts.
+2. **The same closed loops as a user writes them** (``reference_loops.py``): a plain NumPy
+   per-sample loop and python-control (discrete ``nlsys`` + ``interconnect`` +
+   ``input_output_response``), on the same inputs and durations as a ``hs.simulate`` call timed
+   beside them; the ratio is their ns/sample over ours on that same call, and the agreement is
+   max |Δy| [m] and max |Δu| [V] between the two trajectories.
+3. **Batch throughput**: the whole ``simulate_batch`` call for 1, 10, 100, 1,000 and 10,000 runs
+   (``--quick``: up to 1,000) of 2 s of sine2 with FOFA (noise-free, default plant), on 1 and 2
+   threads, and the 1 → 2 thread scaling at the largest batch; the issue's example, 1,000 runs
+   of a 20 s case (β_e swept over 1.4e8 … 2.6e8 Pa, seeds 0 … 999, 1 µm noise) on 2 threads; and
+   cost against duration (5, 20, 80 s of sine2, FOFA, 4 runs, 1 thread) as ns/sample at each.
+4. **Start-up**, in fresh subprocesses: compile time (first ``simulate`` call of each controller
+   with an empty numba cache, minus a warm call in the same process; then the same with the cache
+   that run filled: the cache-load time), and ``hydroservo reproduce --out TMP --quiet`` cold
+   (``NUMBA_CACHE_DIR`` an empty temporary folder) and warm (a second run on that folder).
+5. **Peak memory** of a 10,000-run metrics-only batch of the 2 s case (2 threads) in a fresh
+   subprocess, after a warm-up call: the resident memory (RSS: everything, NumPy, Python objects,
+   numba's own) just before the batch, and its high-water mark during it (``VmHWM`` of
+   /proc/self/status, reset to the current RSS just before the batch by writing 5 to
+   /proc/self/clear_refs); then, in a second identical batch, ``tracemalloc``'s peak (the Python
+   heap, NumPy arrays included, which NumPy reports to tracemalloc). ``ru_maxrss`` is recorded too,
+   but it is not the batch's figure: on Linux it keeps the high-water mark of the memory the
+   process had before ``exec``, which for a child of this benchmark is the parent's (vfork), and it
+   cannot be reset.
+
+A "sample" is one period Ts of one run: a run of duration D has D/Ts of them.
+The Markdown of the README's performance section comes from the JSON (``readme_table.py``);
+``--readme README.md`` rewrites its marker-delimited block in place.
+"""
+
+from __future__ import annotations
+
+import argparse
+import gc
+import json
+import os
+import platform
+import statistics
+import subprocess
+import sys
+import tempfile
+import textwrap
+import time
+from datetime import datetime, timezone
+from pathlib import Path
+
+import numba
+import numpy as np
+
+import hydroservo as hs
+from hydroservo import registry
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parent
+sys.path.insert(0, str(HERE))
+import readme_table  # noqa: E402
+import reference_loops as rl  # noqa: E402
+
+DT = 5e-4
+REFERENCE = "sine2"
+SHORT = 2.0  # [s] the batch-throughput case
+CONTROLLERS = ("fofa", "lofc", "pid")
+
+
+# --------------------------------------------------------------------------- helpers
+
+
+def timed(fn, repeats: int) -> tuple[float, list[float], object]:
+    """(median wall time [s], all times, last result) of ``repeats`` calls of ``fn``."""
+    times, out = [], None
+    for _ in range(repeats):
+        gc.collect()
+        t0 = time.perf_counter()
+        out = fn()
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times), times, out
+
+
+def samples(duration: float) -> int:
+    return round(duration / DT)
+
+
+def log(msg: str) -> None:
+    print(msg, file=sys.stderr, flush=True)
+
+
+def machine() -> dict:
+    cpu = None
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    try:
+        import control
+        control_version = control.__version__
+    except ImportError:
+        control_version = None
+    return {
+        "cpu": cpu or platform.processor() or "unknown",
+        "cores": os.cpu_count(),
+        "numba_threads": numba.config.NUMBA_NUM_THREADS,
+        "platform": platform.platform(),
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "numba": numba.__version__,
+        "control": control_version,
+        "hydroservo": hs.__version__,
+    }
+
+
+def load_average() -> list[float]:
+    try:
+        return [round(x, 2) for x in os.getloadavg()]
+    except OSError:
+        return []
+
+
+def controller(name: str):
+    return registry.controllers()[name].make()
+
+
+# --------------------------------------------------------------------------- 1. ns per sample
+
+
+def per_sample(repeats: int, runs: int) -> dict:
+    plant = hs.PlantParams()
+    duration = hs.reference(REFERENCE).default_duration
+    n = samples(duration)
+    out = {"reference": REFERENCE, "duration": duration, "dt": DT, "runs_metrics": runs, "repeats": repeats,
+           "threads": 1, "controllers": {}}
+    for name in CONTROLLERS:
+        ctrl = controller(name)
+        hs.simulate(plant, ctrl, REFERENCE, 0.01)  # compile, or load numba's cache
+        hs.simulate_batch(plant, ctrl, REFERENCE, 0.01, threads=1)
+        m, m_all, batch = timed(lambda: hs.simulate_batch(plant, ctrl, REFERENCE, keep="metrics",
+                                                          seeds=range(runs), threads=1), repeats)
+        s, s_all, res = timed(lambda: hs.simulate(plant, ctrl, REFERENCE), repeats)
+        assert bool(np.all(batch.ok)) and res.status == "ok", (name, batch.status, res.status)
+        out["controllers"][name] = {
+            "display": registry.controllers()[name].display,
+            "metrics_ns": 1e9 * m / (runs * n), "metrics_ns_all": [1e9 * t / (runs * n) for t in m_all],
+            "simulate_ns": 1e9 * s / n, "simulate_ns_all": [1e9 * t / n for t in s_all],
+        }
+        log(f"  {name}: metrics-only {out['controllers'][name]['metrics_ns']:.0f} ns/sample, "
+            f"simulate {out['controllers'][name]['simulate_ns']:.0f} ns/sample")
+    return out
+
+
+# --------------------------------------------------------------------------- 2. user-style loops
+
+
+def reference_loops(numpy_duration: float, control_duration: float, repeats: int, ours_repeats: int) -> dict:
+    plant = hs.PlantParams()
+    try:
+        import control  # noqa: F401
+        have_control = True
+    except ImportError:
+        have_control = False
+    out = {"reference": REFERENCE, "dt": DT, "numpy_duration": numpy_duration,
+           "control_duration": control_duration if have_control else None, "repeats": repeats,
+           "ours_repeats": ours_repeats, "threads": 1, "controllers": {}}
+    for name in CONTROLLERS:
+        ctrl = controller(name)
+        rl.ours(ctrl, plant, REFERENCE, 0.01, DT)
+        row = {}
+        loops = [("numpy", rl.numpy_loop, numpy_duration)]
+        if have_control:
+            loops.append(("control", rl.control_loop, control_duration))
+        for label, loop, duration in loops:
+            n = samples(duration)
+            t_ours, _, res_ours = timed(lambda: rl.ours(ctrl, plant, REFERENCE, duration, DT), ours_repeats)
+            t_them, t_all, res_them = timed(lambda: loop(ctrl, plant, REFERENCE, duration, DT), repeats)
+            agree = rl.agreement(res_ours, res_them)
+            row[label] = {"duration": duration, "ns": 1e9 * t_them / n, "ns_all": [1e9 * t / n for t in t_all],
+                          "ours_ns": 1e9 * t_ours / n, "ratio": t_them / t_ours,
+                          "max_dy": agree["position"], "max_du": agree["u"]}
+            log(f"  {name} {label}: {row[label]['ns']:.0f} ns/sample, ours {row[label]['ours_ns']:.0f}, "
+                f"ratio {row[label]['ratio']:.0f}, |Δy| {agree['position']:.1e}, |Δu| {agree['u']:.1e}")
+        out["controllers"][name] = row
+    return out
+
+
+# --------------------------------------------------------------------------- 3. batch throughput
+
+
+def batch_throughput(run_counts: list[int]) -> dict:
+    plant, ctrl = hs.PlantParams(), hs.FOFA()
+    n = samples(SHORT)
+    threads = [1, 2] if numba.config.NUMBA_NUM_THREADS >= 2 else [1]
+    hs.simulate_batch(plant, ctrl, REFERENCE, 0.01, seeds=range(4))
+    rows = []
+    for runs in run_counts:
+        repeats = 7 if runs <= 100 else (5 if runs <= 1000 else 3)
+        for th in threads:
+            t, t_all, b = timed(lambda: hs.simulate_batch(plant, ctrl, REFERENCE, SHORT, seeds=range(runs),
+                                                          threads=th), repeats)
+            assert bool(np.all(b.ok))
+            rows.append({"runs": runs, "threads": th, "wall_s": t, "wall_all": t_all, "repeats": repeats,
+                         "runs_per_s": runs / t, "ns_per_sample": 1e9 * t / (runs * n)})
+            log(f"  {runs} runs, {th} thread(s): {t:.3f} s, {1e9 * t / (runs * n):.0f} ns/sample")
+    scaling = None
+    if len(threads) == 2:
+        top = max(run_counts)
+        t1 = next(r["wall_s"] for r in rows if r["runs"] == top and r["threads"] == 1)
+        t2 = next(r["wall_s"] for r in rows if r["runs"] == top and r["threads"] == 2)
+        scaling = {"runs": top, "t1_s": t1, "t2_s": t2, "speedup": t1 / t2}
+    return {"case": {"controller": "fofa", "reference": REFERENCE, "duration": SHORT, "dt": DT, "noise_std": 0.0,
+                     "samples_per_run": n},
+            "threads": threads, "rows": rows, "scaling": scaling}
+
+
+def big_case(repeats: int) -> dict:
+    """The issue's example: 1,000 runs of a 20 s case, β_e swept, seeds 0 … 999, 1 µm noise."""
+    runs, duration = 1000, 20.0
+    th = min(2, numba.config.NUMBA_NUM_THREADS)
+    plants = [hs.PlantParams(beta_e=b) for b in np.linspace(1.4e8, 2.6e8, runs)]
+    t, t_all, b = timed(lambda: hs.simulate_batch(plants, hs.FOFA(), hs.reference(REFERENCE), duration=duration,
+                                                  dt=DT, seeds=range(runs), noise_std=1e-6, threads=th), repeats)
+    log(f"  1,000 runs of 20 s on {th} threads: {t:.2f} s ({int(np.sum(b.ok))} ok)")
+    return {"runs": runs, "duration": duration, "threads": th, "noise_std": 1e-6, "wall_s": t, "wall_all": t_all,
+            "repeats": repeats, "ok": int(np.sum(b.ok)), "ns_per_sample": 1e9 * t / (runs * samples(duration))}
+
+
+def duration_scaling(durations: list[float], runs: int, repeats: int) -> dict:
+    plant, ctrl = hs.PlantParams(), hs.FOFA()
+    rows = []
+    for d in durations:
+        t, t_all, b = timed(lambda: hs.simulate_batch(plant, ctrl, REFERENCE, d, seeds=range(runs), threads=1),
+                            repeats)
+        assert bool(np.all(b.ok))
+        rows.append({"duration": d, "samples_per_run": samples(d), "wall_s": t, "wall_all": t_all,
+                     "ns_per_sample": 1e9 * t / (runs * samples(d))})
+        log(f"  {d:g} s: {t:.3f} s, {rows[-1]['ns_per_sample']:.0f} ns/sample")
+    ns = [r["ns_per_sample"] for r in rows]
+    return {"controller": "fofa", "reference": REFERENCE, "runs": runs, "threads": 1, "repeats": repeats,
+            "rows": rows, "spread": max(ns) / min(ns)}
+
+
+# --------------------------------------------------------------------------- 4. start-up (subprocesses)
+
+COMPILE_PROBE = textwrap.dedent("""
+    import json, time
+    t0 = time.perf_counter()
+    import hydroservo as hs
+    from hydroservo import registry
+    out = {"import_s": time.perf_counter() - t0, "first_s": {}, "warm_s": {}}
+    plant = hs.PlantParams()
+    for name in %r:
+        ctrl = registry.controllers()[name].make()
+        t0 = time.perf_counter(); hs.simulate(plant, ctrl, "sine2", 0.01); t1 = time.perf_counter()
+        hs.simulate(plant, ctrl, "sine2", 0.01); t2 = time.perf_counter()
+        out["first_s"][name], out["warm_s"][name] = t1 - t0, t2 - t1
+    print(json.dumps(out))
+""") % (CONTROLLERS,)
+
+
+def _env(cache_dir: str) -> dict:
+    env = dict(os.environ)
+    env["NUMBA_CACHE_DIR"] = cache_dir
+    env["PYTHONPATH"] = os.pathsep.join([str(ROOT / "src"), env.get("PYTHONPATH", "")]).rstrip(os.pathsep)
+    return env
+
+
+def _probe(cache_dir: str) -> dict:
+    proc = subprocess.run([sys.executable, "-c", COMPILE_PROBE], env=_env(cache_dir), capture_output=True,
+                          text=True, check=True, cwd=ROOT)
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+def startup(with_reproduce: bool) -> dict:
+    out: dict = {}
+    with tempfile.TemporaryDirectory(prefix="hs-bench-cache-") as cache:
+        cold = _probe(cache)
+        warm = _probe(cache)
+    out["compile"] = {
+        "controllers": list(CONTROLLERS), "call": "hs.simulate(plant, ctrl, 'sine2', 0.01)",
+        "cold_import_s": cold["import_s"], "warm_import_s": warm["import_s"],
+        "compile_s": {k: cold["first_s"][k] - cold["warm_s"][k] for k in CONTROLLERS},
+        "cache_load_s": {k: warm["first_s"][k] - warm["warm_s"][k] for k in CONTROLLERS},
+    }
+    out["compile"]["compile_total_s"] = sum(out["compile"]["compile_s"].values())
+    out["compile"]["cache_load_total_s"] = sum(out["compile"]["cache_load_s"].values())
+    log(f"  compile {out['compile']['compile_total_s']:.1f} s (empty cache), "
+        f"cache load {out['compile']['cache_load_total_s']:.2f} s")
+    if with_reproduce:
+        with tempfile.TemporaryDirectory(prefix="hs-bench-cache-") as cache, \
+                tempfile.TemporaryDirectory(prefix="hs-bench-out-") as tmp:
+            times = {}
+            for label in ("cold", "warm"):
+                t0 = time.perf_counter()
+                subprocess.run([sys.executable, "-m", "hydroservo", "reproduce", "--out", str(Path(tmp) / label),
+                                "--quiet"], env=_env(cache), check=True, cwd=ROOT, stdout=subprocess.DEVNULL)
+                times[label] = time.perf_counter() - t0
+                log(f"  reproduce {label}: {times[label]:.1f} s")
+        out["reproduce"] = {"command": "python3 -m hydroservo reproduce --out TMP --quiet",
+                            "cold_s": times["cold"], "warm_s": times["warm"]}
+    return out
+
+
+# --------------------------------------------------------------------------- 5. memory (subprocess)
+
+MEMORY_PROBE = textwrap.dedent("""
+    import gc, json, re, resource, time, tracemalloc
+    import hydroservo as hs
+    runs, duration, threads = %d, %r, %d
+    plant, ctrl = hs.PlantParams(), hs.FOFA()
+    def status():  # this process's resident memory now and its high-water mark, bytes
+        text = open("/proc/self/status").read()
+        return {k: 1024 * int(re.search(k + r":\\s+(\\d+)", text).group(1)) for k in ("VmRSS", "VmHWM")}
+    def maxrss():
+        return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+    def batch():
+        return hs.simulate_batch(plant, ctrl, "sine2", duration, seeds=range(runs), threads=threads, keep="metrics")
+    hs.simulate_batch(plant, ctrl, "sine2", 0.01, seeds=range(4), threads=threads)  # compile / load the cache
+    gc.collect()
+    out = {"maxrss_before": maxrss()}
+    try:  # reset the high-water mark to the current RSS, so VmHWM afterwards is the batch's own peak
+        open("/proc/self/clear_refs", "w").write("5")
+        out["hwm_reset"] = True
+    except OSError:
+        out["hwm_reset"] = False
+    out["start"] = status()
+    t0 = time.perf_counter(); b = batch(); out["wall_s"] = time.perf_counter() - t0
+    out["end"] = status()
+    out["maxrss_after"] = maxrss()
+    out["ok"] = int(b.ok.sum())
+    del b; gc.collect()
+    tracemalloc.start(); b = batch(); out["tracemalloc_peak"] = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    print(json.dumps(out))
+""")
+
+
+def memory(runs: int, duration: float) -> dict:
+    th = min(2, numba.config.NUMBA_NUM_THREADS)
+    env = dict(os.environ)  # the tree's numba cache, filled by this process already: no compile in the probe
+    env["PYTHONPATH"] = os.pathsep.join([str(ROOT / "src"), env.get("PYTHONPATH", "")]).rstrip(os.pathsep)
+    proc = subprocess.run([sys.executable, "-c", MEMORY_PROBE % (runs, duration, th)], env=env,
+                          capture_output=True, text=True, check=True, cwd=ROOT)
+    r = json.loads(proc.stdout.strip().splitlines()[-1])
+    mb = 1024 * 1024
+    out = {"runs": runs, "duration": duration, "threads": th, "controller": "fofa", "reference": REFERENCE,
+           "keep": "metrics", "ok": r["ok"], "wall_s": r["wall_s"], "hwm_reset": r["hwm_reset"],
+           "rss_start_mb": r["start"]["VmRSS"] / mb, "hwm_after_mb": r["end"]["VmHWM"] / mb,
+           "rss_end_mb": r["end"]["VmRSS"] / mb,
+           "maxrss_before_mb": r["maxrss_before"] / mb, "maxrss_after_mb": r["maxrss_after"] / mb,
+           "tracemalloc_peak_mb": r["tracemalloc_peak"] / mb}
+    # with the mark reset, VmHWM after − VmRSS before is the batch's own peak; without, an upper bound
+    out["peak_above_start_mb"] = (r["end"]["VmHWM"] - r["start"]["VmRSS"]) / mb
+    out["bytes_per_run"] = (r["end"]["VmHWM"] - r["start"]["VmRSS"]) / runs
+    log(f"  peak RSS {out['hwm_after_mb']:.0f} MB ({out['peak_above_start_mb']:.0f} MB above the start), "
+        f"tracemalloc peak {out['tracemalloc_peak_mb']:.0f} MB")
+    return out
+
+
+# --------------------------------------------------------------------------- main
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="fewer repeats, batches up to 1,000 runs (about 2 min)")
+    ap.add_argument("--out", default=str(HERE / "results.json"), help="JSON output (default benchmarks/results.json)")
+    ap.add_argument("--readme", default=None, metavar="README.md",
+                    help="rewrite the README's <!-- benchmarks:start --> … <!-- benchmarks:end --> block")
+    ap.add_argument("--no-reproduce", action="store_true", help="skip the cold/warm `hydroservo reproduce` runs")
+    args = ap.parse_args(argv)
+    q = args.quick
+
+    t_start = time.perf_counter()
+    res: dict = {"schema": 1, "mode": "quick" if q else "full",
+                 "date": datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
+                 "machine": machine(), "load_before": load_average()}
+    log(f"hydroservo benchmarks ({res['mode']}) on {res['machine']['cpu']}, {res['machine']['cores']} cores, "
+        f"load {res['load_before']}")
+    all_threads = numba.get_num_threads()
+    numba.set_num_threads(1)
+    res["load"] = {}
+    log("1. ns per closed-loop sample (1 thread)")
+    res["load"]["per_sample"] = load_average()
+    res["per_sample"] = per_sample(repeats=5 if q else 9, runs=4)
+    log("2. python-control and plain NumPy loops (1 thread)")
+    res["load"]["reference_loops"] = load_average()
+    res["reference_loops"] = reference_loops(numpy_duration=1.0 if q else 2.0, control_duration=0.25 if q else 1.0,
+                                             repeats=3, ours_repeats=9 if q else 15)
+    numba.set_num_threads(all_threads)
+    log("3. batch throughput")
+    res["load"]["batch"] = load_average()
+    res["batch"] = batch_throughput([1, 10, 100, 1000] if q else [1, 10, 100, 1000, 10_000])
+    res["big_case"] = big_case(repeats=1 if q else 3)
+    res["duration_scaling"] = duration_scaling([5.0, 20.0, 80.0], runs=4, repeats=3 if q else 5)
+    log("4. start-up (subprocesses)")
+    res["load"]["startup"] = load_average()
+    res["startup"] = startup(with_reproduce=not args.no_reproduce)
+    log("5. memory (subprocess)")
+    res["load"]["memory"] = load_average()
+    res["memory"] = memory(runs=10_000, duration=SHORT)
+    res["load_after"] = load_average()
+    res["total_s"] = time.perf_counter() - t_start
+    res["targets"] = readme_table.evaluate_targets(res)
+
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(res, indent=1) + "\n")
+    print(readme_table.render(res))
+    log(f"wrote {out} ({res['total_s']:.0f} s in all)")
+    if args.readme:
+        readme_table.update_readme(Path(args.readme), res)
+        log(f"rewrote the benchmark block of {args.readme}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
