@@ -128,14 +128,18 @@ def render(res: dict) -> str:
     if ps:
         lines += [f"**Cost per closed-loop sample** ({ps['reference']}, {ps['duration']:g} s, noise-free, "
                   f"d = 2 sin t, 1 thread; metrics-only = `simulate_batch(..., keep=\"metrics\")` over "
-                  f"{ps['runs_metrics']} runs; median of {ps['repeats']})", "",
+                  f"{ps['runs_metrics']} runs; median wall time of {ps['repeats']}, in brackets the median process CPU "
+                  "time: where it is well below the wall time, the run waited for a core)", "",
                   "| controller | metrics-only [ns/sample] | target | whole `simulate` call, full logs "
                   "[ns/sample] | target |", "|---|---|---|---|---|"]
         for name, c in ps["controllers"].items():
             fofa = name == "fofa"
-            lines.append(f"| {c.get('display', name)} | {c['metrics_ns']:,.0f} | "
+            cpu_m = f" (CPU {c['metrics_cpu_ns']:,.0f})" if c.get("metrics_cpu_ns") is not None else ""
+            cpu_s = f" (CPU {c['simulate_cpu_ns']:,.0f})" if c.get("simulate_cpu_ns") is not None else ""
+            lines.append(f"| {c.get('display', name)} | {c['metrics_ns']:,.0f}{cpu_m} | "
                          f"{'≤ 100, ' + _check(c['metrics_ns'], '<=', 100) if fofa else '—'} | "
-                         f"{c['simulate_ns']:,.0f} | {'≤ 150, ' + _check(c['simulate_ns'], '<=', 150) if fofa else '—'} |")
+                         f"{c['simulate_ns']:,.0f}{cpu_s} | "
+                         f"{'≤ 150, ' + _check(c['simulate_ns'], '<=', 150) if fofa else '—'} |")
         lines.append("")
 
     # reference loops

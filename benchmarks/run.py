@@ -78,14 +78,21 @@ CONTROLLERS = ("fofa", "lofc", "pid")
 # --------------------------------------------------------------------------- helpers
 
 
+_CPU: list[float] = []  # process CPU time of each call of the last ``timed``
+
+
 def timed(fn, repeats: int) -> tuple[float, list[float], object]:
-    """(median wall time [s], all times, last result) of ``repeats`` calls of ``fn``."""
+    """(median wall time [s], all times, last result) of ``repeats`` calls of ``fn``; the process
+    CPU time of each call is left in ``_CPU`` (on a shared machine it shows how much of the wall
+    time was spent waiting for a core)."""
     times, out = [], None
+    _CPU.clear()
     for _ in range(repeats):
         gc.collect()
-        t0 = time.perf_counter()
+        c0, t0 = time.process_time(), time.perf_counter()
         out = fn()
         times.append(time.perf_counter() - t0)
+        _CPU.append(time.process_time() - c0)
     return statistics.median(times), times, out
 
 
@@ -150,12 +157,15 @@ def per_sample(repeats: int, runs: int) -> dict:
         hs.simulate_batch(plant, ctrl, REFERENCE, 0.01, threads=1)
         m, m_all, batch = timed(lambda: hs.simulate_batch(plant, ctrl, REFERENCE, keep="metrics",
                                                           seeds=range(runs), threads=1), repeats)
+        m_cpu = statistics.median(_CPU)
         s, s_all, res = timed(lambda: hs.simulate(plant, ctrl, REFERENCE), repeats)
+        s_cpu = statistics.median(_CPU)
         assert bool(np.all(batch.ok)) and res.status == "ok", (name, batch.status, res.status)
         out["controllers"][name] = {
             "display": registry.controllers()[name].display,
             "metrics_ns": 1e9 * m / (runs * n), "metrics_ns_all": [1e9 * t / (runs * n) for t in m_all],
             "simulate_ns": 1e9 * s / n, "simulate_ns_all": [1e9 * t / n for t in s_all],
+            "metrics_cpu_ns": 1e9 * m_cpu / (runs * n), "simulate_cpu_ns": 1e9 * s_cpu / n,
         }
         log(f"  {name}: metrics-only {out['controllers'][name]['metrics_ns']:.0f} ns/sample, "
             f"simulate {out['controllers'][name]['simulate_ns']:.0f} ns/sample")
@@ -212,6 +222,7 @@ def batch_throughput(run_counts: list[int]) -> dict:
                                                           threads=th), repeats)
             assert bool(np.all(b.ok))
             rows.append({"runs": runs, "threads": th, "wall_s": t, "wall_all": t_all, "repeats": repeats,
+                         "cpu_s": statistics.median(_CPU),
                          "runs_per_s": runs / t, "ns_per_sample": 1e9 * t / (runs * n)})
             log(f"  {runs} runs, {th} thread(s): {t:.3f} s, {1e9 * t / (runs * n):.0f} ns/sample")
     scaling = None
@@ -234,6 +245,7 @@ def big_case(repeats: int) -> dict:
                                                   dt=DT, seeds=range(runs), noise_std=1e-6, threads=th), repeats)
     log(f"  1,000 runs of 20 s on {th} threads: {t:.2f} s ({int(np.sum(b.ok))} ok)")
     return {"runs": runs, "duration": duration, "threads": th, "noise_std": 1e-6, "wall_s": t, "wall_all": t_all,
+            "cpu_s": statistics.median(_CPU),
             "repeats": repeats, "ok": int(np.sum(b.ok)), "ns_per_sample": 1e9 * t / (runs * samples(duration))}
 
 

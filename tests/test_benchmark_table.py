@@ -123,11 +123,13 @@ def test_scaling_verdict_in_targets_and_batch_table(t2, verdict):
 
 def test_measured_figures_rendered_from_the_json():
     res = synthetic(fofa_metrics=87.4, fofa_sim=142.6)
+    res["per_sample"]["controllers"]["lofc"].update(metrics_cpu_ns=65.2, simulate_cpu_ns=110.0)
     md = rt.render(res)
     per_sample = {r[0]: r for r in table_rows(md, "| controller | metrics-only")}
     assert per_sample["FOFA"][1] == "87" and per_sample["FOFA"][3] == "143"
     assert per_sample["FOFA"][2] == "≤ 100, met" and per_sample["FOFA"][4] == "≤ 150, met"
     assert per_sample["PID"][2] == "—"  # the targets are FOFA's
+    assert per_sample["LOFC"][1] == "70 (CPU 65)" and per_sample["LOFC"][3] == "120 (CPU 110)"
     loops = {r[0]: r for r in table_rows(md, "| controller | ours [ns/sample] | NumPy")}
     assert set(loops) == {"FOFA", "LOFC", "PID"}
     assert loops["FOFA"][3] == "250×, **missed**" and loops["FOFA"][7] == "1,500×, met"
