@@ -174,12 +174,13 @@ def render(res: dict) -> str:
         case = b["case"]
         lines += [f"**Batch throughput** (whole `simulate_batch` call; {case['duration']:g} s of {case['reference']} "
                   f"with {case['controller'].upper()} per run, {case['samples_per_run']:,} samples, noise-free, "
-                  "default plant)", ""]
+                  "default plant; cores busy = process CPU time / wall time: below 2 with 2 threads, the run "
+                  "shared the cores with other work)", ""]
         ths = b["threads"]
         head = "| runs |" + "".join(f" {t} thread{'s' if t > 1 else ''}: wall [s] | runs/s | ns/sample |" for t in ths)
         if len(ths) == 2:
-            head += " speed-up 1 → 2 threads (target ≥ 1.8×) |"
-        lines += [head, "|---" * (1 + 3 * len(ths) + (len(ths) == 2)) + "|"]
+            head += " cores busy, 2 threads | speed-up 1 → 2 threads (target ≥ 1.8×) |"
+        lines += [head, "|---" * (1 + 3 * len(ths) + 2 * (len(ths) == 2)) + "|"]
         for runs in sorted({r["runs"] for r in b["rows"]}):
             by = {r["threads"]: r for r in b["rows"] if r["runs"] == runs}
             row = f"| {runs:,} |"
@@ -188,6 +189,8 @@ def render(res: dict) -> str:
                 row += (f" {r['wall_s']:.3g} | {r['runs_per_s']:,.0f} | {r['ns_per_sample']:,.0f} |" if r
                         else " — | — | — |")
             if len(ths) == 2 and 1 in by and 2 in by:
+                busy = by[2].get("cpu_s")
+                row += f" {busy / by[2]['wall_s']:.2f} |" if busy is not None else " — |"
                 s = by[1]["wall_s"] / by[2]["wall_s"]
                 row += f" {s:.2f}×{', ' + _check(s, '>=', 1.8) if runs == b['scaling']['runs'] else ''} |"
             lines.append(row)
@@ -197,17 +200,20 @@ def render(res: dict) -> str:
         lines += [f"**{bc['runs']:,} runs of a {bc['duration']:g} s case** (the issue's example: β_e over "
                   f"1.4e8 … 2.6e8 Pa, seeds 0 … {bc['runs'] - 1}, {bc['noise_std'] * 1e6:g} µm noise, FOFA, sine2) on "
                   f"{bc['threads']} threads: **{bc['wall_s']:.2f} s** (target ≤ 3 s: "
-                  f"{_check(bc['wall_s'], '<=', 3.0)}), {bc['ns_per_sample']:,.0f} ns/sample; "
-                  f"{bc['ok']:,} of {bc['runs']:,} runs ok; median of {bc['repeats']}.", ""]
+                  f"{_check(bc['wall_s'], '<=', 3.0)}), {bc['ns_per_sample']:,.0f} ns/sample"
+                  + (f", process CPU time {bc['cpu_s']:.1f} s ({bc['cpu_s'] / bc['wall_s']:.2f} cores busy)"
+                     if bc.get("cpu_s") is not None else "") + "; "
+                  + f"{bc['ok']:,} of {bc['runs']:,} runs ok; median of {bc['repeats']}.", ""]
 
     ds = res.get("duration_scaling")
     if ds:
         lines += [f"**Cost against duration** (FOFA, {ds['reference']}, {ds['runs']} runs, {ds['threads']} thread; "
                   "linear growth means a constant cost per sample)", "",
-                  "| duration [s] | samples per run | wall [s] | ns/sample |", "|---|---|---|---|"]
+                  "| duration [s] | samples per run | wall [s] | ns/sample | CPU [s] |", "|---|---|---|---|---|"]
         for r in ds["rows"]:
+            cpu = f"{r['cpu_s']:.3g}" if r.get("cpu_s") is not None else "—"
             lines.append(f"| {r['duration']:g} | {r['samples_per_run']:,} | {r['wall_s']:.3g} | "
-                         f"{r['ns_per_sample']:,.0f} |")
+                         f"{r['ns_per_sample']:,.0f} | {cpu} |")
         lines += ["", f"Largest / smallest cost per sample: {ds['spread']:.2f}.", ""]
 
     st = res.get("startup")

@@ -257,6 +257,7 @@ def duration_scaling(durations: list[float], runs: int, repeats: int) -> dict:
                             repeats)
         assert bool(np.all(b.ok))
         rows.append({"duration": d, "samples_per_run": samples(d), "wall_s": t, "wall_all": t_all,
+                     "cpu_s": statistics.median(_CPU),
                      "ns_per_sample": 1e9 * t / (runs * samples(d))})
         log(f"  {d:g} s: {t:.3f} s, {rows[-1]['ns_per_sample']:.0f} ns/sample")
     ns = [r["ns_per_sample"] for r in rows]

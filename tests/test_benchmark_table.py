@@ -46,7 +46,7 @@ def synthetic(fofa_metrics=80.0, fofa_sim=160.0, control_ratio=1500.0, numpy_rat
                            "samples_per_run": 4000},
                   "threads": [1, 2],
                   "rows": [{"runs": r, "threads": th, "wall_s": w * r / 10_000, "runs_per_s": 10_000 / w,
-                            "ns_per_sample": 1e9 * w / (10_000 * 4000)}
+                            "ns_per_sample": 1e9 * w / (10_000 * 4000), "cpu_s": t1 * r / 10_000}
                            for r in (1, 10, 100, 1000, 10_000) for th, w in ((1, t1), (2, t2))],
                   "scaling": {"runs": 10_000, "t1_s": t1, "t2_s": t2, "speedup": t1 / t2}},
         "big_case": {"runs": 1000, "duration": 20.0, "threads": 2, "noise_std": 1e-6, "wall_s": big,
@@ -119,6 +119,7 @@ def test_scaling_verdict_in_targets_and_batch_table(t2, verdict):
     rows = table_rows(md, "| runs |")
     assert [r[0] for r in rows] == ["1", "10", "100", "1,000", "10,000"]
     assert rows[-1][-1] == f"{2.0 / t2:.2f}×, {verdict}"
+    assert rows[-1][-2] == f"{2.0 / t2:.2f}"  # cores busy: CPU time 2 s over the 2-thread wall time
 
 
 def test_measured_figures_rendered_from_the_json():
