@@ -44,6 +44,8 @@ __all__ = [
     "plot_discretisation",
     "plot_robustness_factors",
     "plot_robustness_status",
+    "plot_fairness_envelope",
+    "plot_tuning_convergence",
 ]
 
 DPI = 120
@@ -1229,4 +1231,71 @@ def plot_robustness_status(designs, cases, path=None, *, title: str | None = Non
     ax.set_xlabel("envelope point, grouped by case [index within the study]")
     ax.set_ylabel("design [row of the table]")
     fig.suptitle(title or "FOFA designs on the envelope: red stopped, yellow above the bar, green meets it")
+    return _save(fig, path)
+
+
+def plot_fairness_envelope(results, n_points: int, path=None, *, title: str | None = None) -> Figure:
+    """Fair-baselines study: every controller's final-window error at every point of the ranking
+    sample (one column per controller, jittered; a stopped run drawn as an open marker on the top
+    row; the bar marks the worst completed run).
+
+    Parameters
+    ----------
+    results : sequence
+        Ranked controller results, each with ``label``, ``values`` (error per point [m], ``inf``
+        where the run stopped), ``worst`` [m] and ``source`` ("tuned" or "defaults").
+    n_points : int
+        Points of the sample (for the title).
+    path : str or Path, optional
+    title : str, optional
+    """
+    results = list(results)
+    if not results:
+        raise ValueError("results is empty")
+    fig, ax = _figure(figsize=(8.0, 4.6))
+    finite = np.concatenate([np.asarray(r.values)[np.isfinite(r.values)] for r in results])
+    top = float(finite.max()) * 3 if finite.size else 1.0
+    rng = np.random.default_rng(0)  # the jitter only: the same figure every time
+    for i, r in enumerate(results):
+        v = np.asarray(r.values, dtype=float)
+        x = i + rng.uniform(-0.18, 0.18, v.size)
+        c = _color(r.label, i)
+        done = np.isfinite(v)
+        marker = "o" if r.source == "tuned" else "s"
+        ax.scatter(x[done], v[done], s=14, color=c, alpha=0.75, marker=marker)
+        ax.scatter(x[~done], np.full((~done).sum(), top), s=22, facecolors="none", edgecolors=c, marker="v")
+        if np.isfinite(r.worst):
+            ax.hlines(r.worst, i - 0.3, i + 0.3, color="k", lw=1.2)
+    ax.set_yscale("log")
+    ax.set_xticks(range(len(results)), [r.label for r in results], fontsize=8)
+    ax.set_xlabel("controller (ranked best first) [-]")
+    ax.set_ylabel("steady max |e| (final 5 s) [m]")
+    ax.grid(True, axis="y", which="both", alpha=0.3)
+    handles = [Line2D([], [], color="k", lw=1.2), Line2D([], [], ls="", marker="v", mfc="none", mec="k")]
+    ax.legend(handles, ["worst completed run", "stopped early (drawn on the top row)"], fontsize=8, loc="lower right")
+    fig.suptitle(title or f"fair baselines on the envelope sample ({n_points} points)")
+    return _save(fig, path)
+
+
+def plot_tuning_convergence(histories: dict, path=None, *, title: str | None = None) -> Figure:
+    """Tuning histories: the best objective found against the evaluations spent, per controller.
+
+    Parameters
+    ----------
+    histories : dict
+        controller display name -> sequence of (evaluations, best objective [m], ...).
+    path : str or Path, optional
+    title : str, optional
+    """
+    rows = {k: np.array([h[:2] for h in v], dtype=float) for k, v in histories.items() if len(v)}
+    if not rows:
+        raise ValueError("histories is empty")
+    fig, ax = _figure(figsize=(7.0, 4.0))
+    for i, (name, h) in enumerate(rows.items()):
+        ax.semilogy(h[:, 0], h[:, 1], color=_color(name, i), label=name, lw=1.5)
+    ax.set_xlabel("objective evaluations [-]")
+    ax.set_ylabel("best objective so far [m]")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.suptitle(title or "tuning convergence")
     return _save(fig, path)

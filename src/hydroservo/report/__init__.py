@@ -112,7 +112,13 @@ def reproduce(out_dir="results", progress: bool = True, *, duration_scale: float
     if progress:
         print("writing figures ...", file=sys.stderr, flush=True)
     figs = write_figures(st, out / "figures")
-    text = markdown.render(st, fs, version=__version__, date=date or datetime.date.today().isoformat())
+    fair_md = None
+    if st.fairness is not None:
+        from ..studies import fairness
+
+        fair_md = fairness.render_markdown(st.fairness)
+    text = markdown.render(st, fs, version=__version__, date=date or datetime.date.today().isoformat(),
+                           fairness_section=fair_md)
     report = out / "REPORT.md"
     report.write_text(text, encoding="utf-8")
 

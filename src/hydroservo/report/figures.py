@@ -106,6 +106,10 @@ def write_figures(st: Studies, figdir: Path) -> list[str]:
 
         rb.write_figures(st.robustness, figdir)
         names.extend(rb.FIGURE_NAMES)
+    if st.fairness is not None:
+        from ..studies import fairness
+
+        names.extend(Path(p).name for p in fairness.write_figures(st.fairness, figdir))
     if st.valve:
         save("valve_study.png", "plot_valve_study", _valve_rows(st),
              title=r"servo-valve study: default gains against the spool time constant $\tau_v$")

@@ -699,7 +699,7 @@ def pid_text(st: Studies, f: Findings) -> str:
 # --------------------------------------------------------------------------- the whole report
 
 
-def render(st: Studies, f: Findings, *, version: str, date: str) -> str:
+def render(st: Studies, f: Findings, *, version: str, date: str, fairness_section: str | None = None) -> str:
     """REPORT.md from the records and the findings."""
     mm = st.main_metrics()
     L: list[str] = []
@@ -843,7 +843,12 @@ def render(st: Studies, f: Findings, *, version: str, date: str) -> str:
                                title="## 5. Robustness envelope (FOFA)"))
         add("")
 
-    add("## 6. Per case\n")
+    per_case = 6
+    if fairness_section:  # formatted by its study module from its records
+        add(fairness_section.replace("## Fair baselines:", "## 6. Fair baselines:", 1))
+        add("")
+        per_case = 7
+    add(f"## {per_case}. Per case\n")
     for case in CASES:
         add(f"### {CASE_TITLES[case]} ({case})\n")
         add(_fig(f"default_{case}_fofa_tracking.png", f"FOFA, project default, {case}: tracking "
@@ -859,7 +864,7 @@ def render(st: Studies, f: Findings, *, version: str, date: str) -> str:
 
     # --- 6. Theorem 1
     t = st.theorem
-    add("## 7. Theorem 1 check\n")
+    add(f"## {per_case + 1}. Theorem 1 check\n")
     add("`str(hydroservo.gains.check_gains(FOFA.paper_literal()))`, i.e. the printed gains, with the bound ρ of "
         "the lumped observer-error term set to 0 (the paper gives no value):\n")
     add("```\n" + str(t.printed) + "\n```\n")
@@ -868,7 +873,7 @@ def render(st: Studies, f: Findings, *, version: str, date: str) -> str:
     add("```\n" + str(t.default) + "\n```\n")
 
     # --- 7. rerun
-    add("## 8. How to rerun or change\n")
+    add(f"## {per_case + 2}. How to rerun or change\n")
     add("Rerun the whole report with `hydroservo reproduce` or `python -m hydroservo.report [OUT_DIR]`, or "
         "from Python `hydroservo.report.reproduce(\"results\")`. One case: "
         "`hydroservo run --case sine2 --controller fofa` (add `--configuration paper` for the printed values, "

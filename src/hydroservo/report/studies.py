@@ -441,6 +441,8 @@ class Studies:
     outcomes: tuple = field(default=(), repr=False, compare=False)
     #: :class:`hydroservo.studies.robustness.RobustnessStudy` (quick mode in a shortened report)
     robustness: object = field(default=None, repr=False, compare=False)
+    #: :class:`hydroservo.studies.fairness.FairnessRecords` (a small sample in a shortened report)
+    fairness: object = field(default=None, repr=False, compare=False)
     theta1_min_fofa_default: float | None = None  # FOFA()'s Ω_θ lower bound of θ1
 
     @property
@@ -690,7 +692,8 @@ def _disc_record(o: Outcome) -> DiscretisationRecord:
                                 None if not obs else float(obs[1]), lag, r)
 
 
-def compute(outcomes: list[Outcome], calls=(), duration_scale: float = 1.0, robustness=None) -> Studies:
+def compute(outcomes: list[Outcome], calls=(), duration_scale: float = 1.0, robustness=None,
+            fairness=None) -> Studies:
     """The records of every study from the runs' outcomes (and the analyses that need no run)."""
     by = {}
     for o in outcomes:
@@ -726,7 +729,8 @@ def compute(outcomes: list[Outcome], calls=(), duration_scale: float = 1.0, robu
         theta1_min_default=float(min(gamma_subject(c).theta_min[0] for c in adaptive_controllers())),
         u_max=float(PlantParams().u_max), omega0_default=float(LOFC().omega0),
         n_runs=len(outcomes), batch_calls=tuple(calls), duration_scale=float(duration_scale),
-        outcomes=tuple(outcomes), robustness=robustness, theta1_min_fofa_default=float(default.theta_min[0]))
+        outcomes=tuple(outcomes), robustness=robustness, fairness=fairness,
+        theta1_min_fofa_default=float(default.theta_min[0]))
 
 
 def run_studies(*, duration_scale: float = 1.0, progress: bool = False, threads: int | None = None) -> Studies:
@@ -741,4 +745,18 @@ def run_studies(*, duration_scale: float = 1.0, progress: bool = False, threads:
     study = rb.run_study(quick=quick)
     if progress:
         print(f" {sum(r.n for r in study.envelope)} runs", file=sys.stderr, flush=True)
-    return compute(outcomes, calls, duration_scale, robustness=study)
+        print(f"fair-baselines study{' (quick)' if quick else ''} ...", end="", file=sys.stderr, flush=True)
+    fair = fairness_study(quick)
+    if progress:
+        print(f" {len(fair.point_labels) * len(fair.results)} runs", file=sys.stderr, flush=True)
+    return compute(outcomes, calls, duration_scale, robustness=study, fairness=fair)
+
+
+def fairness_study(quick: bool):
+    """The fair-baselines ranking (:mod:`hydroservo.studies.fairness`): the committed tuned gains
+    re-evaluated on the envelope sample; a quick report ranks on one random point per case, 3 s runs."""
+    from ..studies import fairness
+
+    if quick:
+        return fairness.study(n=1, pid_continuous=False, duration=3.0)
+    return fairness.study()

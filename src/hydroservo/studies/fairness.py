@@ -236,8 +236,9 @@ def _fmt_params(params: dict) -> str:
 
 
 def study(path=TUNED_PATH, n: int = 12, seed: int = 1, pid_continuous: bool = True,
-          include_defaults: bool = True, threads: int | None = None) -> FairnessRecords:
-    """Re-evaluate the tuned controllers (and FOFA's current defaults) on the envelope sample."""
+          include_defaults: bool = True, threads: int | None = None, duration: float | None = None) -> FairnessRecords:
+    """Re-evaluate the tuned controllers (and FOFA's current defaults) on the envelope sample
+    (``duration``: each case's own, or shorter for quick checks)."""
     from ..controllers import FOFA
 
     data = load_tuned(path)
@@ -253,7 +254,7 @@ def study(path=TUNED_PATH, n: int = 12, seed: int = 1, pid_continuous: bool = Tr
     labels = tuple(p.label() + ("" if p.noise_std == 0 else f" (seed {p.seed})") for p in pts)
     results = []
     for label, name, source, ctrl, rec in entries:
-        ev = envelope.evaluate(ctrl, pts, threads=threads)
+        ev = envelope.evaluate(ctrl, pts, threads=threads, duration=duration)
         vals = np.where(ev.ok, np.abs(ev.metrics["steady_max_abs_error"]), np.inf)
         vals = np.where(np.isnan(vals), np.inf, vals)
         fin = np.isfinite(vals)
@@ -383,54 +384,16 @@ def render_markdown(records: FairnessRecords) -> str:
 
 def write_figures(records: FairnessRecords, figdir) -> list[Path]:
     """fairness_envelope.png (every controller's error at every ranking point) and
-    fairness_convergence.png (the tuning histories)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    fairness_convergence.png (the tuning histories), drawn by
+    :func:`hydroservo.plotting.plot_fairness_envelope` and :func:`~hydroservo.plotting.plot_tuning_convergence`."""
+    from .. import plotting
     from ..registry import controller_entry as ce
 
     figdir = Path(figdir)
-    figdir.mkdir(parents=True, exist_ok=True)
-    paths = []
-    fig, ax = plt.subplots(figsize=(7.5, 4))
-    finite = np.concatenate([c.values[np.isfinite(c.values)] for c in records.results] or [np.array([1e-3])])
-    top = float(finite.max()) * 3 if finite.size else 1.0
-    rng = np.random.default_rng(0)
-    for i, c in enumerate(records.results):
-        y = np.where(np.isfinite(c.values), c.values, top)
-        x = i + rng.uniform(-0.18, 0.18, y.size)
-        color = ce(c.name).color
-        ax.scatter(x, y, s=12, color=color, alpha=0.7, marker="o" if c.source == "tuned" else "s")
-        if math.isfinite(c.worst):
-            ax.hlines(c.worst, i - 0.3, i + 0.3, color="k", lw=1)
-    ax.set_yscale("log")
-    ax.set_xticks(range(len(records.results)), [c.label for c in records.results], fontsize=8)
-    ax.set_ylabel("final-5 s max |e| [m]")
-    ax.set_title(f"Envelope sample ({len(records.point_labels)} points); bar: worst completed run; top row: stopped early", fontsize=9)
-    ax.grid(True, axis="y", which="both", alpha=0.3)
-    fig.tight_layout()
-    p = figdir / "fairness_envelope.png"
-    fig.savefig(p, dpi=110)
-    plt.close(fig)
-    paths.append(p)
-
-    fig, ax = plt.subplots(figsize=(6.5, 3.6))
-    for name, hist in records.histories.items():
-        if hist:
-            h = np.array([row[:2] for row in hist], dtype=float)
-            ax.semilogy(h[:, 0], h[:, 1], color=ce(name).color, label=ce(name).display)
-    ax.set_xlabel("evaluations")
-    ax.set_ylabel("best objective [m]")
-    ax.set_title(f"Tuning: CMA-ES, seed {records.seed}, budget {records.budget}", fontsize=9)
-    ax.legend(fontsize=8)
-    ax.grid(True, which="both", alpha=0.3)
-    fig.tight_layout()
-    p = figdir / "fairness_convergence.png"
-    fig.savefig(p, dpi=110)
-    plt.close(fig)
-    paths.append(p)
+    paths = [figdir / "fairness_envelope.png", figdir / "fairness_convergence.png"]
+    plotting.plot_fairness_envelope(records.results, len(records.point_labels), path=paths[0])
+    plotting.plot_tuning_convergence({ce(name).display: h for name, h in records.histories.items()}, path=paths[1],
+                                     title=f"tuning: CMA-ES, seed {records.seed}, budget {records.budget}")
     return paths
 
 
