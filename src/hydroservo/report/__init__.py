@@ -158,6 +158,12 @@ def reproduce(out_dir="results", progress: bool = True, *, duration_scale: float
                         for r in st.robustness.envelope],
             "nominal": st.robustness.nominal,
             "reach": [dict(name=r.name, worst_after=r.worst, blend=r.blend) for r in st.robustness.reach]},
+        "fairness": None if st.fairness is None else {
+            "budget": st.fairness.budget, "seed": st.fairness.seed, "objective": st.fairness.objective,
+            "envelope": st.fairness.envelope, "sentence": st.fairness.sentence,
+            "ranking": [dict(label=c.label, controller=c.name, completed=c.completed, n_points=c.n_points,
+                             worst=c.worst, median=c.median) for c in st.fairness.results],
+            "pid_continuous": None if st.fairness.pid_continuous is None else st.fairness.pid_continuous.finding},
         "figures": figs,
         "runs": _run_entries(st),
     }

@@ -72,6 +72,16 @@ def readme_block(data: dict, *, figure: str | None = None) -> str:
         lines.append("- **Default FOFA, nominal plant, noise-free:** " + ", ".join(
             f"{c} {format_value(v)} m" for c, v in nominal.items()) + "; from a 5 cm offset, " + "; ".join(
             f"{r['name']}: worst max |e| after {rob['reach_by']:g} s {format_value(r['worst_after'])} m" for r in rob["reach"]) + ".")
+    fair = data.get("fairness")
+    if fair:
+        def median(r):  # the median point stops when more than half of them do
+            return f"median {format_value(r['median'])} m" if r["median"] is not None and \
+                math.isfinite(r["median"]) else "median: stopped"
+
+        ranking = "; ".join(f"{r['label']} completes {r['completed']}/{r['n_points']} ({median(r)}, worst "
+                            f"completed {format_value(r['worst'])} m)" for r in fair["ranking"])
+        lines.append(f"- **Fair baselines** (one tuner, one objective, budget {fair['budget']} each; ranked by the "
+                     f"runs that stop early, then by the worst completed run, on the envelope sample): {ranking}.")
     if figure:
         lines += ["", f"![FOFA tracking error against the baselines, sine 2]({figure})"]
     return "\n".join(lines) + "\n"
