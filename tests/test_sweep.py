@@ -337,3 +337,25 @@ def test_default_path_imports_no_dask(tmp_path):
             "assert not bad, bad\n")
     proc = subprocess.run([sys.executable, "-c", code], env=_env(), capture_output=True, text=True, timeout=60)
     assert proc.returncode == 0, proc.stderr
+
+
+def test_the_claim_sentence_says_each_comparison_as_it_is():
+    """A winner that fails more often than one rival and less often than another is said so."""
+    pd = pytest.importorskip("pandas")
+    from hydroservo import sweep_report as sr
+
+    rows = []
+    fails = {"fofa": 3, "lofc": 1, "pid": 8}  # of 10 comparisons each; fofa wins where it completes
+    for point in range(10):
+        for ctrl, n_fail in fails.items():
+            ok = point >= n_fail
+            err = {"fofa": 1e-6, "lofc": 1e-5, "pid": 1e-4}[ctrl]
+            rows.append({**{k: 0 for k in sr._KEYS}, "point": point, "controller": ctrl,
+                         "status": "ok" if ok else "pressure_limit", sr.STEADY: err if ok else np.nan,
+                         "case": "sine2"})
+    df = pd.DataFrame(rows)
+    summary = df.assign(runs=1, diverged=(df["status"] != "ok").astype(int), errors=0)
+    text = sr.claim_sentence(df, summary, [])
+    assert "FOFA wins the most comparisons" in text
+    assert "more often than LOFC (10.0 %)" in text and "less often than PID (80.0 %)" in text
+    assert "about as often" not in text

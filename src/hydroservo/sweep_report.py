@@ -146,11 +146,14 @@ def claim_sentence(df, summary, factors) -> str:
     fail = summary.groupby("controller")[["runs", "diverged", "errors"]].sum()
     rate = (fail["diverged"] + fail["errors"]) / fail["runs"]
     others = [c for c in rate.index if c != best]
-    rank = "more often than" if all(rate[best] > rate[c] for c in others) else \
-        "less often than" if all(rate[best] < rate[c] for c in others) else "about as often as"
+    def versus(c) -> str:  # each comparison said as it is
+        word = "more often than" if rate[best] > rate[c] else "less often than" if rate[best] < rate[c] \
+            else "as often as"
+        return f"{word} {_display(c)} ({100 * rate[c]:.1f} %)"
+
+    lead = "yet it fails" if any(rate[best] > rate[c] for c in others) else "and it fails"
     text = (f"On the claim of robustness: {_display(best)} wins the most comparisons over this envelope, "
-            f"yet it fails to complete {100 * rate[best]:.1f} % of its runs, {rank} "
-            + " and ".join(f"{_display(c)} ({100 * rate[c]:.1f} %)" for c in others) + ".")
+            f"{lead} to complete {100 * rate[best]:.1f} % of its runs, " + " and ".join(versus(c) for c in others) + ".")
     g = df[(df["controller"] == best) & _failed(df)]
     num = [k for k in factors if k in _numeric_factors(df, factors)]
     if len(g) and num:
