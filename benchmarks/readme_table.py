@@ -149,7 +149,8 @@ def render(res: dict) -> str:
         if rlp.get("control_duration"):
             dur += f", python-control {rlp['control_duration']:g} s"
         lines += [f"**The same loops written by a user** (`benchmarks/reference_loops.py`; {dur} of "
-                  f"{rlp['reference']}, each beside a `hs.simulate` call on the same inputs and duration; "
+                  f"{rlp['reference']}, each beside a `hs.simulate` call on the same inputs and duration; FOFA "
+                  "here is law (A14), `hs.FOFA.scaled_paper_law()`, which the user-style loops re-implement; "
                   "ratio = their time / ours; agreement = max |Δy| [m], max |Δu| [V] over the run)", "",
                   "| controller | ours [ns/sample] | NumPy loop [ns/sample] | ratio (target ≥ 300×) | max \\|Δy\\|, "
                   "\\|Δu\\| | ours [ns/sample] | python-control [ns/sample] | ratio (target ≥ 1,000×) | max \\|Δy\\|, "

@@ -186,7 +186,8 @@ def reference_loops(numpy_duration: float, control_duration: float, repeats: int
            "control_duration": control_duration if have_control else None, "repeats": repeats,
            "ours_repeats": ours_repeats, "threads": 1, "controllers": {}}
     for name in CONTROLLERS:
-        ctrl = controller(name)
+        # FOFA: the user-style loops re-implement law (A14), so both sides run the A14 preset
+        ctrl = hs.FOFA.scaled_paper_law() if name == "fofa" else controller(name)
         rl.ours(ctrl, plant, REFERENCE, 0.01, DT)
         row = {}
         loops = [("numpy", rl.numpy_loop, numpy_duration)]
