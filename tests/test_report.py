@@ -377,3 +377,16 @@ def test_gamma_scan_of_fofa_uses_the_a14_preset(produced):
             assert r["overrides"]["adaptation"] == "paper" and r["overrides"]["k1"] == FOFA.scaled_paper_law().k1
         else:
             assert "adaptation" not in r["overrides"]
+
+
+def test_the_report_shows_the_main_runs_warnings(produced):
+    """The printed PID completes as a saturated limit cycle: the report says so beside its status,
+    with the figure computed from the run."""
+    _, _, text, data = produced
+    assert "**Warnings** (`hydroservo.assess`" in text
+    for case in ("sine1", "sine2", "p2p"):
+        m = next(r["metrics"] for r in data["runs"]
+                 if r["group"] == "main" and r["case"] == case and r["controller"] == "pid"
+                 and r["configuration"] == "paper")
+        assert f"| {case} | PID | paper | `u_saturated`: u saturated" in text
+        assert f"in {100 * m['u_saturated_fraction']:.1f} % of the samples" in text

@@ -510,6 +510,23 @@ def delay_section(st: Studies, d: DelayFinding | None) -> str:
         delay_table(st), "", delay_sentence(d) + "\n"])
 
 
+# --------------------------------------------------------------------------- warnings
+
+
+def warnings_text(st: Studies) -> str:
+    """The main runs' warnings (``hydroservo.assess``): a run that completes is not always a run
+    that tracks."""
+    rows = [r for r in st.main if r.warnings]
+    if not rows:
+        return "No run of the main table gets a warning (`hydroservo.assess`).\n"
+    lines = [f"**Warnings** (`hydroservo.assess`, beside each run's status): {len(rows)} of the {len(st.main)} "
+             "runs of the main table get one.", "", "| case | controller | configuration | warning |", "|---|---|---|---|"]
+    for r in rows:
+        for w in r.warnings:
+            lines.append(f"| {r.case} | {display(r.controller)} | {r.configuration} | `{w.code}`: {_md(w.message)} |")
+    return "\n".join(lines) + "\n"
+
+
 # --------------------------------------------------------------------------- robustness envelope
 
 
@@ -738,6 +755,7 @@ def render(st: Studies, f: Findings, *, version: str, date: str, fairness_sectio
 
     # --- 2. findings
     add("## 2. Findings, plainly\n")
+    add(warnings_text(st))
     for s in f.stops:
         add(stops_text(s, st.u_max))
     add(f"The printed PID loop, linearised and sampled at {_ms(DT)}, has spectral radius {st.pid.rho_printed:.3g} ("

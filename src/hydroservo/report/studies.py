@@ -30,6 +30,7 @@ from ..metrics import metrics, steady_mask
 from ..plant import PlantParams
 from ..references import reference
 from ..valve_plant import ServoValvePlantParams
+from ..verdict import assess
 from .paper import PAPER_CASES, PAPER_CONTROLLERS, PAPER_PLANT
 
 __all__ = ["gamma_subject", "ROBUST_ANCHOR", "ROBUST_FIGURES",
@@ -264,6 +265,8 @@ class MainRecord:
     configuration: str
     metrics: dict
     result: object = field(default=None, repr=False, compare=False)
+    #: The run's verdict beside its status (:func:`hydroservo.assess`)
+    warnings: tuple = ()
 
 
 @dataclass(frozen=True)
@@ -698,7 +701,8 @@ def compute(outcomes: list[Outcome], calls=(), duration_scale: float = 1.0, robu
     by = {}
     for o in outcomes:
         by.setdefault(o.spec.group, []).append(o)
-    main = tuple(MainRecord(o.spec.case, o.spec.controller, o.spec.configuration, o.metrics, o.result)
+    main = tuple(MainRecord(o.spec.case, o.spec.controller, o.spec.configuration, o.metrics, o.result,
+                            assess(o.result, o.metrics) if o.result is not None else ())
                  for o in by.get("main", []))
     gamma = tuple(GammaScanRecord(o.spec.case, o.spec.controller, o.spec.info["base"], o.spec.info["exponent"],
                                   o.spec.info["scale"], o.spec.noise_std, o.metrics) for o in by.get("gamma_scan", []))
