@@ -36,6 +36,36 @@ def plant_sample(tag, x, u, k, nsub, dt, force_tab, force_scale, flow_tab, flow_
     raise NotImplementedError("called from compiled code only")
 
 
+def plant_outputs(tag, x):
+    """What the sensors see, (y, P_L) (compiled code only)."""
+    raise NotImplementedError("called from compiled code only")
+
+
+def plant_check(tag, x, position_limit):
+    """The plant model's divergence check after a sample; a status code (compiled code only)."""
+    raise NotImplementedError("called from compiled code only")
+
+
+@overload(plant_outputs)
+def _plant_outputs(tag, x):
+    outputs = _entry(tag, "plant model").outputs
+
+    def impl(tag, x):
+        return outputs(x)
+
+    return impl
+
+
+@overload(plant_check)
+def _plant_check(tag, x, position_limit):
+    check = _entry(tag, "plant model").check
+
+    def impl(tag, x, position_limit):
+        return check(x, position_limit)
+
+    return impl
+
+
 @overload(controller_init)
 def _controller_init(tag, st, cp, y0):
     init = _entry(tag, "controller").init

@@ -32,8 +32,7 @@ import numpy as np
 from numba import njit, prange
 
 from . import status as st
-from .dispatch import controller_init, controller_step, plant_sample
-from .plant import check_state
+from .dispatch import controller_init, controller_step, plant_check, plant_outputs, plant_sample
 from .summary import accumulate, reset
 
 
@@ -56,8 +55,7 @@ def run_one(ctag, cp, state_size, n_logged, ptag, pp, x0, ref, force_tab, force_
     row = 0  # next log row
     countdown = 0  # samples until the next logged one (a counter, not k % log_every: no division)
     for k in range(n):
-        y_m = x[0]  # 1. measure
-        p_m = x[2]
+        y_m, p_m = plant_outputs(ptag, x)  # 1. measure
         if noisy:
             if noise_y > 0.0:
                 y_m += noise_y * np.random.standard_normal()
@@ -95,7 +93,7 @@ def run_one(ctag, cp, state_size, n_logged, ptag, pp, x0, ref, force_tab, force_
         pstat = plant_sample(ptag, x, u_applied, k, nsub, dt, force_tab, force_scale, flow_tab, flow_scale, pp)
         if pstat != st.OK:
             return k + 1, pstat
-        cs = check_state(x, position_limit)
+        cs = plant_check(ptag, x, position_limit)
         if cs != st.OK:
             return k + 1, cs
     return n, st.OK

@@ -59,6 +59,8 @@ class PlantEntry:
     display: str = ""
     description: str = ""
     builtin: bool = False
+    outputs: object = None  # njit kernel outputs(x) -> (y, P_L): what the sensors see
+    check: object = None  # njit kernel check(x, position_limit) -> status: the divergence check
 
     @property
     def state_names(self) -> tuple:
@@ -95,12 +97,19 @@ def unregister_controller(name: str) -> None:
     entry.cls.__dict__.get("name") and delattr(entry.cls, "name")
 
 
-def register_plant(name: str, cls, tag, sample_step, *, display: str = "", description: str = "",
-                   _builtin: bool = False) -> PlantEntry:
-    """Register a plant model; returns its entry (compiled per process, as for controllers)."""
+def register_plant(name: str, cls, tag, sample_step, *, outputs=None, check=None, display: str = "",
+                   description: str = "", _builtin: bool = False) -> PlantEntry:
+    """Register a plant model; returns its entry (compiled per process, as for controllers).
+
+    ``outputs(x) -> (y, P_L)`` and ``check(x, position_limit) -> status`` default to the paper
+    plant's (:func:`hydroservo.plant.outputs`, :func:`hydroservo.plant.check_state`), which
+    read the first three states (y, ẏ, P_L)."""
+    from . import plant
+
     if not isinstance(name, str) or not name.isidentifier():
         raise ParameterError("name", name, "an identifier, e.g. 'servo_valve'")
-    entry = PlantEntry(name, cls, tag, sample_step, display or name, description, _builtin)
+    entry = PlantEntry(name, cls, tag, sample_step, display or name, description, _builtin,
+                       outputs or plant.outputs, check or plant.check_state)
     _PLANTS[name] = entry
     return entry
 

@@ -17,11 +17,11 @@ from numba import njit
 
 from . import _validate as v
 from . import status as st
-from .dispatch import plant_sample
+from .dispatch import plant_check, plant_sample
 from .disturbances import as_disturbance, evaluate_signal
 from .engine import Run, as_reference, check_seed, execute, initial_state, tables
 from .errors import ParameterError, ParameterTypeError
-from .plant import PlantParams, acceleration, check_state, lumped_disturbance
+from .plant import PlantParams, acceleration, lumped_disturbance
 from .registry import entry_for_controller, entry_for_plant
 from .results import OpenLoopResult, SimulationResult
 from .status import Status
@@ -40,7 +40,7 @@ def open_loop_kernel(ptag, p, x0, u, force_tab, force_scale, flow_tab, flow_scal
         code = plant_sample(ptag, x, u[k], k, nsub, dt, force_tab, force_scale, flow_tab, flow_scale, p)
         if code != st.OK:
             return x_log, k + 1, code
-        code = check_state(x, position_limit)
+        code = plant_check(ptag, x, position_limit)
         if code != st.OK:
             return x_log, k + 1, code
         x_log[k + 1] = x
