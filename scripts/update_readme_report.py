@@ -13,9 +13,10 @@ from __future__ import annotations
 
 import argparse
 import json
-import re
 import shutil
 from pathlib import Path
+
+from readme_block import replace_block
 
 from hydroservo.report.readme import END, START, readme_block
 
@@ -34,13 +35,8 @@ def main() -> None:
     figure.parent.mkdir(parents=True, exist_ok=True)
     shutil.copyfile(results / "figures" / FIGURE, figure)
     block = readme_block(data, figure=str(figure.relative_to(ROOT)))
-    readme = Path(args.readme)
-    text = readme.read_text(encoding="utf-8")
-    pattern = re.compile(re.escape(START) + r".*?" + re.escape(END), re.S)
-    if not pattern.search(text):
-        raise SystemExit(f"{readme}: no {START} … {END} block to replace")
-    readme.write_text(pattern.sub(lambda _: f"{START}\n{block}{END}", text), encoding="utf-8")
-    print(f"updated {readme} from {results / 'metrics.json'}")
+    replace_block(args.readme, START, END, block)
+    print(f"updated {args.readme} from {results / 'metrics.json'}")
 
 
 if __name__ == "__main__":

@@ -12,9 +12,10 @@ the summary table and its computed conclusion. Nothing in that block is typed by
 from __future__ import annotations
 
 import argparse
-import re
 import shutil
 from pathlib import Path
+
+from readme_block import replace_block
 
 from hydroservo.sweep_report import readme_block, write_report
 
@@ -33,13 +34,8 @@ def main() -> None:
     figure.parent.mkdir(parents=True, exist_ok=True)
     shutil.copyfile(Path(args.report_dir) / "error_distribution.png", figure)
     block = readme_block(args.store, figure=str(figure.relative_to(ROOT)))
-    readme = Path(args.readme)
-    text = readme.read_text(encoding="utf-8")
-    pattern = re.compile(re.escape(START) + r".*?" + re.escape(END), re.S)
-    if not pattern.search(text):
-        raise SystemExit(f"{readme}: no {START} … {END} block to replace")
-    readme.write_text(pattern.sub(lambda _: f"{START}\n{block}{END}", text), encoding="utf-8")
-    print(f"updated {readme} from {args.store}; full report: {summary}")
+    replace_block(args.readme, START, END, block)
+    print(f"updated {args.readme} from {args.store}; full report: {summary}")
 
 
 if __name__ == "__main__":
