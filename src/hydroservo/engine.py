@@ -243,10 +243,11 @@ def _run_group(runs, refs, ref_index, inputs, dt, nsub, position_limit, steady_f
     g_acc = np.zeros((g, N_ACC))
     g_nv = np.zeros(g, dtype=np.int64)
     g_st = np.zeros(g, dtype=np.int64)
-    rr = rows if keep_series else 0
-    logs = (np.empty((g if keep_series else 0, rr, nx)), np.empty((g if keep_series else 0, rr)),
-            np.empty((g if keep_series else 0, rr, nl)), np.empty((g if keep_series else 0, rr)),
-            np.empty((g if keep_series else 0, rr)), np.empty((g if keep_series else 0, rr)))
+    # one row per run and per kept sample; empty (0, 0, ...) when only metrics are kept
+    runs_kept, rows_kept = (g, rows) if keep_series else (0, 0)
+    widths = {"x": nx, "logged": nl}  # the 2-D series; the others are one value per sample
+    logs = tuple(np.empty((runs_kept, rows_kept, widths[name]) if name in widths else (runs_kept, rows_kept))
+                 for name in SERIES)
     run_many = loop_for(ce, pe)
     run_many(ce.tag(), cps, ce.state_size, nl, pe.tag(), pps, x0s, refs, ref_index,
              force_tabs, force_index, force_scale, flow_tabs, flow_index, flow_scale,
