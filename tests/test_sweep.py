@@ -359,3 +359,36 @@ def test_the_claim_sentence_says_each_comparison_as_it_is():
     assert "FOFA wins the most comparisons" in text
     assert "more often than LOFC (10.0 %)" in text and "less often than PID (80.0 %)" in text
     assert "about as often" not in text
+
+
+@pytest.mark.skipif(sys.platform != "linux", reason="uses a Linux pseudo-terminal")
+def test_a_terminal_gets_a_progress_bar_with_eta(tmp_path):
+    """On a terminal (a pseudo-terminal 100 columns wide) the sweep shows tqdm's bar with the
+    run count and its rate/ETA field; off a terminal it stays quiet (tested above)."""
+    import fcntl
+    import os
+    import pty
+    import struct
+    import subprocess
+    import termios
+
+    sweep_file = tmp_path / "bar.toml"
+    sweep_file.write_text('[sweep]\nname = "bar"\ncases = ["sine2"]\ncontrollers = ["pid"]\nduration = 1.0\n'
+                          'steady_window = 0.5\nseeds = 40\nseed = 1\n', encoding="utf-8")
+    master, slave = pty.openpty()
+    fcntl.ioctl(slave, termios.TIOCSWINSZ, struct.pack("HHHH", 30, 100, 0, 0))
+    proc = subprocess.Popen([sys.executable, "-m", "hydroservo", "sweep", str(sweep_file), "--store",
+                             str(tmp_path / "bar.sqlite")], stdin=slave, stdout=slave, stderr=slave)
+    os.close(slave)
+    out = b""
+    while True:
+        try:
+            data = os.read(master, 4096)
+        except OSError:  # the terminal closed with the process
+            break
+        if not data:
+            break
+        out += data
+    assert proc.wait(timeout=300) == 0
+    text = out.decode(errors="replace")
+    assert "sweep bar: 100%" in text and "40/40" in text and "run/s]" in text
