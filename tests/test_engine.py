@@ -4,7 +4,6 @@ zero-order hold, the controller's own design plant) and the plant-model interfac
 
 from __future__ import annotations
 
-import dataclasses
 import math
 
 import numpy as np
@@ -67,7 +66,7 @@ def test_status_codes_are_the_enum_positions():
             status.POSITION_LIMIT) == tuple(s.code for s in hs.Status)
     for s in hs.Status:
         assert hs.Status.from_code(s.code) is s and s == s.value and str(s) == s.value
-        assert s.text and (s is hs.Status.OK or f"at t = 1.5000 s" in s.describe(1.5))
+        assert s.text and (s is hs.Status.OK or "at t = 1.5000 s" in s.describe(1.5))
 
 
 def test_registry_lists_the_builtins():

@@ -120,16 +120,6 @@ class Disturbance:
             flow = (("sum", id(self), id(plant)), total, 1.0, "disturbance")
         return force, flow
 
-    def at_samples(self, plant, t: np.ndarray, dt: float, nsub: int):
-        """L, L̇ and Q_E at the sample times ``t`` (for the true lumped d of eq. 7)."""
-        force, flow = self.grids(plant, t)
-        if self.force is None:
-            return force, np.zeros_like(t), flow
-        t_fine = np.arange(2 * (t.size - 1) * nsub + 1) * (dt / (2 * nsub))
-        f_fine = evaluate_signal("disturbance.force", self.force, t_fine)
-        rate = np.gradient(f_fine, t_fine)[:: 2 * nsub] if t.size > 1 else np.zeros_like(t)
-        return force, rate, flow
-
 
 PAPER_DISTURBANCE = Disturbance(lumped=SineDisturbance(2.0, 1.0, 0.0))
 

@@ -12,7 +12,7 @@ import numba
 import numpy as np
 
 from . import _validate as v
-from .disturbances import Disturbance, as_disturbance
+from .disturbances import Disturbance
 from .errors import ParameterError, ParameterTypeError
 from .loop import loop_for
 from .references import CallableReference, reference as named_reference
