@@ -270,3 +270,21 @@ def test_spool_lag_makes_fofa_track_worse():
     errs = [hs.metrics(hs.simulate(hs.ServoValvePlantParams(tau_v=tau), hs.FOFA(), "sine2", 6.0))
             ["steady_max_abs_error"] for tau in (0.0, 2e-3)]
     assert errs[1] > 2.0 * errs[0]
+
+
+def test_a_users_reference_is_evaluated_anew_on_every_call():
+    """Only the package's analytic references are remembered across calls: a user's callable
+    may depend on state that changed since the last call."""
+    level = {"x": 0.0}
+
+    def ref(t):
+        t = np.asarray(t, dtype=float)
+        return (np.full_like(t, level["x"]), 0.0 * t, 0.0 * t, 0.0 * t)
+
+    a = hs.simulate(hs.PlantParams(), hs.PID(), ref, 0.05)
+    level["x"] = 0.01
+    b = hs.simulate(hs.PlantParams(), hs.PID(), ref, 0.05)
+    assert np.all(a.x_ref[:, 0] == 0.0) and np.all(b.x_ref[:, 0] == 0.01)
+    s1 = hs.simulate(hs.PlantParams(), hs.PID(), "sine2", 0.05)
+    s2 = hs.simulate(hs.PlantParams(), hs.PID(), "sine2", 0.05)
+    assert s1.x_ref is not s2.x_ref and np.shares_memory(s1.x_ref, s2.x_ref)  # remembered, read-only

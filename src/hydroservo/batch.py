@@ -254,8 +254,6 @@ def simulate_batch(
         if key not in dist_cache:
             dist_cache[key] = as_disturbance(d)
         seed = check_seed(f"seeds[{i}]", _as_int(lists["seeds"][i]))
-        if seed is None:
-            seed = int(np.random.SeedSequence().entropy % (2**63))
         runs.append(Run(plants_l[i], ctrls[i], refs[i], seed,
                         v.nonnegative(f"noise_std[{i}]", lists["noise_std"][i]),
                         v.nonnegative(f"pressure_noise_std[{i}]", lists["pressure_noise_std"][i]),

@@ -15,12 +15,9 @@ from . import _validate as v
 from .disturbances import Disturbance
 from .errors import ParameterError, ParameterTypeError
 from .loop import loop_for
-from .references import CallableReference, reference as named_reference
+from .references import CallableReference, MultiSine, PointToPoint, Sine, reference as named_reference
 from .registry import ControllerEntry, PlantEntry, entry_for_controller, entry_for_plant
 from .summary import N_ACC, saturation_level, steady_start
-
-_EMPTY = np.zeros(0)
-
 
 def as_reference(ref):
     """A name, a reference object (with ``evaluate``) or a callable, as a reference object."""
@@ -39,9 +36,11 @@ def kernel_seed(seed: int | None) -> int:
     return int(np.random.SeedSequence(seed).generate_state(1, dtype=np.uint32)[0])
 
 
-def check_seed(field_name: str, seed) -> int | None:
+def check_seed(field_name: str, seed) -> int:
+    """A validated seed; ``None`` draws a fresh one from the OS's entropy, recorded with the run
+    so that the run can be repeated."""
     if seed is None:
-        return None
+        return int(np.random.SeedSequence().entropy % (2**63))
     return v.integer(field_name, seed, 0)
 
 
@@ -74,7 +73,7 @@ class Run:
     plant: object
     controller: object
     reference: object
-    seed: int | None
+    seed: int
     noise_std: float
     pressure_noise_std: float
     delay_samples: int
@@ -138,8 +137,16 @@ def _cached(cache: dict, key, make):
     return hit
 
 
+#: The package's analytic references: pure functions of their (frozen) fields, so their samples
+#: can be remembered across calls. A user's callable or samples are evaluated every time.
+_PURE_REFERENCES = (Sine, MultiSine, PointToPoint)
+
+
 def evaluate_reference(ref, t: np.ndarray) -> np.ndarray:
-    """The reference (x, ẋ, ẍ, x⃛) at ``t = k·dt``, checked; cached for hashable references."""
+    """The reference (x, ẋ, ẍ, x⃛) at ``t = k·dt``, checked; remembered for the package's
+    analytic references."""
+    if type(ref) not in _PURE_REFERENCES:
+        return _evaluate_reference(ref, t)
     return _cached(_reference_cache, (ref, t.size, float(t[1] - t[0]) if t.size > 1 else 0.0),
                    lambda: _evaluate_reference(ref, t))
 

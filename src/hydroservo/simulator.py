@@ -188,8 +188,6 @@ def simulate(
     run = Run(plant, controller, ref, check_seed("seed", seed), v.nonnegative("noise_std", noise_std),
               v.nonnegative("pressure_noise_std", pressure_noise_std), check_delay("delay_samples", delay_samples),
               initial_state(plant, x0), as_disturbance(disturbance))
-    if run.seed is None:
-        run.seed = int(np.random.SeedSequence().entropy % (2**63))
     raw = execute([run], n + 1, dt, nsub, position_limit, steady_window, keep_series=True)
     return build_result(run, raw, 0, n + 1, dt, nsub, steady_window)
 
