@@ -285,6 +285,9 @@ def test_a_users_reference_is_evaluated_anew_on_every_call():
     level["x"] = 0.01
     b = hs.simulate(hs.PlantParams(), hs.PID(), ref, 0.05)
     assert np.all(a.x_ref[:, 0] == 0.0) and np.all(b.x_ref[:, 0] == 0.01)
-    s1 = hs.simulate(hs.PlantParams(), hs.PID(), "sine2", 0.05)
-    s2 = hs.simulate(hs.PlantParams(), hs.PID(), "sine2", 0.05)
-    assert s1.x_ref is not s2.x_ref and np.shares_memory(s1.x_ref, s2.x_ref)  # remembered, read-only
+    from hydroservo import engine
+
+    t = np.arange(101) * 5e-4
+    first = engine.evaluate_reference(hs.reference("sine2"), t)
+    assert engine.evaluate_reference(hs.reference("sine2"), t) is first  # an equal analytic one: remembered
+    assert not first.flags.writeable  # shared, so read-only
