@@ -43,10 +43,21 @@ def test_sine_cases_are_the_printed_curves(name, omega):
 
 def test_sine_kwargs_override():
     t = np.linspace(0, 5, 101)
-    ref = hs.reference("sine1", amplitude=0.2, omega=3.0, rate=0.0)  # envelope 1 − e⁰ = 0
-    assert np.all(ref.evaluate(t) == 0.0)
+    ref = hs.reference("sine1", amplitude=0.2, omega=3.0, rate=0.5)
+    np.testing.assert_allclose(ref.evaluate(t)[:, 0], 0.2 * np.sin(3.0 * t) * (1 - np.exp(-0.5 * t)), rtol=1e-13,
+                               atol=1e-15)
+    with pytest.raises(hs.ParameterError, match="math.inf for a sine from rest"):  # 1 − e⁰ = 0: x_d ≡ 0
+        hs.reference("sine1", rate=0.0)
     ref = hs.Sine(amplitude=0.2, omega=3.0, rate=1e9)  # envelope ≈ 1 immediately
     np.testing.assert_allclose(ref.evaluate(t[1:])[:, 0], 0.2 * np.sin(3.0 * t[1:]), rtol=1e-12, atol=1e-15)
+
+
+def test_sine_from_rest_is_the_plain_sine_and_its_derivatives():
+    t = np.linspace(0, 5, 101)
+    x = hs.Sine(amplitude=0.2, omega=3.0, rate=math.inf).evaluate(t)
+    want = np.column_stack([0.2 * np.sin(3 * t), 0.6 * np.cos(3 * t), -1.8 * np.sin(3 * t), -5.4 * np.cos(3 * t)])
+    np.testing.assert_allclose(x, want, rtol=1e-13, atol=1e-15)
+    assert x[0, 1] == pytest.approx(0.6)  # moving at t = 0 while the plant is at rest
 
 
 def test_p2p_reaches_its_targets_and_rests_between_moves():

@@ -98,10 +98,14 @@ CASES = REFERENCE_NAMES
 
 @dataclass(frozen=True)
 class EnvelopePoint:
-    """One point of the envelope: factor values by name, a case and a noise seed."""
+    """One point of the envelope: factor values by name, a case and a noise seed.
+
+    ``case`` is a named reference (``"sine2"``, :func:`hydroservo.reference`) or a reference object
+    (``hs.Sine(rate=math.inf)``, ``hs.PointToPoint(...)``, a sampled reference...): design and
+    held-out sets use references the paper never named."""
 
     values: dict = field(hash=False)
-    case: str = "sine2"
+    case: object = "sine2"
     seed: int = 0
     #: The factor definitions the values are read with (:data:`ENVELOPE` or :data:`ENVELOPE_RELATIVE`).
     factors: tuple = field(default=ENVELOPE, hash=False, compare=False, repr=False)
@@ -138,7 +142,7 @@ class EnvelopePoint:
                  ) -> RunSettings:
         """The point's run settings (Ts, noise, delay, initial offset), over ``duration``
         (None: the case's own, rounded down to a whole number of samples)."""
-        dur = reference(self.case).default_duration if duration is None else duration
+        dur = self.reference().default_duration if duration is None else duration
         n = math.floor(dur / self.dt + 1e-9)
         return RunSettings(dt=self.dt, duration=n * self.dt, noise_std=self.noise_std,
                            delay_samples=self.delay_samples, x0_offset=self.x0_offset, steady_window=steady_window)
@@ -146,8 +150,17 @@ class EnvelopePoint:
     def scenario(self, controller, *, nominal: PlantParams | None = None, duration: float | None = None,
                  steady_window: float = RunSettings.steady_window) -> Scenario:
         """The point as a :class:`~hydroservo.Scenario` for ``controller``."""
-        return Scenario(self.plant(nominal), controller, reference(self.case),
+        return Scenario(self.plant(nominal), controller, self.reference(),
                         self.settings(duration, steady_window), self.seed, nominal=nominal, label=self.label())
+
+    def reference(self):
+        """The point's reference: ``case`` itself, or the named reference it names."""
+        return reference(self.case) if isinstance(self.case, str) else self.case
+
+    @property
+    def case_name(self) -> str:
+        """The case's name: the named case, or the reference object's ``name``."""
+        return self.case if isinstance(self.case, str) else str(getattr(self.case, "name", type(self.case).__name__))
 
     def label(self) -> str:
         parts = []
@@ -156,7 +169,7 @@ class EnvelopePoint:
             val = self.values[f.name]
             if val != nominal[f.name]:
                 parts.append(f"{f.name.split('.', 1)[1]}={val:g}{'×' if f.kind == 'factor' else ''}")
-        return f"{self.case}: " + (", ".join(parts) if parts else "nominal")
+        return f"{self.case_name}: " + (", ".join(parts) if parts else "nominal")
 
 
 def nominal_values(envelope=ENVELOPE) -> dict:

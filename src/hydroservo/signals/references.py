@@ -23,12 +23,14 @@ __all__ = ["Sine", "MultiSine", "PointToPoint", "CallableReference", "reference"
 
 @njit(cache=True)
 def sine_kernel(t, amplitude, omega, rate):
-    """``a·sin(ωt)·(1 − e^(−rate·t))`` and its derivatives (Section 4.1, cases 1-2)."""
+    """``a·sin(ωt)·(1 − e^(−rate·t))`` and its derivatives (Section 4.1, cases 1-2); ``rate = ∞``
+    is the limit, ``a·sin(ωt)`` from t = 0 (a sine from rest: ẋ_d(0) = a·ω)."""
     out = np.empty((t.shape[0], 4))
+    from_rest = rate == math.inf
     for i in range(t.shape[0]):
         s, c = math.sin(omega * t[i]), math.cos(omega * t[i])
-        e = math.exp(-rate * t[i])
-        g, g1, g2, g3 = 1.0 - e, rate * e, -rate**2 * e, rate**3 * e
+        e = 0.0 if from_rest else math.exp(-rate * t[i])
+        g, g1, g2, g3 = (1.0, 0.0, 0.0, 0.0) if from_rest else (1.0 - e, rate * e, -rate**2 * e, rate**3 * e)
         out[i, 0] = amplitude * s * g
         out[i, 1] = amplitude * (omega * c * g + s * g1)
         out[i, 2] = amplitude * (-omega**2 * s * g + 2.0 * omega * c * g1 + s * g2)
@@ -77,7 +79,12 @@ def p2p_kernel(t, start, starts, targets, move_time):
 
 @dataclass(frozen=True)
 class Sine:
-    """``amplitude·sin(omega·t)·(1 − e^(−rate·t))`` [m] (Section 4.1)."""
+    """``amplitude·sin(omega·t)·(1 − e^(−rate·t))`` [m] (Section 4.1).
+
+    ``rate`` [1/s] sets the envelope that starts the paper's sines at rest; ``rate=math.inf``
+    drops it: ``amplitude·sin(omega·t)`` from t = 0, a *sine from rest* (ẋ_d(0) = amplitude·omega
+    while the cylinder stands still). ``rate=0`` is refused: its envelope 1 − e⁰ is 0, so x_d ≡ 0.
+    """
 
     amplitude: float = 0.5
     omega: float = math.pi
@@ -88,7 +95,14 @@ class Sine:
     def __post_init__(self):
         object.__setattr__(self, "amplitude", v.real("Sine.amplitude", self.amplitude))
         object.__setattr__(self, "omega", v.positive("Sine.omega", self.omega))
-        object.__setattr__(self, "rate", v.nonnegative("Sine.rate", self.rate))
+        rate = self.rate
+        if not (isinstance(rate, (int, float, np.floating, np.integer)) and not isinstance(rate, bool)
+                and rate == math.inf):
+            rate = v.real("Sine.rate", rate)
+            if rate <= 0.0:
+                raise ParameterError("Sine.rate", self.rate, "a number > 0, or math.inf for a sine from rest "
+                                     "(rate = 0 makes the envelope 1 − e⁰ = 0, so x_d ≡ 0)")
+        object.__setattr__(self, "rate", float(rate))
 
     def evaluate(self, t) -> np.ndarray:
         """(x1d, ẋ1d, ẍ1d, x⃛1d) at times ``t``, shape (n, 4)."""
