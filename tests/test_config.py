@@ -75,7 +75,7 @@ def test_allowed_keys_follow_the_dataclasses():
     assert allowed_keys("plant") == tuple(f.name for f in fields(PlantParams)) + ("tau_v", "p_min")
     assert allowed_keys("fofa") == tuple(f.name for f in fields(FOFA))
     assert "discretisation" in allowed_keys("lofc") and "omega0" in allowed_keys("lofc")
-    assert allowed_keys("pid") == ("kp", "ki", "kd", "tau_d", "u_max")
+    assert allowed_keys("pid") == ("reach_time", "kp", "ki", "kd", "tau_d", "u_max")
     # [simulation]: every RunSettings field (one declaration), then the table's own three
     from hydroservo.simulation.settings import RunSettings
 

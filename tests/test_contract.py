@@ -29,7 +29,7 @@ SRC = Path(hs.__file__).parent
 
 
 def test_the_builtin_declarations_give_the_sizes_and_slots():
-    assert fofa.STATE.size == 18 and lofc.STATE.size == 12 and pid.STATE.size == 4
+    assert fofa.STATE.size == 18 and lofc.STATE.size == 14 and pid.STATE.size == 6
     for name, state in (("fofa", fofa.STATE), ("lofc", lofc.STATE), ("pid", pid.STATE)):
         entry = registry.controller_entry(name)
         assert entry.state is state and entry.state_size == state.size and entry.logged == state.logged

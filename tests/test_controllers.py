@@ -351,7 +351,9 @@ def test_sampled_pid_small_signal_response_matches_the_loop_matrix(plant, pid):
     simulated regulation transient (the plant is linear to O(P_L/Ps) at this amplitude)."""
     dt, y0 = 5e-4, 1e-5
     zero_ref = lambda t: (0 * t, 0 * t, 0 * t, 0 * t)  # noqa: E731
-    res = hs.simulate(plant, pid, zero_ref, duration=0.5, dt=dt, disturbance=None, x0=(y0, 0.0, 0.0))
+    # the regulation transient of the loop itself: no pre-filter blending the offset away
+    res = hs.simulate(plant, pid.replace(reach_time=0.0), zero_ref, duration=0.5, dt=dt, disturbance=None,
+                      x0=(y0, 0.0, 0.0))
     assert res.status == "ok"
     m = pid_loop_matrix(plant, pid, dt)
     z = np.array([y0, 0.0, 0.0, 0.0, -y0, 0.0])  # (y, ẏ, P_L, ∫e, e_prev, D): no derivative kick

@@ -92,7 +92,7 @@ def test_estimates_by_name():
     dc = hs.DigitalController(hs.FOFA(), DT)
     dc.reset(0.0, 0.0)
     assert dc.theta_hat.tolist() == list(hs.FOFA().theta0) and dc.x_hat.tolist() == [0.0] * 4
-    pid = hs.DigitalController(hs.PID(), DT)
+    pid = hs.DigitalController(hs.PID(reach_time=0.0), DT)  # no pre-filter: the first error acts at once
     pid.reset(0.0, 0.0)
     assert pid.theta_hat is None and pid.x_hat is None
     assert pid.step(0.0, 0.0, (0.001, 0.0, 0.0, 0.0)) > 0.0 and pid.valve_root == 0.0

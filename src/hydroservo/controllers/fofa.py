@@ -15,10 +15,10 @@ Two adaptation laws (field ``adaptation``):
   with θs the scale of θ (|θ0|), D a dead zone of half-width ``pe_dead_zone`` and μ
   (``pe_norm``) the normalisation. Γpe is a rate in 1/s in the scaled coordinates θ̂_i/θs_i.
 
-The reaching fix (field ``reach_time``): the controller tracks x_d + δ0·(1 − b(t/T)) with
-δ0 = y(0) − x_d(0) and b the C³ blend of :func:`hydroservo.signals.references.blend7`, so an initial
-offset is removed along a smooth path in time T instead of by the super-twisting term alone
-(reaching time ≈ 2√|s0|/β1; docs/interpretation.md, "Reaching from an initial error").
+The reaching fix (field ``reach_time``, every controller's pre-filter,
+:mod:`hydroservo.controllers.prefilter`): an initial offset is removed along a smooth path in
+time T instead of by the super-twisting term alone (reaching time ≈ 2√|s0|/β1;
+docs/interpretation.md, "Reaching from an initial error").
 """
 
 from __future__ import annotations
@@ -33,8 +33,8 @@ from ..fields import param, paramset
 from ..registry import register_controller
 from .observers import LEVANT_GAINS, levant_lower, levant_powers, levant_upper, observer_update, spow_half
 from ..plants.cylinder import PlantParams, regressor, saturate, sign
+from .prefilter import BLEND_STATE, offset_blend
 from .projection import projected_euler_kernel
-from ..signals.references import blend7
 from .interface import (PAPER_THETA0, PAPER_THETA_MAX, PAPER_THETA_MIN, S_TH, S_UN, S_WORK, S_XH, ModelBasedParams,
                         backstepping_errors, controller_root, init_estimates, model_based_design, model_based_state,
                         plant_time_scales, scaled_rate)
@@ -114,11 +114,14 @@ class FOFA(ModelBasedParams):
                                     "above it by |z_f| minus it (composite law).")
     s_dead_zone: float = param(0.0, "nonnegative", unit="m/s³",
                                doc="Dead zone on s for the (A14) term: |s| below it adapts nothing (composite law).")
+    pe_reach_gate: float = param(0.0, "nonnegative", unit="m/s³",
+                                 doc="Reaching gate s_g of the prediction-error gradient: it is scaled by "
+                                     "max(0, 1 − |s|/s_g), so it pauses while the super-twisting term is still "
+                                     "reaching s = 0 (|s| ≥ s_g), when x̂4 is observer-limited rather than a "
+                                     "prediction error (docs/interpretation.md, \"Sines from rest\"); 0 switches "
+                                     "the gate off (composite law).")
     sigma: float = param(0.0, "nonnegative", unit="1/s",
                          doc="σ-modification: leakage −σ(θ̂ − θ0) of the estimates toward θ0 (composite law).")
-    reach_time: float = param(0.3, "nonnegative", unit="s",
-                              doc="Time T over which an initial offset y(0) − x_d(0) is removed along a C³ "
-                                  "blend added to the reference; 0 tracks x_d from the first sample (the paper).")
 
     #: Constants packed after the fields: L^(1/4), L^(1/3), L^(1/2) of eq. (16).
     DERIVED = ("L_quarter", "L_third", "L_half", "theta_scale_1", "theta_scale_2", "theta_scale_3")
@@ -213,12 +216,11 @@ class FOFATag(NamedTuple):
     """Dispatch tag of FOFA in the compiled loop (:mod:`hydroservo.simulation.dispatch`)."""
 
 
-#: FOFA's state: the model-based layout (x̂, θ̂ logged; u_n, the rate scratch), then its own
-#: sample counter k, initial offset δ0, filtered prediction error z_f and filtered regressor Φf.
-STATE = model_based_state("k", "delta0", "z_f", "phi_f1", "phi_f2", "phi_f3")
+#: FOFA's state: the model-based layout (x̂, θ̂ logged; u_n, the rate scratch), then the
+#: pre-filter's counter and δ0, the filtered prediction error z_f and filtered regressor Φf.
+STATE = model_based_state(*BLEND_STATE, "z_f", "phi_f1", "phi_f2", "phi_f3")
 X = STATE.slots
-S_K = X.k
-S_D0 = X.delta0
+S_BLEND = X.blend_k  # the pre-filter's counter and δ0
 S_ZF = X.z_f
 S_PF = X.phi_f1  # Φf at S_PF..S_PF+2
 
@@ -227,7 +229,7 @@ S_PF = X.phi_f1  # Φf at S_PF..S_PF+2
 def fofa_init(st, cp, y0):
     """Observer at the first measurement with zero rates; θ̂ = θ0; u_n = 0; filters at 0."""
     init_estimates(st, S.theta0, cp, y0)
-    for i in range(S_K, X.phi_f3 + 1):
+    for i in range(S_BLEND, X.phi_f3 + 1):
         st[i] = 0.0
 
 
@@ -254,18 +256,7 @@ def fofa_step(st, cp, y, p_meas, xd, xd1, xd2, xd3, dt):
     lip = cp[S.L]
     c1, c2 = cp[S.c1], cp[S.c2]
 
-    t_reach = cp[S.reach_time]
-    if t_reach > 0.0:  # smoothed initial reference: x_d + δ0·(1 − b(t/T))
-        k = st[S_K]
-        if k == 0.0:
-            st[S_D0] = x1h - xd
-        st[S_K] = k + 1.0
-        d0 = st[S_D0]
-        b0, b1, b2, b3 = blend7(k * dt / t_reach)
-        xd += d0 * (1.0 - b0)
-        xd1 -= d0 * b1 / t_reach
-        xd2 -= d0 * b2 / (t_reach * t_reach)
-        xd3 -= d0 * b3 / (t_reach * t_reach * t_reach)
+    xd, xd1, xd2, xd3 = offset_blend(st, S_BLEND, x1h, xd, xd1, xd2, xd3, cp[S.reach_time], dt)  # pre-filter
 
     r1, r2 = levant_upper(x1h, x2h, x3h, y, cp[S.L_quarter], cp[S.L_third], cp[S.v], cp[S.v + 1])
     e1, e2, e3, de1, de2, dx5eq = backstepping_errors(
@@ -319,6 +310,9 @@ def composite_rate(st, cp, rate, s, w, phi1, phi2, phi3, x4h, th1, th2, th3, dt)
     q1, q2, q3 = cp[S.theta_scale_1], cp[S.theta_scale_2], cp[S.theta_scale_3]
     psi1, psi2, psi3 = q1 * pf1, q2 * pf2, q3 * pf3
     g = dead_zone(zf, cp[S.pe_dead_zone]) / (cp[S.pe_norm] + psi1 * psi1 + psi2 * psi2 + psi3 * psi3)
+    s_gate = cp[S.pe_reach_gate]
+    if s_gate > 0.0:  # reaching gate: no gradient on x̂4 while |s| is far from the sliding set
+        g *= max(0.0, 1.0 - abs(s) / s_gate)
     sig = cp[S.sigma]
     rate[0] = cp[S.gamma] * phi1 * w + q1 * cp[S.gamma_pe] * psi1 * g - sig * (th1 - cp[S.theta0])
     rate[1] = cp[S.gamma + 1] * phi2 * w + q2 * cp[S.gamma_pe + 1] * psi2 * g - sig * (th2 - cp[S.theta0 + 1])

@@ -73,6 +73,7 @@ from ..fields import ParamSet, param, paramset
 from ..plants.cylinder import PlantParams, regressor, valve_root  # noqa: F401  (regressor: the one Φ, re-exported)
 from ..registry import THETA_HAT_NAMES, X_HAT_NAMES, ControllerState
 from .observers import DISCRETISATIONS
+from .prefilter import OffsetBlendParams
 
 #: Names of the logged state entries of a model-based controller: x̂ (eq. 16) then θ̂ (eq. 12).
 ESTIMATE_NAMES = X_HAT_NAMES + THETA_HAT_NAMES
@@ -107,7 +108,7 @@ PAPER_THETA_MAX = (10.0, 1e4, 100.0)
 
 
 @paramset
-class ModelBasedParams(ParamSet):
+class ModelBasedParams(OffsetBlendParams):
     """Fields shared by the model-based controllers: adaptation, Ω_θ and the design plant."""
 
     gamma: tuple = param((0.0, 0.0, 0.0), "nonnegative", size=3,

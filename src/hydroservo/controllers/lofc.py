@@ -20,9 +20,10 @@ from ..registry import register_controller
 from .observers import eso_lower, eso_upper, observer_update
 from ..plants.cylinder import regressor, saturate
 from .projection import projected_euler_kernel
-from .interface import (MODEL_BASED_STATE, PAPER_THETA0, PAPER_THETA_MIN, S_TH, S_WORK, S_XH, ModelBasedParams,
-                        backstepping_errors, controller_root, init_estimates, model_based_design, plant_time_scales,
+from .interface import (PAPER_THETA0, PAPER_THETA_MIN, S_TH, S_WORK, S_XH, ModelBasedParams, backstepping_errors,
+                        controller_root, init_estimates, model_based_design, model_based_state, plant_time_scales,
                         scaled_rate)
+from .prefilter import BLEND_STATE, offset_blend
 
 PAPER_LOFC_GAMMA = (2.0, 3920.0, 200.0)
 
@@ -67,16 +68,19 @@ class LOFC(ModelBasedParams):
 
     @classmethod
     def paper_literal(cls) -> "LOFC":
-        """The printed gains and bounds; ω0 (not printed) at 300 rad/s, explicit Euler."""
+        """The printed gains and bounds; ω0 (not printed) at 300 rad/s, explicit Euler, no pre-filter."""
         return cls(gamma=PAPER_LOFC_GAMMA, theta0=PAPER_THETA0, theta_min=PAPER_THETA_MIN,
-                   allow_nonpositive_theta1=True, discretisation="euler", k1=8.0, k2=5.0, kL=5.0, omega0=300.0)
+                   allow_nonpositive_theta1=True, discretisation="euler", k1=8.0, k2=5.0, kL=5.0, omega0=300.0,
+                   reach_time=0.0)
 
 
 S = LOFC.SLOTS
 
 
-#: LOFC's state: the model-based layout (x̂, θ̂ logged; its u_n slot stays 0).
-STATE = MODEL_BASED_STATE
+#: LOFC's state: the model-based layout (x̂, θ̂ logged; its u_n slot stays 0), then the
+#: pre-filter's counter and δ0.
+STATE = model_based_state(*BLEND_STATE)
+S_BLEND = STATE.slots.blend_k
 
 
 class LOFCTag(NamedTuple):
@@ -87,6 +91,8 @@ class LOFCTag(NamedTuple):
 def lofc_init(st, cp, y0):
     """Observer at the first measurement with zero rates; θ̂ = θ0."""
     init_estimates(st, S.theta0, cp, y0)
+    st[S_BLEND] = 0.0
+    st[S_BLEND + 1] = 0.0
 
 
 @njit(cache=True)
@@ -95,6 +101,7 @@ def lofc_step(st, cp, y, p_meas, xd, xd1, xd2, xd3, dt):
     x1h, x2h, x3h, x4h = st[S_XH], st[S_XH + 1], st[S_XH + 2], st[S_XH + 3]
     th1, th2, th3 = st[S_TH], st[S_TH + 1], st[S_TH + 2]
     omega0 = cp[S.omega0]
+    xd, xd1, xd2, xd3 = offset_blend(st, S_BLEND, x1h, xd, xd1, xd2, xd3, cp[S.reach_time], dt)  # pre-filter
 
     r1, r2 = eso_upper(x1h, x2h, x3h, y, omega0)
     e1, e2, e3, de1, de2, dx5eq = backstepping_errors(

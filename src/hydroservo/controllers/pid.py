@@ -7,18 +7,19 @@ from typing import NamedTuple
 from numba import njit
 
 from .. import status
-from ..fields import ParamSet, param, paramset
+from ..fields import param, paramset
 from ..plants.cylinder import saturate
 from ..registry import ControllerState, register_controller
+from .prefilter import BLEND_STATE, OffsetBlendParams, offset_blend
 
-#: PID's state: the error integral, the previous error, the filtered derivative and a flag set at
-#: the first sample. Nothing is logged; no estimates.
-STATE = ControllerState(internal=("integral", "e_prev", "d_filt", "initialised"))
+#: PID's state: the error integral, the previous error, the filtered derivative, a flag set at
+#: the first sample and the pre-filter's counter and δ0. Nothing is logged; no estimates.
+STATE = ControllerState(internal=("integral", "e_prev", "d_filt", "initialised") + BLEND_STATE)
 X = STATE.slots
 
 
 @paramset
-class PID(ParamSet):
+class PID(OffsetBlendParams):
     """Gains of the PID baseline.
 
     The derivative is the backward difference of the sampled error, ``(e_k − e_{k−1})/Ts``,
@@ -59,8 +60,8 @@ class PID(ParamSet):
 
     @classmethod
     def paper_literal(cls) -> "PID":
-        """The printed gains, unfiltered backward-difference derivative."""
-        return cls(kp=4000.0, ki=2000.0, kd=4500.0, tau_d=0.0)
+        """The printed gains, unfiltered backward-difference derivative, no pre-filter."""
+        return cls(kp=4000.0, ki=2000.0, kd=4500.0, tau_d=0.0, reach_time=0.0)
 
 
 S = PID.SLOTS
@@ -76,6 +77,8 @@ def pid_init(st, cp, y0):
     st[X.e_prev] = 0.0
     st[X.d_filt] = 0.0
     st[X.initialised] = 0.0
+    st[X.blend_k] = 0.0
+    st[X.blend_delta0] = 0.0
 
 
 @njit(cache=True)
@@ -98,6 +101,7 @@ def pid_feedback(st, cp, e, dt):
 @njit(cache=True)
 def pid_step(st, cp, y, p_meas, xd, xd1, xd2, xd3, dt):
     """One sample of the PID; returns (u, derivative term, 0 (no valve model), status)."""
+    xd = offset_blend(st, X.blend_k, y, xd, xd1, xd2, xd3, cp[S.reach_time], dt)[0]  # pre-filter
     v, deriv = pid_feedback(st, cp, xd - y, dt)
     return saturate(v, cp[S.u_max]), deriv, 0.0, status.OK
 

@@ -17,10 +17,11 @@ from typing import NamedTuple
 from numba import njit
 
 from .. import status
-from ..fields import ParamSet, param, paramset
+from ..fields import param, paramset
 from ..plants.cylinder import PlantParams, saturate
 from ..registry import register_controller
-from .pid import PID, STATE, pid_feedback, pid_init
+from .pid import PID, STATE, X, pid_feedback, pid_init
+from .prefilter import OffsetBlendParams, offset_blend
 
 __all__ = ["PIDFF", "feedforward_gains"]
 
@@ -53,10 +54,10 @@ _PID = PID()
 
 
 @paramset
-class PIDFF(ParamSet):
+class PIDFF(OffsetBlendParams):
     """Gains of the PID with reference feed-forward (and optional pressure feedback).
 
-    The first five fields are :class:`~hydroservo.PID`'s, with its defaults, its sampled form
+    The first six fields are :class:`~hydroservo.PID`'s (the pre-filter's reach_time first), with its defaults, its sampled form
     (backward-difference derivative through 1/(tau_d·s + 1), rectangular integral, no
     anti-windup) and its kernel; the voltage PID(e) + kv·ẋ_d + ka·ẍ_d − kp_L·P_L is saturated
     at ``u_max``. kv and ka default to :func:`feedforward_gains` of the nominal
@@ -84,11 +85,12 @@ class PIDFF(ParamSet):
         pid = PID.for_plant(check_plant(plant), tolerance)
         kv, ka = feedforward_gains(plant)
         return cls(**{"kp": pid.kp, "ki": pid.ki, "kd": pid.kd, "tau_d": pid.tau_d, "u_max": pid.u_max,
+                      "reach_time": pid.reach_time,
                       "kv": kv, "ka": ka, **changes})
 
     def pid(self) -> PID:
         """The feedback part alone, as a :class:`~hydroservo.PID`."""
-        return PID(kp=self.kp, ki=self.ki, kd=self.kd, tau_d=self.tau_d, u_max=self.u_max)
+        return PID(kp=self.kp, ki=self.ki, kd=self.kd, tau_d=self.tau_d, u_max=self.u_max, reach_time=self.reach_time)
 
 
 F = PIDFF.SLOTS
@@ -108,6 +110,7 @@ def pidff_init(st, cp, y0):
 @njit(cache=True)
 def pidff_step(st, cp, y, p_meas, xd, xd1, xd2, xd3, dt):
     """One sample: returns (u, the feed-forward voltage, 0 (no valve model), status)."""
+    xd, xd1, xd2, xd3 = offset_blend(st, X.blend_k, y, xd, xd1, xd2, xd3, cp[F.reach_time], dt)  # pre-filter
     fb, _deriv = pid_feedback(st, cp, xd - y, dt)  # PID's kernel, PID's state
     ff = cp[F.kv] * xd1 + cp[F.ka] * xd2
     u = saturate(fb + ff - cp[F.kp_L] * p_meas, cp[F.u_max])

@@ -25,6 +25,9 @@ _PID_TUNING = ("PID gains: the fair tuning (`hs.tune`, the same objective, budge
                "unstable sampled at 0.5 ms")
 _LOFC_GAINS = "backstepping gains k1, k2 of eq. (17) and the linear gain kL on e3: " + _FAIR_TUNING
 
+_BLEND = ("the reference pre-filter removing an initial offset over 0.3 s, the same for every controller (the "
+          "paper's runs start on the reference)")
+
 #: (owner, field) -> (what the field is and why its default differs, anchor of the evidence in REPORT.md).
 REASONS = {
     ("FOFA", "gamma"): ("rate Γ of the (A14) term: off (0) in the composite law; law A14's own Γ "
@@ -37,8 +40,9 @@ REASONS = {
     ("FOFA", "theta_max"): ("upper bounds of Ω_θ: the envelope's range of θ, widened", ROBUST_ANCHOR),
     ("FOFA", "k1"): ("backstepping gains k1/k2 = 60/300, chosen on the robustness envelope", ROBUST_ANCHOR),
     ("FOFA", "k2"): ("backstepping gains k1/k2 = 60/300, chosen on the robustness envelope", ROBUST_ANCHOR),
-    ("FOFA", "reach_time"): ("blend removing an initial offset (the paper's runs start on the reference)",
-                             ROBUST_ANCHOR),
+    ("FOFA", "reach_time"): (_BLEND, ROBUST_ANCHOR),
+    ("LOFC", "reach_time"): (_BLEND, ROBUST_ANCHOR),
+    ("PID", "reach_time"): (_BLEND, ROBUST_ANCHOR),
     ("LOFC", "gamma"): ("adaptation rate Γ: " + _FAIR_TUNING + ", which drove it to a tiny fraction of the printed "
                         "rates (adaptation off in effect); the printed Γ drives θ̂1 to 0 (Γ-scaling study)",
                         GAMMA_ANCHOR),
