@@ -23,22 +23,30 @@ HEAVY = hs.PlantParams(m=450, A=3.23e-3, Vt=8.19e-4, beta_e=1.2e9, kt=2.79e-8, P
 MEDIUM = hs.PlantParams(m=100, A=1e-3, Vt=1e-3, beta_e=6.2e8, kt=2e-8, Ps=7e6, B=500, Ct=1e-11, u_max=10, stroke=0.4)
 CLASSES = {"fofa": hs.FOFA, "lofc": hs.LOFC, "pid": hs.PID}
 
-#: The fields where ``X.for_plant(PlantParams())`` differs from ``X()`` (docs/interpretation.md):
-#: FOFA's default θ̂1(0) is twice the nominal θ1 and its Ω_θ is the envelope's range widened;
-#: LOFC's default Ω_θ is the project's general bounds. Every gain is the class default's.
-DIFFERS_FOR_PAPER_PLANT = {"fofa": {"theta0", "theta_min", "theta_max"}, "lofc": {"theta_min", "theta_max"},
-                           "pid": set()}
+CLASSES_ALL = {**CLASSES, "pidff": hs.PIDFF}
 
 
 def differing(a, b) -> set:
     return {f.name for f in dataclasses.fields(a) if getattr(a, f.name) != getattr(b, f.name)}
 
 
-@pytest.mark.parametrize("name", CLASSES)
-def test_for_the_paper_plant_only_the_listed_fields_differ_from_the_class_defaults(name):
-    cls = CLASSES[name]
-    designed = cls.for_plant(hs.PlantParams())
-    assert differing(designed, cls()) == DIFFERS_FOR_PAPER_PLANT[name]
+@pytest.mark.parametrize("name", CLASSES_ALL)
+def test_the_class_defaults_are_the_design_for_the_paper_plant(name):
+    cls = CLASSES_ALL[name]
+    assert cls.for_plant(hs.PlantParams()) == cls()  # issue 12, item 2: field for field
+    assert differing(cls.for_plant(hs.PlantParams()), cls()) == set()
+
+
+def test_without_a_tolerance_the_defaults_theta_and_omega_move_with_the_plants_theta():
+    for cls in (hs.FOFA, hs.LOFC):
+        base, c = cls(), cls.for_plant(MEDIUM)
+        r = [t / t0 for t, t0 in zip(MEDIUM.theta, hs.PlantParams().theta)]
+        for i in range(3):
+            assert c.theta_min[i] == pytest.approx(base.theta_min[i] * r[i], rel=1e-14)
+            assert c.theta_max[i] == pytest.approx(base.theta_max[i] * r[i], rel=1e-14)
+            assert c.theta0[i] == pytest.approx(base.theta0[i] * r[i], rel=1e-14)
+    assert hs.FOFA.for_plant(MEDIUM).theta0[0] == pytest.approx(2.0 * MEDIUM.theta[0])  # the safe side, kept
+    assert hs.LOFC.for_plant(MEDIUM).theta0 == pytest.approx(MEDIUM.theta)
 
 
 def test_the_paper_plant_has_time_scale_ratios_one_and_the_rate_limit_is_half_the_paper_sampling_rate():
@@ -46,11 +54,15 @@ def test_the_paper_plant_has_time_scale_ratios_one_and_the_rate_limit_is_half_th
     assert interface.DESIGN_RATE_LIMIT == 1.0 / (2.0 * RunSettings.dt)
 
 
-def test_a_model_based_design_starts_at_the_plant_theta_with_its_ps_and_u_max():
+def test_a_model_based_design_starts_at_the_defaults_theta_moved_to_the_plant_with_its_ps_and_u_max():
     plant = HEAVY.replace(Ps=9e6, u_max=8.0)
     for cls in (hs.FOFA, hs.LOFC):
         c = cls.for_plant(plant, 0.3)
-        assert c.theta0 == plant.theta and c.Ps == 9e6 and c.u_max == 8.0
+        assert c.Ps == 9e6 and c.u_max == 8.0
+        assert all(lo <= t <= hi for lo, t, hi in zip(c.theta_min, c.theta0, c.theta_max))
+    assert hs.LOFC.for_plant(plant, 0.3).theta0 == pytest.approx(plant.theta)
+    # FOFA's θ̂1(0) = 2θ1, held inside the ±30 % box (whose θ1 top is 1.3²/0.7 θ1 = 2.41 θ1)
+    assert hs.FOFA.for_plant(plant, 0.3).theta0[0] == pytest.approx(2.0 * plant.theta[0])
     assert hs.PID.for_plant(plant).u_max == 8.0
 
 
@@ -69,9 +81,10 @@ def test_omega_theta_is_the_range_of_theta_over_the_tolerance_box():
 
 
 def test_the_default_tolerance_is_documented_and_a_degenerate_theta3_gets_an_interior():
-    assert hs.FOFA.for_plant(MEDIUM) == hs.FOFA.for_plant(MEDIUM, interface.DEFAULT_DESIGN_TOLERANCE)
-    c = hs.LOFC.for_plant(MEDIUM.replace(B=0.0, Ct=0.0), 0.3)
-    assert c.theta0[2] == 0.0 and c.theta_min[2] < 0.0 < c.theta_max[2]
+    assert 0.0 < interface.DEFAULT_DESIGN_TOLERANCE < 1.0
+    for tol in (None, 0.3):  # θ3 = 0: nothing to move the default's bounds by, so the box, with an interior
+        c = hs.LOFC.for_plant(MEDIUM.replace(B=0.0, Ct=0.0), tol)
+        assert c.theta0[2] == 0.0 and c.theta_min[2] < 0.0 < c.theta_max[2]
 
 
 @pytest.mark.parametrize("name", CLASSES)
@@ -98,10 +111,11 @@ def test_the_gains_follow_the_rule_on_another_plant():
     r_omega, r_speed = interface.plant_time_scales(HEAVY)
     assert r_omega == pytest.approx(18.43, rel=1e-3) and r_speed == pytest.approx(0.01868, rel=1e-3)
     f, lo, p = hs.FOFA.for_plant(HEAVY), hs.LOFC.for_plant(HEAVY), hs.PID.for_plant(HEAVY)
-    assert (f.k1, f.k2) == (1000.0, 1000.0)  # 60·18.4 = 1106 and 300·18.4 = 5529: both at the rate limit
+    for k in ("k1", "k2"):  # × r_ω, up to the rate limit
+        assert getattr(f, k) == pytest.approx(min(getattr(hs.FOFA(), k) * r_omega, interface.DESIGN_RATE_LIMIT))
     assert f.beta1 == hs.FOFA().beta1 and f.L == hs.FOFA().L
-    assert lo.k1 == hs.LOFC().k1 and lo.k2 == pytest.approx(hs.LOFC().k2 * r_omega)
-    assert lo.omega0 == pytest.approx(hs.LOFC().omega0 * r_omega) and lo.kL == pytest.approx(hs.LOFC().kL * r_omega)
+    for k in ("k1", "k2", "kL", "omega0"):
+        assert getattr(lo, k) == pytest.approx(interface.scaled_rate(getattr(hs.LOFC(), k), r_omega))
     assert p.kp == pytest.approx(hs.PID().kp / (r_speed * r_omega))
     assert p.tau_d == pytest.approx(hs.PID().tau_d / r_omega)
 
@@ -128,8 +142,14 @@ def _references(plant):
     return {"sine2": hs.reference("sine2", amplitude=a), "p2p": hs.reference("p2p", waypoints=((1.0, a), (8.0, 0.0)))}
 
 
+#: The default PID is held to 6 dB / 30° (issue 14): measured, its design loses tracking on both
+#: cylinders (sine2 at 4.4-4.6 s, p2p at 1.7 s); PIDFF, the same margins plus feed-forward, tracks.
+_PID_SLOW = pytest.mark.xfail(strict=True, reason="measured: PID.for_plant loses tracking (sine2 at 4.4-4.6 s, p2p "
+                              "at 1.7 s): the margin-held loop crosses over at ≈ 2 rad/s")
+
+
 @pytest.mark.parametrize("plant", [HEAVY, MEDIUM], ids=["450kg", "100kg"])
-@pytest.mark.parametrize("name", CLASSES)
+@pytest.mark.parametrize("name", [pytest.param("pid", marks=_PID_SLOW), "fofa", "lofc", "pidff"])
 def test_designed_controllers_track_other_cylinders(name, plant):
     """The evidence of the doc: sine2 and p2p of amplitude stroke/4, noise-free, Ts = 0.5 ms."""
     controller = registry.design_for(name, plant)
@@ -137,5 +157,5 @@ def test_designed_controllers_track_other_cylinders(name, plant):
         res = hs.simulate(plant, controller, ref)
         assert res.status == "ok", (case, res.status)
         steady = hs.metrics(res)["steady_max_abs_error"]
-        bound = 2e-2 * plant.stroke / 4.0 if name == "pid" else 1e-5
+        bound = 2e-2 * plant.stroke / 4.0 if name in ("pid", "pidff") else 1e-5
         assert steady <= bound, (case, steady)

@@ -69,7 +69,7 @@ from numba import njit
 
 from .. import _validate as v
 from ..errors import ParameterError, ParameterTypeError
-from ..fields import ParamSet, param, paramset
+from ..fields import param, paramset
 from ..plants.cylinder import PlantParams, regressor, valve_root  # noqa: F401  (regressor: the one Φ, re-exported)
 from ..registry import THETA_HAT_NAMES, X_HAT_NAMES, ControllerState
 from .observers import DISCRETISATIONS
@@ -261,9 +261,35 @@ def plant_time_scales(plant) -> tuple[float, float]:
             valve_speed(plant) / valve_speed(paper))
 
 
-def model_based_design(owner: str, plant, tolerance) -> dict:
-    """The fields a model-based controller designed for ``plant`` takes from it: θ0 = the
-    plant's θ, Ω_θ = :func:`theta_box`, and the plant's Ps and u_max."""
+def transported(values, plant) -> tuple:
+    """``values`` (θ-like, of the paper's plant) moved to ``plant``: component i × θ_i/θ_i,paper
+    (θ of eq. 10). At the paper's plant every ratio is exactly 1, so the values are unchanged;
+    a component whose θ is 0 on either plant gets ``None`` (no ratio to move it by)."""
+    paper = PlantParams().theta
+    out = []
+    for x, t, t0 in zip(values, plant.theta, paper):
+        out.append(x * (t / t0) if t != 0.0 and t0 != 0.0 else None)
+    return tuple(out)
+
+
+def model_based_design(cls, plant, tolerance) -> dict:
+    """The fields a model-based controller ``cls`` designed for ``plant`` takes from it
+    (docs/interpretation.md, "Designing for a plant: for_plant"): its Ps and u_max; θ0 = the
+    class default's θ0 transported to ``plant`` (:func:`transported`: FOFA keeps θ̂1(0) = 2θ1,
+    LOFC θ̂(0) = θ); Ω_θ = the class default's Ω_θ transported when ``tolerance`` is None (so
+    that ``cls.for_plant(PlantParams()) == cls()``), or :func:`theta_box` of ``tolerance``.
+    A component that cannot be transported (θ_i = 0) takes the box of
+    :data:`DEFAULT_DESIGN_TOLERANCE`; θ0 is kept inside Ω_θ."""
+    owner = cls.__name__
     plant = check_design_plant(owner, plant)
-    lo, hi = theta_box(plant, check_tolerance(owner, tolerance))
-    return dict(theta0=tuple(plant.theta), theta_min=lo, theta_max=hi, Ps=plant.Ps, u_max=plant.u_max)
+    base = cls()
+    lo_box, hi_box = theta_box(plant, check_tolerance(owner, tolerance))
+    if tolerance is None:
+        lo_t, hi_t = transported(base.theta_min, plant), transported(base.theta_max, plant)
+        lo = tuple(b if x is None else x for x, b in zip(lo_t, lo_box))
+        hi = tuple(b if x is None else x for x, b in zip(hi_t, hi_box))
+    else:
+        lo, hi = lo_box, hi_box
+    th0 = tuple(t if x is None else min(max(x, a), b)
+                for x, t, a, b in zip(transported(base.theta0, plant), plant.theta, lo, hi))
+    return dict(theta0=th0, theta_min=lo, theta_max=hi, Ps=plant.Ps, u_max=plant.u_max)

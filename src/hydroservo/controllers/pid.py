@@ -28,17 +28,17 @@ class PID(OffsetBlendParams):
     errors. No anti-windup: the paper prints none. The printed gains 4000, 2000, 4500 are
     unstable when sampled at 0.5 ms (docs/interpretation.md, "PID").
 
-    The defaults are the fair tuning of issue 6 (:mod:`hydroservo.experiments.studies.fairness`: CMA-ES,
-    budget 1000, seed 0, the same objective as LOFC and FOFA — the worst final-5 s max |e| over
-    the three cases, nominal plant, noise-free and σ_y = 1e-5 m — with the linearised sampled
-    loop stable at 0.5 ms with and without a one-sample delay), at full precision so that they
-    are exactly the tuned point of ``experiments/studies/fairness_tuned.json``.
+    The defaults are the result of the selection study (:mod:`hydroservo.experiments.studies.selection`: one CMA-ES run per controller, the same budget, seed and objective on the same design set of plants, references and noise; judged on a held-out set), held to a gain margin of
+    6 dB both ways, a phase margin of 30° and stability with one sample of delay on the nominal
+    plant at 0.5 ms; at full precision so that they are exactly its stored point
+    (``experiments/studies/selection.json``). Loops that meet those margins are slow: the
+    tuned PID loses tracking on the faster references (REPORT.md, "Equal design effort").
     """
 
-    kp: float = param(11.349108219029501, "nonnegative", unit="V/m", doc="Proportional gain. Paper: 4000.")
-    ki: float = param(6649.955932695502, "nonnegative", unit="V/(m·s)", doc="Integral gain. Paper: 2000.")
-    kd: float = param(9.6084425145801, "nonnegative", unit="V·s/m", doc="Derivative gain. Paper: 4500.")
-    tau_d: float = param(8.454769832456956e-06, "nonnegative", unit="s",
+    kp: float = param(3.0210479993108956, "nonnegative", unit="V/m", doc="Proportional gain. Paper: 4000.")
+    ki: float = param(7.873097923837506, "nonnegative", unit="V/(m·s)", doc="Integral gain. Paper: 2000.")
+    kd: float = param(0.22771737927348112, "nonnegative", unit="V·s/m", doc="Derivative gain. Paper: 4500.")
+    tau_d: float = param(2.879210127815745e-05, "nonnegative", unit="s",
                          doc="Derivative filter time constant; 0 = none. Not printed.")
     u_max: float = param(10.0, "positive", unit="V", doc="Saturation of the commanded voltage.")
 
@@ -49,14 +49,11 @@ class PID(OffsetBlendParams):
         tau_d = the class default / r_ω, r_ω and r_v the plant's ω_h and valve speed kt·u_max·√Ps/A
         over the paper plant's. ``tolerance`` is checked as for FOFA and otherwise unused (a PID
         has no Ω_θ). ``changes`` override fields."""
-        from .interface import check_design_plant, check_tolerance, plant_time_scales
+        from .interface import check_design_plant, check_tolerance
 
         check_tolerance(cls.__name__, tolerance)
-        r_omega, r_speed = plant_time_scales(check_design_plant(cls.__name__, plant))
-        base, gain = cls(), 1.0 / (r_speed * r_omega)
-        design = dict(kp=base.kp * gain, ki=base.ki * gain, kd=base.kd * gain, tau_d=base.tau_d / r_omega,
-                      u_max=plant.u_max)
-        return cls(**{**design, **changes})
+        check_design_plant(cls.__name__, plant)
+        return cls(**{**feedback_design(cls(), plant), **changes})
 
     @classmethod
     def paper_literal(cls) -> "PID":
@@ -65,6 +62,17 @@ class PID(OffsetBlendParams):
 
 
 S = PID.SLOTS
+
+
+def feedback_design(base, plant) -> dict:
+    """The PID rule of :meth:`PID.for_plant` on ``base``'s feedback gains (a PID or a PIDFF):
+    kp, ki, kd ÷ (r_v·r_ω), τ_d ÷ r_ω and the plant's u_max."""
+    from .interface import plant_time_scales
+
+    r_omega, r_speed = plant_time_scales(plant)
+    gain = 1.0 / (r_speed * r_omega)
+    return dict(kp=base.kp * gain, ki=base.ki * gain, kd=base.kd * gain, tau_d=base.tau_d / r_omega,
+                u_max=plant.u_max)
 
 
 class PIDTag(NamedTuple):

@@ -20,7 +20,7 @@ from .. import status
 from ..fields import param, paramset
 from ..plants.cylinder import PlantParams, saturate
 from ..registry import register_controller
-from .pid import PID, STATE, X, pid_feedback, pid_init
+from .pid import PID, STATE, X, feedback_design, pid_feedback, pid_init
 from .prefilter import OffsetBlendParams, offset_blend
 
 __all__ = ["PIDFF", "feedforward_gains"]
@@ -57,17 +57,19 @@ _PID = PID()
 class PIDFF(OffsetBlendParams):
     """Gains of the PID with reference feed-forward (and optional pressure feedback).
 
-    The first six fields are :class:`~hydroservo.PID`'s (the pre-filter's reach_time first), with its defaults, its sampled form
+    The first six fields are :class:`~hydroservo.PID`'s (the pre-filter's reach_time first), with its sampled form
     (backward-difference derivative through 1/(tau_d·s + 1), rectangular integral, no
     anti-windup) and its kernel; the voltage PID(e) + kv·ẋ_d + ka·ẍ_d − kp_L·P_L is saturated
     at ``u_max``. kv and ka default to :func:`feedforward_gains` of the nominal
-    :class:`~hydroservo.PlantParams`; :meth:`for_plant` computes them for another plant.
+    :class:`~hydroservo.PlantParams`; :meth:`for_plant` computes them for another plant. The
+    feedback gains are the PIDFF's own result of the selection study (:mod:`hydroservo.experiments.studies.selection`: one CMA-ES run per controller, the same budget, seed and objective on the same design set of plants, references and noise; judged on a held-out set), held to
+    the same margins as PID's.
     """
 
-    kp: float = param(_PID.kp, "nonnegative", unit="V/m", doc="Proportional gain (as PID's).")
-    ki: float = param(_PID.ki, "nonnegative", unit="V/(m·s)", doc="Integral gain (as PID's).")
-    kd: float = param(_PID.kd, "nonnegative", unit="V·s/m", doc="Derivative gain (as PID's).")
-    tau_d: float = param(_PID.tau_d, "nonnegative", unit="s", doc="Derivative filter time constant; 0 = none.")
+    kp: float = param(2.5451447362556983, "nonnegative", unit="V/m", doc="Proportional gain (as PID's).")
+    ki: float = param(19.626462719446046, "nonnegative", unit="V/(m·s)", doc="Integral gain (as PID's).")
+    kd: float = param(0.3049993961360138, "nonnegative", unit="V·s/m", doc="Derivative gain (as PID's).")
+    tau_d: float = param(0.00019299207011404723, "nonnegative", unit="s", doc="Derivative filter time constant; 0 = none.")
     u_max: float = param(_PID.u_max, "positive", unit="V", doc="Saturation of the commanded voltage.")
     kv: float = param(_NOMINAL_KV, "real", unit="V·s/m",
                       doc="Velocity feed-forward A/(kt·√Ps) of the nominal plant (eq. 5 at P_L = 0).")
@@ -77,16 +79,16 @@ class PIDFF(OffsetBlendParams):
 
     @classmethod
     def for_plant(cls, plant: PlantParams, tolerance=None, **changes) -> PIDFF:
-        """PIDFF designed for ``plant``: the feedback part of :meth:`PID.for_plant` (its gains
-        scaled by the plant's time scales) and kv, ka of :func:`feedforward_gains` (``changes``
-        win). ``tolerance`` is accepted for the common design signature; a PIDFF has no Ω_θ."""
+        """PIDFF designed for ``plant``: its feedback gains scaled by the plant's time scales with
+        :meth:`PID.for_plant`'s rule (:func:`~hydroservo.controllers.pid.feedback_design`) and kv,
+        ka of :func:`feedforward_gains` (``changes`` win). ``tolerance`` is checked and otherwise
+        unused (a PIDFF has no Ω_θ)."""
         from ..simulation.single import check_plant
+        from .interface import check_tolerance
 
-        pid = PID.for_plant(check_plant(plant), tolerance)
-        kv, ka = feedforward_gains(plant)
-        return cls(**{"kp": pid.kp, "ki": pid.ki, "kd": pid.kd, "tau_d": pid.tau_d, "u_max": pid.u_max,
-                      "reach_time": pid.reach_time,
-                      "kv": kv, "ka": ka, **changes})
+        check_tolerance(cls.__name__, tolerance)
+        kv, ka = feedforward_gains(check_plant(plant))
+        return cls(**{**feedback_design(cls(), plant), "kv": kv, "ka": ka, **changes})
 
     def pid(self) -> PID:
         """The feedback part alone, as a :class:`~hydroservo.PID`."""
