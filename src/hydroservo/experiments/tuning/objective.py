@@ -18,8 +18,11 @@ from ..scenario import metric_arrays, run_scenarios
 
 #: The cases an objective may run: the paper's three and the project's extra references.
 OBJECTIVE_CASES = REFERENCE_NAMES + EXTRA_REFERENCE_NAMES
-#: How the runs' metric values are combined into one objective value.
-AGGREGATES = ("max", "mean", "rms")
+#: How the runs' metric values are combined into one objective value. ``"fails+p90"`` is
+#: completion first: the number of runs that did not complete (a value at or above the penalty),
+#: plus the 90th percentile of all values (stopped runs at their penalty) as a share of the
+#: penalty, capped below 1, so that one more completed run always wins over any accuracy.
+AGGREGATES = ("max", "mean", "rms", "fails+p90")
 
 
 
@@ -144,10 +147,13 @@ def evaluate_candidates(candidates, objective: Objective, *, threads: int | None
     stopped = ~ok | ~np.isfinite(vals)
     frac = np.clip(np.array([o.t_stop for o in outcomes]) / t_end, 0.0, 1.0)
     values = np.where(stopped, objective.penalty * (2.0 - frac), np.abs(vals)).reshape(n_c, n_p)
-    return _aggregate(values, objective.aggregate), values
+    return _aggregate(values, objective.aggregate, objective.penalty), values
 
 
-def _aggregate(values: np.ndarray, how: str) -> np.ndarray:
+def _aggregate(values: np.ndarray, how: str, penalty: float = 1.0) -> np.ndarray:
+    if how == "fails+p90":
+        fails = np.sum(values >= penalty, axis=1)
+        return fails + np.minimum(np.percentile(values, 90, axis=1) / penalty, 0.999)
     if how == "max":
         return values.max(axis=1)
     if how == "mean":

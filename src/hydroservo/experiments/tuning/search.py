@@ -144,7 +144,7 @@ def tune(controller: str = "pid", objective: Objective | None = None, *, budget:
          stability_margin: float = 1e-5, stability_loops=DEFAULT_STABILITY_LOOPS,
          require_theorem1: bool = False, margins: bool = True, min_gain_margin_db: float = MIN_GAIN_MARGIN_DB,
          min_phase_margin_deg: float = MIN_PHASE_MARGIN_DEG, sigma0: float = 0.25,
-         threads: int | None = None, progress: bool = False) -> TuneResult:
+         threads: int | None = None, progress: bool = False, constraints_on: str = "objective") -> TuneResult:
     """Tune a registered controller's gains on an objective.
 
     Parameters
@@ -177,6 +177,11 @@ def tune(controller: str = "pid", objective: Objective | None = None, *, budget:
         breaks it is not simulated and scores a penalty growing with the shortfall.
     min_gain_margin_db, min_phase_margin_deg : float
         The thresholds (default :data:`MIN_GAIN_MARGIN_DB` = 6 dB, :data:`MIN_PHASE_MARGIN_DEG` = 30°).
+    constraints_on : {"objective", "nominal"}
+        Where the loop constraints are checked: every distinct plant and Ts of the objective and
+        ``stability_loops`` (``"objective"``), or ``stability_loops`` alone (``"nominal"``: the
+        design model, as an engineer checks margins; the objective's other plants are then judged
+        by simulation only).
 
     Returns
     -------
@@ -214,6 +219,10 @@ def tune(controller: str = "pid", objective: Objective | None = None, *, budget:
     cons = (stability_margin, require_theorem1, stability_loops, bool(margins), min_gain_margin_db,
             min_phase_margin_deg)
 
+    if constraints_on not in ("objective", "nominal"):
+        raise ParameterError("constraints_on", constraints_on, "'objective' or 'nominal'")
+    cons_objective = objective if constraints_on == "objective" else None
+
     t0 = time.perf_counter()
     x0 = space.start()
     start_score, _ = evaluate_candidates([space.build(x0)], objective, threads=threads)
@@ -221,14 +230,14 @@ def tune(controller: str = "pid", objective: Objective | None = None, *, budget:
                                                      "verbose": -9, "verb_log": 0, "verb_disp": 0,
                                                      "maxfevals": budget, "tolfun": 0, "tolx": 1e-12,
                                                      "tolfunhist": 0, "tolstagnation": 10 ** 9})
-    start_ok = _violation(space.build(x0), objective, *cons) == 0
+    start_ok = _violation(space.build(x0), cons_objective, *cons) == 0
     # an infeasible start is never the answer: any feasible candidate replaces it
     best_u, best_f = x0.copy(), float(start_score[0]) if start_ok else math.inf
     history, used = [], 0
     while used + pop <= budget:
         xs = es.ask()
         cands = [space.build(x) for x in xs]
-        viol = np.array([_violation(c, objective, *cons) for c in cands])
+        viol = np.array([_violation(c, cons_objective, *cons) for c in cands])
         scores = np.empty(len(cands))
         feas = np.flatnonzero(viol == 0)
         if feas.size:
@@ -249,7 +258,7 @@ def tune(controller: str = "pid", objective: Objective | None = None, *, budget:
         best_f = float(start_score[0])
     return TuneResult(entry.name, best, best_f, space.values(best_u), float(start_score[0]), objective, space,
                       budget, seed, pop, used, tuple(history),
-                      constraint_report(best, objective, stability_margin, stability_loops, margins=bool(margins),
+                      constraint_report(best, cons_objective, stability_margin, stability_loops, margins=bool(margins),
                                         min_gain_margin_db=min_gain_margin_db,
                                         min_phase_margin_deg=min_phase_margin_deg),
                       time.perf_counter() - t0)

@@ -175,6 +175,17 @@ def _fofa_space() -> SearchSpace:
                              "θ̂(0) = nominal θ")
 
 
+def fofa_composite_space() -> SearchSpace:
+    """FOFA's composite law (the default law) around the class defaults: k1, k2, β1 (β2 = 2εβ1),
+    the prediction-error rate Γpe (one factor for all three), its filter ω_f and the reaching gate
+    s_g, log-scaled. θ̂(0), Ω_θ and the pre-filter stay at the defaults."""
+    return SearchSpace("fofa", (
+        Dimension("k1", 10.0, 1e3), Dimension("k2", 10.0, 3e3), Dimension("beta1", 1.0, 1e3),
+        Dimension("gamma_pe", 1.0, 300.0, scale=(1.0, 1.0, 1.0)), Dimension("pe_filter", 20.0, 1e3),
+        Dimension("pe_reach_gate", 0.3, 1e3),
+    ), doc="composite law: k1, k2, β1, Γpe (one factor), ω_f and the reaching gate s_g, log-scaled")
+
+
 #: The default search space of each built-in controller (a factory: the space is built on use).
 DEFAULT_SPACES: dict[str, Callable[[], SearchSpace]] = {"pid": _pid_space, "pidff": _pidff_space, "lofc": _lofc_space, "fofa": _fofa_space}
 
