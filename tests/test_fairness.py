@@ -63,13 +63,14 @@ def _fair_score(ctrl) -> float:
     return worst
 
 
-@pytest.mark.parametrize("name, make", [("pid", hs.PID), ("lofc", hs.LOFC)])
-def test_defaults_score_the_recorded_best_value_of_the_tuning(name, make):
-    """The defaults are the tuned point: their objective, recomputed from their own runs, is the
-    best value the tuner recorded in the committed data (and lower than where it started)."""
+@pytest.mark.parametrize("name", ["pid", "lofc"])
+def test_the_stored_tuned_points_score_the_recorded_best_value_of_the_tuning(name):
+    """The stored tuned points (the defaults before the selection study): their objective,
+    recomputed from their own runs, is the best value the tuner recorded in the committed data
+    (and lower than where it started)."""
     rec = fairness.load_tuned()["controllers"][name]
     assert rec["objective"]["metric"] == "steady_max_abs_error" and rec["objective"]["runs"] == 9
-    score = _fair_score(make())
+    score = _fair_score(fairness.tuned_controllers()[name])
     assert score == pytest.approx(rec["best_value"], rel=1e-9)
     assert score < rec["start_value"]
 

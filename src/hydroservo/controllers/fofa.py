@@ -62,10 +62,12 @@ ADAPT_PAPER, ADAPT_COMPOSITE = 0, 1
 class FOFA(ModelBasedParams):
     """Gains of the finite-time output-feedback controller with parameter adaptation.
 
-    The defaults are the configuration chosen on the robustness envelope (issue 6; evidence in
-    :mod:`hydroservo.experiments.studies.robustness` and docs/interpretation.md, "Robust adaptation"): the
-    composite law with the (A14) term off (Γ = 0), θ0 = nominal θ with θ̂1 doubled, Ω_θ from the
-    envelope, k1/k2 = 60/300 and a 0.3 s blend for initial offsets. :meth:`paper_literal` gives
+    The defaults: the composite law with the (A14) term off (Γ = 0), θ0 = nominal θ with θ̂1
+    doubled and Ω_θ from the robustness envelope (issue 6; :mod:`hydroservo.experiments.studies.robustness`,
+    docs/interpretation.md, "Robust adaptation"), the reaching gate of the prediction-error gradient
+    (docs/interpretation.md, "Sines from rest"), the shared 0.3 s pre-filter, and k1, k2, β1, Γpe,
+    ω_f and s_g the result of the selection study (:mod:`hydroservo.experiments.studies.selection`: one CMA-ES run per controller, the same budget, seed and objective on the same design set of plants, references and noise; judged on a held-out set), at full precision so that
+    they are exactly its stored point. :meth:`paper_literal` gives
     exactly the values printed in Section 4, and :meth:`scaled_paper_law` the project's v0.1
     default (law A14 with Γ = printed × 1e-4). Every default that differs from the print is
     listed, with its reason, in docs/interpretation.md ("Project defaults") and in the report.
@@ -84,14 +86,14 @@ class FOFA(ModelBasedParams):
     theta_max: tuple = param(DEFAULT_THETA_MAX, "real", size=3,
                              doc="Upper bounds of Ω_θ (eq. 12). Paper: (10, 1e4, 100). Default: the envelope's "
                                  "range of θ, widened.")
-    k1: float = param(60.0, "positive", unit="1/s", doc="Backstepping gain of eq. (17). Paper: 120.")
-    k2: float = param(300.0, "positive", unit="1/s", doc="Backstepping gain of eq. (17). Paper: 700.")
+    k1: float = param(86.08584380111813, "positive", unit="1/s", doc="Backstepping gain of eq. (17). Paper: 120.")
+    k2: float = param(10.858841016202307, "positive", unit="1/s", doc="Backstepping gain of eq. (17). Paper: 700.")
     c1: float = param(0.0, "nonnegative", doc="Sliding-surface coefficient of eq. (20), s = c1·e1 + c2·e2 + e3. "
                       "Not printed.")
     c2: float = param(0.0, "nonnegative", doc="Sliding-surface coefficient of eq. (20). Not printed.")
     L: float = param(5000.0, "positive", unit="m/s⁴", doc="Lipschitz constant of the observer, eq. (16). "
                      "Paper: 5000.")
-    beta1: float = param(10.0, "positive", doc="Super-twisting gain of eq. (21). Paper: \"β = 10\", read as β1.")
+    beta1: float = param(915.5535467540554, "positive", doc="Super-twisting gain of eq. (21). Paper: \"β = 10\", read as β1.")
     beta2: float | None = param(None, "positive", optional=True, pack="beta2_effective",
                                 doc="Integral super-twisting gain; None means Theorem 1's β2 = 2εβ1.")
     eps: float = param(1e-4, "positive", doc="ε of Theorem 1 and eq. (A5). Paper: 1e-4.")
@@ -102,10 +104,10 @@ class FOFA(ModelBasedParams):
                             doc="Adaptation law: \"paper\" is (A14) exactly as printed; \"composite\" adds the "
                                 "dead zone on s, the normalised prediction-error gradient and the leakage below "
                                 "(module docstring).")
-    gamma_pe: tuple = param((35.0, 35.0, 35.0), "nonnegative", size=3, unit="1/s",
+    gamma_pe: tuple = param((5.706119230404832, 5.706119230404832, 5.706119230404832), "nonnegative", size=3, unit="1/s",
                             doc="Rates Γpe of the normalised prediction-error gradient, in the scaled "
                                 "coordinates θ̂_i/θs_i (composite law only; 0 switches it off).")
-    pe_filter: float = param(150.0, "positive", unit="rad/s",
+    pe_filter: float = param(79.99568167250212, "positive", unit="rad/s",
                              doc="Bandwidth ω_f of the first-order filter on x̂4 and Φ (composite law).")
     pe_norm: float = param(1e4, "positive", unit="(m/s⁴)²",
                            doc="Normalisation μ of the prediction-error gradient, μ + |ψ|² (composite law).")
@@ -114,7 +116,7 @@ class FOFA(ModelBasedParams):
                                     "above it by |z_f| minus it (composite law).")
     s_dead_zone: float = param(0.0, "nonnegative", unit="m/s³",
                                doc="Dead zone on s for the (A14) term: |s| below it adapts nothing (composite law).")
-    pe_reach_gate: float = param(0.0, "nonnegative", unit="m/s³",
+    pe_reach_gate: float = param(0.725315455202548, "nonnegative", unit="m/s³",
                                  doc="Reaching gate s_g of the prediction-error gradient: it is scaled by "
                                      "max(0, 1 − |s|/s_g), so it pauses while the super-twisting term is still "
                                      "reaching s = 0 (|s| ≥ s_g), when x̂4 is observer-limited rather than a "
@@ -177,7 +179,7 @@ class FOFA(ModelBasedParams):
         ω_h over the paper plant's) up to 1000 1/s. The other gains act on the error variables,
         whose size the reference and d(t) set, and stay at the class defaults. ``changes``
         override fields."""
-        design = model_based_design(cls.__name__, plant, tolerance)
+        design = model_based_design(cls, plant, tolerance)
         ratio = plant_time_scales(plant)[0]
         base = cls()
         design.update(k1=scaled_rate(base.k1, ratio), k2=scaled_rate(base.k2, ratio))

@@ -37,21 +37,20 @@ NOMINAL_THETA0 = (0.185, 407.0, 5.3)
 class LOFC(ModelBasedParams):
     """Gains of the ESO-based linear output-feedback controller with adaptation.
 
-    The defaults are the fair tuning of issue 6 (:mod:`hydroservo.experiments.studies.fairness`: CMA-ES,
-    budget 1000, seed 0, the same objective as PID and FOFA — the worst final-5 s max |e| over
-    the three cases, nominal plant, noise-free and σ_y = 1e-5 m), from θ̂(0) = the nominal θ, at
-    full precision so that they are exactly the tuned point of ``experiments/studies/fairness_tuned.json``.
-    The tuner drove Γ to ~1e-9 × the printed rates: adaptation off in effect.
+    The defaults k1, k2, kL, ω0 and Γ are the result of the selection study (:mod:`hydroservo.experiments.studies.selection`: one CMA-ES run per controller, the same budget, seed and objective on the same design set of plants, references and noise; judged on a held-out set), from
+    θ̂(0) = the nominal θ, at full precision so that they are exactly its stored point
+    (``experiments/studies/selection.json``). The tuner kept Γ at ~1e-7 × the printed rates:
+    adaptation off in effect.
     """
 
-    gamma: tuple = param((3.242026941088507e-09, 6.354372804533474e-06, 3.242026941088507e-07), "nonnegative",
+    gamma: tuple = param((1.964101905616398e-07, 0.000384963973500814, 1.964101905616398e-05), "nonnegative",
                          size=3, doc="Adaptation rate Γ; 0 disables a component. Paper: (2, 3920, 200).")
-    theta0: tuple = param(NOMINAL_THETA0, "real", size=3,
+    theta0: tuple = param((0.185, 407.0, 5.3), "real", size=3,
                           doc="Initial estimate θ̂(0): the nominal plant's θ. Paper: (0.1, 200, 1).")
-    k1: float = param(1832.5857801001885, "positive", unit="1/s", doc="Backstepping gain of eq. (17). Paper: 8.")
-    k2: float = param(19.98450918214553, "positive", unit="1/s", doc="Backstepping gain of eq. (17). Paper: 5.")
-    kL: float = param(11.640633371751088, "positive", unit="1/s", doc="Linear gain on e3. Paper: 5.")
-    omega0: float = param(40.957980285253356, "positive", unit="rad/s",
+    k1: float = param(593.6145355852852, "positive", unit="1/s", doc="Backstepping gain of eq. (17). Paper: 8.")
+    k2: float = param(189.6018245647298, "positive", unit="1/s", doc="Backstepping gain of eq. (17). Paper: 5.")
+    kL: float = param(27.100832781483632, "positive", unit="1/s", doc="Linear gain on e3. Paper: 5.")
+    omega0: float = param(103.7957874840089, "positive", unit="rad/s",
                           doc="ESO bandwidth: observer poles all at −ω0. Not printed (300 before the tuning).")
 
     @classmethod
@@ -60,7 +59,7 @@ class LOFC(ModelBasedParams):
         for_plant"): θ0, Ω_θ, Ps and u_max as :meth:`hydroservo.FOFA.for_plant`; k2, kL and ω0 =
         the class defaults × r_ω up to 1000 1/s (k1, already past it, and Γ, adaptation off in
         effect, stay at the class defaults). ``changes`` override fields."""
-        design = model_based_design(cls.__name__, plant, tolerance)
+        design = model_based_design(cls, plant, tolerance)
         ratio = plant_time_scales(plant)[0]
         base = cls()
         design.update({k: scaled_rate(getattr(base, k), ratio) for k in ("k1", "k2", "kL", "omega0")})

@@ -97,10 +97,15 @@ def _tuplify(x):
 
 
 def tuned_controllers(data: dict | None = None) -> dict:
-    """{name: controller} built from the tuned fields (each class's defaults + the written fields)."""
+    """{name: controller} built from the tuned fields: every field as it was when tuned
+    (``all_fields``, written when the class defaults moved on to the selection study), or the
+    class defaults + the written fields."""
     data = load_tuned() if data is None else data
     out = {}
     for name, rec in data["controllers"].items():
+        if "all_fields" in rec:
+            out[name] = controller_entry(name).cls(**{k: _tuplify(v) for k, v in rec["all_fields"].items()})
+            continue
         fields = {k: _tuplify(v) for k, v in rec["fields"].items() if v is not None}
         out[name] = controller_entry(name).make("default", **fields)
     return out
