@@ -1,5 +1,6 @@
-"""Sines from rest (issue 12, item 5): 35 sines x_d = A·sin(ωt) with no ramp (``rate=0``, so
-ẋ_d(0) = A·ω while the plant is at rest), nominal plant, noise-free, 20 s, for FOFA(),
+"""Sines from rest (issue 12, item 5): 35 sines x_d = A·sin(ωt) with no ramp
+(``hs.Sine(rate=math.inf)``, so ẋ_d(0) = A·ω while the plant is at rest), nominal plant,
+noise-free, 20 s, for FOFA(),
 FOFA.scaled_paper_law() and LOFC(). Prints status, t_stop and the final-5 s max |e|.
 
     PYTHONPATH=src python3 scripts/sines_from_rest.py [--duration 20] [--controller fofa ...]
@@ -10,7 +11,6 @@ from __future__ import annotations
 import argparse
 import math
 
-import numpy as np
 
 import hydroservo as hs
 
@@ -19,14 +19,8 @@ FREQUENCIES = (0.1, 0.25, 0.5, 1.0, 2.0)  # [Hz]
 
 
 def pure_sine(amplitude, omega):
-    """x_d = A·sin(ωt) with no envelope. (``hs.Sine(rate=0)`` is not this: its envelope
-    1 − e^(−rate·t) is then 0, so that reference is x_d ≡ 0.)"""
-
-    def f(t):
-        s, c = np.sin(omega * t), np.cos(omega * t)
-        return amplitude * s, amplitude * omega * c, -amplitude * omega**2 * s, -amplitude * omega**3 * c
-
-    return hs.CallableReference(f, name=f"sine {amplitude:g} m {omega / (2 * math.pi):g} Hz")
+    """x_d = A·sin(ωt) with no envelope: ``hs.Sine(rate=math.inf)``."""
+    return hs.Sine(amplitude, omega, rate=math.inf, name=f"sine {amplitude:g} m {omega / (2 * math.pi):g} Hz")
 
 
 def references():
@@ -34,7 +28,9 @@ def references():
 
 
 def controllers():
-    return {"FOFA()": hs.FOFA(), "FOFA.scaled_paper_law()": hs.FOFA.scaled_paper_law(), "LOFC()": hs.LOFC()}
+    return {"FOFA()": hs.FOFA(), "FOFA(pe_reach_gate=0)": hs.FOFA(pe_reach_gate=0.0),
+            "FOFA.scaled_paper_law()": hs.FOFA.scaled_paper_law(), "LOFC()": hs.LOFC(), "PID()": hs.PID(),
+            "PIDFF()": hs.PIDFF()}
 
 
 def scan(controller, duration=20.0):

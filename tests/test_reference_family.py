@@ -1,87 +1,96 @@
-"""The reference family on the nominal plant (issue 12, item 5): sines started from rest (no
-ramp, so ẋ_d(0) = A·ω while the plant is at rest), point-to-point moves of other sizes and a
-multisine, for the default controllers FOFA(), LOFC() and PID(). Every run completes (status ok);
-FOFA and LOFC end within 1e-5 m (max |e| over the final 3 s of 8 s). Claims the defaults do
-not meet are ``xfail(strict=True)`` with the measured failure (docs/interpretation.md, "Sines
-from rest: why the composite law fails").
+"""The reference family of issue 12, item 5, on the nominal plant, for every default controller
+(:mod:`hydroservo.experiments.studies.family`, the same runs as the report's table): sines from
+rest with no ramp (ẋ_d(0) = A·ω while the plant is at rest, 1 mm to a quarter of the stroke,
+0.05-2 Hz), point-to-point moves of other sizes, a chirp, a multisine and a sampled reference.
 
-Runtime: a few seconds (one simulate_batch of every run).
+Every *feasible* reference completes (status ok); FOFA and LOFC end within 1e-5 m. A reference
+:func:`hydroservo.feasibility` finds beyond the plant is kept apart (asserted to be flagged, not
+blamed). Claims the defaults do not meet are ``xfail(strict=True)`` with the measured failure.
+
+Runtime: a few seconds (one batch of every run).
 """
 
 from __future__ import annotations
 
 import math
 
-import numpy as np
 import pytest
 
 import hydroservo as hs
+from hydroservo.experiments.studies import family as fm
+from hydroservo.report.sections.family import family_sentence, family_table
 
-DURATION, WINDOW = 8.0, 3.0
-BAR = 1e-5  # final max |e| [m], FOFA and LOFC
-PLANT = hs.PlantParams()
-#: Sines from rest, 1 mm to a quarter of the stroke, 0.05-2 Hz, thinned. A·ω² is kept within half
-#: the plant's acceleration at full supply pressure (A·Ps/m = 35 m/s²): 0.3 m at 2 Hz asks 47 m/s²,
-#: beyond what any controller can give; 0.3 m is run up to 1 Hz (11.8 m/s²).
-SINE_CASES = [(a, f) for a in (0.001, 0.01, 0.05, 0.3) for f in (0.05, 0.5, 2.0)
-              if a * (2 * math.pi * f) ** 2 <= 0.5 * PLANT.A * PLANT.Ps / PLANT.m] + [(0.3, 1.0)]
-P2P_CASES = (0.002, 0.02, 0.1, 0.3)
-
-
-def pure_sine(amplitude, omega):
-    """A·sin(ωt) without the paper's envelope (hs.Sine(rate=0) is x_d ≡ 0, not this)."""
-
-    def f(t):
-        s, c = np.sin(omega * t), np.cos(omega * t)
-        return amplitude * s, amplitude * omega * c, -amplitude * omega**2 * s, -amplitude * omega**3 * c
-
-    return hs.CallableReference(f, name="sine from rest")
-
-
-REFERENCES = {**{f"sine {a:g} m {f:g} Hz": pure_sine(a, 2 * math.pi * f) for a, f in SINE_CASES},
-              **{f"p2p {a:g} m": hs.PointToPoint(waypoints=((1.0, a), (4.0, 0.0))) for a in P2P_CASES},
-              "multisine": hs.reference("multisine")}
-CONTROLLERS = {"FOFA": hs.FOFA(), "LOFC": hs.LOFC(), "PID": hs.PID()}
-RUNS = [(c, r) for c in CONTROLLERS for r in REFERENCES]
-
-#: Measured failures of the defaults (status, t_stop or final max |e|), recorded strictly.
-_DRIFT = ("composite law: the Γpe gradient adapts on x̂4 during the super-twisting reaching of the initial rate "
-          "mismatch (s0 ≈ −56 m/s³ for 5 cm at 0.5 Hz), when x̂4 is observer-limited, not a prediction error; "
-          "θ̂1 climbs from 2× to ~8× θ1 and θ̂2 to ~6× (measured, 0.05 m at 0.5 Hz)")
-XFAIL = {
-    ("FOFA", "sine 0.01 m 2 Hz"): "lost_tracking at 0.77 s; " + _DRIFT,
-    ("FOFA", "sine 0.05 m 0.5 Hz"): "lost_tracking at 0.85 s; " + _DRIFT,
-    ("FOFA", "sine 0.05 m 2 Hz"): "lost_tracking at 0.37 s; " + _DRIFT,
-    ("FOFA", "sine 0.3 m 0.05 Hz"): "lost_tracking at 1.16 s; " + _DRIFT,
-    ("FOFA", "sine 0.3 m 1 Hz"): "pressure_limit at 1.10 s; " + _DRIFT,
-    ("LOFC", "sine 0.05 m 2 Hz"): "final max |e| 1.49e-5 m: LOFC's linear loop lags at 2 Hz (completes)",
-    ("LOFC", "sine 0.3 m 1 Hz"): "final max |e| 1.27e-4 m: LOFC's linear loop lags at 11.8 m/s² (completes)",
-    ("LOFC", "multisine"): "final max |e| 2.26e-5 m: the 7 Hz tone (completes)",
-    ("PID", "sine 0.3 m 0.5 Hz"): "pressure_limit at 1.97 s: PID() from rest, 0.94 m/s",
-    ("PID", "sine 0.3 m 1 Hz"): "pressure_limit at 0.16 s: PID() from rest, 1.9 m/s",
-    ("PID", "multisine"): "pressure_limit at 6.97 s",
+#: Measured failures of the defaults on feasible references (status and time, or final max |e|).
+_START = ("from rest, ẋ_d(0) = A·ω = 1.88 m/s: catching up within the tracking bound asks about v0²/(2·bound) "
+          "≈ 29 m/s², at the cylinder's force limit (A·Ps/m = 35 m/s²); hs.feasibility checks the reference's "
+          "own profile, not this start")
+_SLOW = "the margin-held loop (6 dB / 30°, crossover ≈ 2 rad/s) lags the reference past the tracking bound"
+XFAIL: dict = {
+    ("fofa", "sine from rest 0.15 m 2 Hz"): "pressure_limit at 0.12 s; " + _START,
+    ("lofc", "sine from rest 0.15 m 2 Hz"): "pressure_limit at 0.09 s; " + _START,
+    ("pid", "sine from rest 0.05 m 0.5 Hz"): "lost_tracking at 0.79 s; " + _SLOW,
+    ("pid", "sine from rest 0.05 m 2 Hz"): "lost_tracking at 0.03 s; " + _SLOW,
+    ("pid", "sine from rest 0.15 m 0.5 Hz"): "lost_tracking at 0.80 s; " + _SLOW,
+    ("pid", "sine from rest 0.15 m 2 Hz"): "lost_tracking at 0.03 s; " + _SLOW,
+    ("pid", "sine from rest 0.3 m 0.5 Hz"): "lost_tracking at 0.80 s; " + _SLOW,
+    ("pid", "multisine"): "lost_tracking at 1.45 s; " + _SLOW,
+    ("pid", "chirp 0.01 m 0.1-2 Hz"): "lost_tracking at 2.55 s; " + _SLOW,
+    ("pidff", "sine from rest 0.05 m 2 Hz"): "lost_tracking at 0.04 s; feed-forward of ẋ_d(0) cannot move a "
+                                             "cylinder at rest; " + _SLOW,
+    ("pidff", "sine from rest 0.15 m 2 Hz"): "lost_tracking at 0.04 s; " + _SLOW,
 }
 
 
 @pytest.fixture(scope="module")
-def batch():
-    b = hs.simulate_batch(PLANT, [CONTROLLERS[c] for c, _ in RUNS], [REFERENCES[r] for _, r in RUNS],
-                          duration=DURATION, steady_window=WINDOW)
-    return {run: (str(b.status[i]), float(b.t_stop[i]), float(b.metrics["steady_max_abs_error"][i]))
-            for i, run in enumerate(RUNS)}
+def runs():
+    return {(r.controller, r.reference): r for r in fm.run_family()}
 
 
 def _params():
     out = []
-    for run in RUNS:
-        marks = [pytest.mark.xfail(strict=True, reason=XFAIL[run])] if run in XFAIL else []
-        out.append(pytest.param(*run, marks=marks, id=f"{run[0]}-{run[1]}"))
+    for c in fm.CONTROLLERS:
+        for name in fm.family():
+            marks = [pytest.mark.xfail(strict=True, reason=XFAIL[(c, name)])] if (c, name) in XFAIL else []
+            out.append(pytest.param(c, name, marks=marks, id=f"{c}-{name}"))
     return out
 
 
 @pytest.mark.parametrize("controller, ref", _params())
-def test_reference_family(batch, controller, ref):
-    status, t_stop, steady = batch[(controller, ref)]
-    assert status == "ok", f"{controller} on {ref}: {status} at {t_stop:.3f} s"
-    if controller in ("FOFA", "LOFC"):
-        assert steady <= BAR, f"{controller} on {ref}: final max |e| {steady:.3g} m"
+def test_reference_family(runs, controller, ref):
+    r = runs[(controller, ref)]
+    if not r.feasible:
+        pytest.skip(f"{ref} is beyond the plant ({r.limit}): kept apart, no controller blamed")
+    assert r.status == "ok", f"{controller} on {ref}: {r.status} at {r.t_stop:.3f} s"
+    if controller in ("fofa", "lofc"):
+        assert r.steady_max_abs_error <= fm.BAR, f"{controller} on {ref}: final max |e| {r.steady_max_abs_error:.3g} m"
+
+
+def test_the_family_spans_what_the_issue_asks():
+    refs = fm.family()
+    sines = [r for r in refs.values() if isinstance(r, hs.Sine)]
+    assert min(s.amplitude for s in sines) == 0.001 and max(s.amplitude for s in sines) == hs.PlantParams().stroke / 4
+    hz = {round(s.omega / (2 * math.pi), 6) for s in sines}
+    assert min(hz) == 0.05 and max(hz) == 2.0
+    assert all(s.rate == math.inf and s.evaluate([0.0])[0, 1] == pytest.approx(s.amplitude * s.omega) for s in sines)
+    kinds = {type(r).__name__ for r in refs.values()}
+    assert {"Sine", "PointToPoint", "MultiSine", "SampledReference"} <= kinds
+    assert any("chirp" in name for name in refs)
+
+
+def test_an_infeasible_reference_is_flagged_and_a_feasible_one_is_not(runs):
+    fast = runs[("fofa", "sine from rest 0.3 m 2 Hz")]  # 47 m/s² at 3.8 m/s: beyond the valve under that load
+    slow = runs[("fofa", "sine from rest 0.001 m 0.05 Hz")]
+    assert slow.feasible and slow.limit == ""
+    assert not fast.feasible and fast.limit in ("velocity", "force", "travel")
+
+
+def test_the_report_table_and_sentence_come_from_these_runs(runs):
+    rs = list(runs.values())
+    table = family_table(rs)
+    assert table.count("\n") == len(fm.family()) + 1
+    assert "no (" in table  # the infeasible reference is marked
+    sentence = family_sentence(rs)
+    for c in fm.CONTROLLERS:
+        mine = [r for r in rs if r.controller == c and r.feasible]
+        done = sum(r.status == "ok" for r in mine)
+        assert f"completes {done} of {len(mine)}" in sentence

@@ -21,6 +21,8 @@ from .sections.defaults import defaults_table, not_printed_table
 from .sections.dynamics import delay_section, delay_sentence, valve_section, valve_sentence
 from .sections.fairness import render_markdown as fairness_markdown
 from .sections.margins import margins_section
+from .sections.family import family_section
+from .sections.selection import selection_section
 from .sections.main_results import _SIDE, agreement_text, convergence_text, format_table, stops_text, warnings_text
 from .sections.provenance import header, rerun_section, theorem_section
 from .sections.robustness import robustness_section
@@ -133,6 +135,10 @@ def render(st: Studies, f: Findings, *, version: str, date: str) -> str:
         add("### PID loop margins\n")
         add(margins_section(st.loop_margins))
 
+    if st.family:
+        add("### References beyond the paper's\n")
+        add(family_section(st.family))
+
     add("### ESO bandwidth\n")
     add(f"The LOFC's ESO gains are not printed; all four poles are put at −ω0. Steady max |e| [m] of LOFC "
         f"(project default otherwise) over the final {STEADY_WINDOW:g} s against ω0, noise-free and with "
@@ -164,6 +170,9 @@ def render(st: Studies, f: Findings, *, version: str, date: str) -> str:
         add(fairness_markdown(st.fairness).replace("## Fair baselines:", "## 6. Fair baselines:", 1))
         add("")
         per_case = 7
+    if st.selection is not None:
+        add(selection_section(st.selection, per_case))
+        per_case += 1
     add(f"## {per_case}. Per case\n")
     for case in CASES:
         add(f"### {CASE_TITLES[case]} ({case})\n")

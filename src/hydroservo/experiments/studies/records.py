@@ -281,6 +281,10 @@ class Studies:
     fairness: object = field(default=None, repr=False, compare=False)
     theta1_min_fofa_default: float | None = None  # FOFA()'s Ω_θ lower bound of θ1
     loop_margins: LoopMarginsRecord | None = None  # GM, PM, Ms of the default PID and PIDFF loops
+    #: the stored selection study (:mod:`hydroservo.experiments.studies.selection`): design and held-out runs
+    selection: dict | None = field(default=None, repr=False, compare=False)
+    #: the reference family (:func:`hydroservo.experiments.studies.family.run_family`)
+    family: tuple = field(default=(), repr=False, compare=False)
 
     @property
     def valve_taus(self) -> tuple:

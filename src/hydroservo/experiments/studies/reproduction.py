@@ -274,7 +274,22 @@ def compute(outcomes: list[Outcome], calls=(), duration_scale: float = 1.0, robu
         u_max=float(PlantParams().u_max), omega0_default=float(LOFC().omega0),
         n_runs=len(outcomes), batch_calls=tuple(calls), duration_scale=float(duration_scale),
         outcomes=tuple(outcomes), robustness=robustness, fairness=fairness,
-        theta1_min_fofa_default=float(default.theta_min[0]), loop_margins=loop_margins_study())
+        theta1_min_fofa_default=float(default.theta_min[0]), loop_margins=loop_margins_study(),
+        selection=_stored_selection(), family=tuple(run_family()))
+
+
+def run_family():
+    """The reference family on the nominal plant (:mod:`.family`)."""
+    from .family import run_family as run
+
+    return run()
+
+
+def _stored_selection() -> dict | None:
+    """The stored selection study (:mod:`.selection`), if the package holds one."""
+    from .selection import SELECTION_PATH, load_selection
+
+    return load_selection() if SELECTION_PATH.exists() else None
 
 
 def run_studies(*, duration_scale: float = 1.0, progress: bool = False, threads: int | None = None) -> Studies:
