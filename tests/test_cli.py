@@ -151,7 +151,7 @@ def test_run_reference_csv(tmp_path, capsys):
     np.testing.assert_allclose(data[:, 1], 0.1 * (1 - np.cos(np.pi * data[:, 0])), atol=1e-6)  # x1d column
 
     # --case is ignored (with a note) when a CSV is given
-    code = main(["run", "--case", "sine1", "--reference-csv", str(csv), "--controller", "pid",
+    code = main(["run", "--case", "sine1", "--reference-csv", str(csv), "--controller", "lofc",
                  "--duration", "1", "--out", str(tmp_path / "csv2"), "--no-figures"])
     assert code == 0
     assert "ignored" in capsys.readouterr().err
@@ -190,7 +190,7 @@ def test_bad_reference_csv_exits_2_with_one_line(name, write, needle, tmp_path, 
 def test_reference_csv_in_ms_with_time_unit(tmp_path, capsys):
     in_ms = write_reference(tmp_path / "ms.csv", 1e3 * T35, X35)
     in_s = write_reference(tmp_path / "s.csv", T35, X35)
-    base = ["--controller", "fofa", "--no-figures"]
+    base = ["--controller", "lofc", "--no-figures"]  # a smooth law: the same run to round-off
     assert main(["run", "--reference-csv", str(in_ms), "--time-unit", "ms", "--out", str(tmp_path / "a"), *base]) == 0
     assert main(["run", "--reference-csv", str(in_s), "--out", str(tmp_path / "b"), *base]) == 0
     a, b = (strict_json(tmp_path / d / "metrics.json") for d in "ab")

@@ -50,7 +50,8 @@ def test_nominal_is_applied_on_the_plant_and_the_controller_tables_on_the_design
     cfg = load_config(write(tmp_path, text))
     nominal = PlantParams(**{**HEAVY, "m": 400.0, "beta_e": 1.0e9})
     assert cfg.plant == PlantParams(**HEAVY) and cfg.nominal == nominal and cfg.design.for_plant
-    assert cfg.fofa == FOFA.for_plant(nominal, k1=50.0) and cfg.fofa.theta0 == nominal.theta
+    assert cfg.fofa == FOFA.for_plant(nominal, k1=50.0)
+    assert cfg.fofa.theta0[0] == pytest.approx(2.0 * nominal.theta[0])  # the default's θ̂1(0) = 2θ1, moved
     assert cfg.pid == PID.for_plant(nominal, kp=2.0)
     assert cfg.lofc == LOFC.for_plant(nominal)
 

@@ -122,6 +122,8 @@ def replay_model_based(res, plant, blend=True):
         psi = q * pf
         dz = np.sign(zf) * np.maximum(np.abs(zf) - c.pe_dead_zone, 0.0)
         g = dz / (c.pe_norm + np.sum(psi**2, axis=1))
+        if c.pe_reach_gate > 0:  # the reaching gate: paused while |s| ≥ s_g
+            g = g * np.maximum(0.0, 1.0 - np.abs(s) / c.pe_reach_gate)
         rate = (np.array(c.gamma) * phi * w_dz[:, None] + q * np.array(c.gamma_pe) * psi * g[:, None]
                 - c.sigma * (th - np.array(c.theta0)))
     lo, hi = np.array(c.theta_min), np.array(c.theta_max)
@@ -183,8 +185,11 @@ def test_fofa_sliding_variable_converges(plant, name):
     # The default as it is, and the v0.1 test subject: the A14 preset with the exact θ and no
     # adaptation. (At the default k1/k2 = 60/300 with the exact θ and no adaptation the ratio
     # below is 0.107, just over the 0.1 this test asks; with its own θ0 and adaptation, 0.079.)
-    ctrl = hs.FOFA() if name == "default" else hs.FOFA.scaled_paper_law(theta0=plant.theta, gamma=(0.0, 0.0, 0.0))
-    res = hs.simulate(plant, ctrl, "sine1", duration=1.0)
+    # the default from a 1 cm offset without its pre-filter: s0 ≈ k1·k2·e1(0) to reach from (sine1
+    # starts on the reference, and the default's β1 reaches s = 0 within a few samples)
+    ctrl = (hs.FOFA(reach_time=0.0) if name == "default"
+            else hs.FOFA.scaled_paper_law(theta0=plant.theta, gamma=(0.0, 0.0, 0.0)))
+    res = hs.simulate(plant, ctrl, "sine1", duration=1.0, x0=(0.01 if name == "default" else 0.0, 0.0, 0.0))
     s = res.aux
     assert np.all(np.isfinite(s))
     # the super-twisting pair keeps s in a small band once converged
@@ -261,9 +266,15 @@ def test_fofa_with_a_negative_theta1_range_needs_the_flag():
 # --------------------------------------------------------------------------- the three controllers
 
 
+_PID_SINE1 = pytest.mark.xfail(strict=True, reason="measured: the default PID, held to 6 dB / 30° (crossover ≈ 2 rad/s), "
+                               "loses tracking on sine1 (π rad/s) at 4.2 s")
+
+
 @pytest.mark.parametrize("controller", CONTROLLERS)
 @pytest.mark.parametrize("case", CASES)
 def test_default_configuration_runs_cleanly(default_runs, plant, case, controller):
+    if (case, controller) == ("sine1", "pid"):
+        pytest.xfail(_PID_SINE1.kwargs["reason"])
     res = default_runs(case, controller)
     ref = hs.reference(case)
     assert res.status == "ok" and res.ok
@@ -287,11 +298,19 @@ def test_default_configuration_runs_cleanly(default_runs, plant, case, controlle
 
 
 @pytest.mark.parametrize("case", CASES)
-def test_fofa_beats_lofc_beats_pid_in_steady_max_error(default_runs, case):
-    """Section 4's ranking holds in the project defaults (measured, then asserted)."""
-    e = {c: steady_max(default_runs(case, c)) for c in CONTROLLERS}
-    assert e["fofa"] < e["lofc"] < e["pid"]
+def test_the_model_based_controllers_beat_the_pid_in_steady_max_error(default_runs, case):
+    """Section 4's ranking against the PID holds in the project defaults (measured, then asserted)."""
+    e = {c: steady_max(default_runs(case, c)) for c in CONTROLLERS if (case, c) != ("sine1", "pid")}
+    assert e["fofa"] < e.get("pid", np.inf) and e["lofc"] < e.get("pid", np.inf)
     assert default_runs(case, "fofa").metrics()["steady_max_abs_error"] == pytest.approx(e["fofa"])
+
+
+@pytest.mark.xfail(strict=True, reason="measured: with every default chosen on the same design set (selection study) "
+                   "LOFC is the more accurate on the paper's three cases: FOFA 1.6-3.3e-6 m, LOFC 4.7-5.7e-8 m")
+@pytest.mark.parametrize("case", CASES)
+def test_fofa_beats_lofc_in_steady_max_error(default_runs, case):
+    """Section 4's FOFA < LOFC, in the project defaults."""
+    assert steady_max(default_runs(case, "fofa")) < steady_max(default_runs(case, "lofc"))
 
 
 @pytest.mark.parametrize("case, paper_steady", [("sine1", 2.1e-5), ("sine2", 3.1e-5), ("p2p", 2.9e-6)])

@@ -27,8 +27,8 @@ def _steady(ctrl, case="sine2", noise=0.0, seeds=(0,)):
     return np.asarray(b.metrics["steady_max_abs_error"])
 
 
-def test_default_pid_tracks_sine2_within_1e4_with_a_stable_sampled_loop():
-    pid = hs.PID()
+def test_the_previous_default_pid_tracked_sine2_within_1e4_with_a_stable_sampled_loop():
+    pid = fairness.tuned_controllers()["pid"]
     assert _steady(pid)[0] <= 1e-4
     for delay in (0, 1):
         assert analysis.analyze_pid_loop(PlantParams(), pid, 5e-4, delay).spectral_radius < 1.0

@@ -66,11 +66,17 @@ def test_an_explicit_bound_is_per_call(plant):
 
 
 @pytest.mark.parametrize("case", ["sine1", "sine2", "p2p"])
-def test_the_default_controllers_stay_far_inside(plant, case):
-    b = hs.simulate_batch(plant, [hs.FOFA(), hs.LOFC(), hs.PID()], case)
+def test_the_model_based_defaults_and_pidff_stay_far_inside(plant, case):
+    b = hs.simulate_batch(plant, [hs.FOFA(), hs.LOFC(), hs.PIDFF()], case)
     assert list(b.status) == ["ok"] * 3
     bound = default_bound(case, plant)
-    assert np.all(b.metrics["max_abs_error"] < 0.01 * bound)  # PID's ~1e-4 m against ≥ 0.1 m
+    assert np.all(b.metrics["max_abs_error"][:2] < 1e-3 * bound)  # ~1e-6 m against ≥ 0.1 m
+    assert b.metrics["max_abs_error"][2] < 0.2 * bound  # PIDFF's 1.4-12 mm
+
+
+def test_the_margin_held_pid_loses_tracking_on_sine1_and_stays_inside_elsewhere(plant):
+    b = hs.simulate_batch(plant, hs.PID(), ["sine1", "sine2", "p2p"])
+    assert list(b.status) == ["lost_tracking", "ok", "ok"]  # crossover ≈ 2 rad/s against sine1's π rad/s
 
 
 def test_a_sweep_row_and_the_tuner_count_it_as_a_failure():
@@ -81,7 +87,7 @@ def test_a_sweep_row_and_the_tuner_count_it_as_a_failure():
     assert lost["status"] == "lost_tracking" and 0 < lost["t_stop"] < 2.0 and "tracking" in lost["message"]
     assert rows["lofc"]["status"] == "ok"
     obj = Objective.build(cases=("sine2",), duration=2.0, steady_window=0.5)
-    scores, values = evaluate_candidates([WEAK_P, hs.PID()], obj)
+    scores, values = evaluate_candidates([WEAK_P, hs.LOFC()], obj)
     assert np.all(values[0] > obj.penalty) and scores[0] > obj.penalty  # the penalty of a stopped run
     assert scores[1] < 1e-2
 

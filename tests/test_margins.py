@@ -15,16 +15,19 @@ from test_pidff import linear_plant
 DT = 5e-4
 
 
-def test_the_pid_default_as_measured():
-    """The default PID's loop is stable with almost no margin (issue 14: PM ≈ 1.9°, GM ≈ 0.71),
-    and one sample of delay leaves it at the edge."""
+def test_the_previous_pid_default_as_measured():
+    """The previous default PID (the fairness tuning on the nominal plant alone) was stable with
+    almost no margin (issue 14: PM ≈ 1.9°, GM ≈ 0.71), and one sample of delay left it at the edge."""
+    from hydroservo.experiments.studies.fairness import tuned_controllers
+
     plant = hs.PlantParams()
-    m0 = hs.loop_margins(plant, hs.PID())
-    m1 = hs.loop_margins(plant, hs.PID(), delay_samples=1)
+    previous = tuned_controllers()["pid"]
+    m0 = hs.loop_margins(plant, previous)
+    m1 = hs.loop_margins(plant, previous, delay_samples=1)
     assert m0.stable and m1.stable
     assert m0.phase_margin == pytest.approx(1.92, abs=0.01) and m0.gain_margin == pytest.approx(0.713, abs=1e-3)
     assert 0 < m1.phase_margin < m0.phase_margin and m1.sensitivity_peak > m0.sensitivity_peak > 10
-    a = analyze_pid_loop(plant, hs.PID(), DT)
+    a = analyze_pid_loop(plant, previous, DT)
     assert m0.spectral_radius == pytest.approx(a.spectral_radius, rel=1e-12)
     assert m0.phase_margin == pytest.approx(a.phase_margin, rel=1e-4)  # python-control's own, unrefined
     assert "PM" in str(m0)

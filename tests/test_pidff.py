@@ -85,7 +85,10 @@ def test_feedforward_gains_are_the_inverse_of_the_linearised_plant():
 def test_for_plant_and_its_changes():
     p = hs.PlantParams(kt=1.2 * hs.PlantParams().kt, Ps=4e6)
     c = hs.PIDFF.for_plant(p, kp=3.0)
-    assert (c.kv, c.ka) == feedforward_gains(p) and c.kp == 3.0 and c.ki == hs.PID.for_plant(p).ki  # feedback: PID.for_plant
+    from hydroservo.controllers.pid import feedback_design
+
+    # feedback: PID.for_plant's rule on PIDFF's own gains
+    assert (c.kv, c.ka) == feedforward_gains(p) and c.kp == 3.0 and c.ki == feedback_design(hs.PIDFF(), p)["ki"]
     assert hs.PIDFF.for_plant(p, kv=0.0).kv == 0.0
     with pytest.raises(hs.ParameterTypeError, match="plant"):
         hs.PIDFF.for_plant("paper")
@@ -122,8 +125,9 @@ def test_its_feedback_is_the_pid_kernel():
 @pytest.mark.parametrize("gains", [{}, {"kp": 10.0, "ki": 50.0, "kd": 4.0, "tau_d": 1e-4}])
 def test_feedback_margins_are_those_of_the_same_pid(delay, gains):
     plant = hs.PlantParams()
-    gms, pm = own_margins(plant, hs.PID(**gains), DT, delay)
-    for c in (hs.PID(**gains), hs.PIDFF(**gains), hs.PIDFF.for_plant(plant, **gains)):
+    pid = hs.PIDFF(**gains).pid()  # the PIDFF's feedback part, as a PID
+    gms, pm = own_margins(plant, pid, DT, delay)
+    for c in (pid, hs.PIDFF(**gains), hs.PIDFF.for_plant(plant, **gains)):
         m = hs.loop_margins(plant, c, dt=DT, delay_samples=delay)
         assert any(m.gain_margin == pytest.approx(g, rel=1e-6) for g in gms), (m.gain_margin, gms)
         assert m.phase_margin == pytest.approx(pm, rel=1e-6, abs=1e-9)

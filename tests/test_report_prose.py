@@ -295,5 +295,7 @@ def test_margins_sentence_is_worded_from_the_record():
 def test_the_report_shows_the_default_loops_margins(produced):
     text, _ = produced
     sec = _section(text, "PID loop margins")
-    assert "| PID | 0 | 0.713 | 0.713 |" in sec and "| PIDFF | 1 |" in sec
-    assert "The default PID is conditionally stable (GM 0.71 < 1" in sec and "does not meet 6 dB / 30°" in sec
+    assert "| PID | 0 |" in sec and "| PIDFF | 1 |" in sec
+    # today's defaults come out of the selection study, held to the margins: both meet them
+    assert "The default PID is " in sec and "The default PIDFF is GM" in sec
+    assert sec.count("it meets 6 dB / 30°") == 2 and "does not meet" not in sec

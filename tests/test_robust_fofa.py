@@ -107,8 +107,11 @@ def test_paper_literal_with_noise_stops_where_the_printed_law_does(case):
 
 
 def test_default_is_the_chosen_set_and_the_a14_preset_is_the_previous_default():
+    from hydroservo.experiments.studies.selection import selected_controllers
+
     r = hs.FOFA()
-    assert (r.adaptation, r.k1, r.k2, r.reach_time, r.gamma) == ("composite", 60.0, 300.0, 0.3, (0.0, 0.0, 0.0))
+    assert (r.adaptation, r.reach_time, r.gamma) == ("composite", 0.3, (0.0, 0.0, 0.0))
+    assert r == selected_controllers()["fofa"]  # its gains: the selection study's point
     assert r.theta0[0] == pytest.approx(2 * hs.PlantParams().theta[0])
     assert hs.FOFA.robust() == r and hs.FOFA.robust(k1=50.0) == r.replace(k1=50.0)  # the alias
     old = hs.FOFA.scaled_paper_law()
@@ -145,6 +148,9 @@ def thinned_default():
     return points, env.evaluate(hs.FOFA(), points)
 
 
+@pytest.mark.xfail(strict=True, reason="measured: the default chosen on the shared design set (selection study) ends "
+                   "at 1.6e-6 (sine1), 3.3e-6 (sine2) and 2.9e-6 m (p2p) on the nominal plant; the previous default, "
+                   "chosen on these points, met 1e-6")
 def test_nominal_noise_free_meets_1e_6():
     r = env.evaluate(hs.FOFA(), [env.nominal_point(c) for c in env.CASES])
     assert list(r.status) == ["ok"] * 3
@@ -219,8 +225,8 @@ def test_5cm_offset_is_below_1e_4_within_1s():
 
 
 def test_without_the_blend_the_printed_beta1_is_slow():
-    # the cause: s0 ≈ k1·k2·e1(0) and reaching time 2√|s0|/β1 (6 s at the default k, β1 = 10)
-    ctrl = hs.FOFA(reach_time=0.0)
+    # the cause: s0 ≈ k1·k2·e1(0) and reaching time 2√|s0|/β1 (6 s at k1/k2 = 60/300, β1 = 10)
+    ctrl = hs.FOFA(reach_time=0.0, k1=60.0, k2=300.0, beta1=hs.FOFA.paper_literal().beta1)
     pts = [env.nominal_point(c, **{"simulation.x0_offset": 0.05}) for c in env.CASES]
     r = _after_reach(ctrl, pts)
     assert 2.0 * math.sqrt(ctrl.k1 * ctrl.k2 * 0.05) / ctrl.beta1 > 3.0

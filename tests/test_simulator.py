@@ -114,7 +114,8 @@ def test_closed_loop_plant_substeps_converge(plant):
 
 def test_x_ob_acceleration_is_eq1_and_the_derivative_of_velocity(plant):
     force = lambda t: 150.0 * np.sin(4.0 * t)  # noqa: E731
-    res = hs.simulate(plant, hs.FOFA(), "sine2", duration=2.0,
+    # LOFC: a smooth command (the property is the plant's; FOFA's super-twisting u switches within a sample)
+    res = hs.simulate(plant, hs.LOFC(), "sine2", duration=2.0,
                       disturbance=hs.Disturbance(force=force, lumped=hs.paper_disturbance))
     y, v, p_load = res.x.T
     np.testing.assert_allclose(res.x_ob[:, 0], y, rtol=0, atol=0)

@@ -51,7 +51,7 @@ def test_pid_loop_matrix_agrees_with_python_control(pid, dt):
 
 def test_delay_destabilises_the_hand_found_pid():
     """(10, 10000, 20) is stable at 0.5 ms with almost no margin: one sample of delay breaks it."""
-    pid = PID(kp=10, ki=10000, kd=20)
+    pid = PID(kp=10, ki=10000, kd=20, tau_d=8.454769832456956e-06)  # the τ_d of the previous default
     a0 = analysis.analyze_pid_loop(PlantParams(), pid, 5e-4)
     a1 = analysis.analyze_pid_loop(PlantParams(), pid, 5e-4, delay_samples=1)
     assert a0.stable and a0.phase_margin < 1.0
@@ -271,7 +271,7 @@ def _independent_margins(pid, delay):
     return np.atleast_1d(gms), np.atleast_1d(pms), closed
 
 
-def test_a_tiny_pid_tune_meets_the_margins_and_the_default_does_not():
+def test_a_tiny_pid_tune_meets_the_margins_and_the_previous_default_does_not():
     from hydroservo.experiments.tuning import MIN_GAIN_MARGIN_DB, MIN_PHASE_MARGIN_DEG
 
     space = search_space("pid", {"kp": (0.3, 30.0), "ki": (0.3, 300.0), "kd": (1e-3, 3.0), "tau_d": (1e-5, 1e-3)},
@@ -288,11 +288,14 @@ def test_a_tiny_pid_tune_meets_the_margins_and_the_default_does_not():
         gms, pms, rho = _independent_margins(res.best, d)  # python-control on a loop built here
         assert rho < 1 and np.all((gms >= gm_min * (1 - 1e-3)) | (gms <= (1 + 1e-3) / gm_min))
         assert np.all(pms >= MIN_PHASE_MARGIN_DEG * (1 - 1e-3))
-    default = constraint_report(PID())
-    assert not default["ok"] and default["margins"]["delay0"]["conditionally_stable"]
-    assert default["margins"]["delay0"]["gain_margin"] < 1 and default["margins"]["delay1"]["phase_margin_deg"] < 1
-    assert not constraint_report(hs.PIDFF())["ok"]
-    assert constraint_report(PID(), margins=False)["ok"]  # stable: only the margins fail
+    from hydroservo.experiments.studies.fairness import tuned_controllers
+
+    previous = tuned_controllers()["pid"]  # the previous default, tuned on the nominal plant alone
+    old = constraint_report(previous)
+    assert not old["ok"] and old["margins"]["delay0"]["conditionally_stable"]
+    assert old["margins"]["delay0"]["gain_margin"] < 1 and old["margins"]["delay1"]["phase_margin_deg"] < 1
+    assert constraint_report(previous, margins=False)["ok"]  # stable: only the margins fail
+    assert constraint_report(PID())["ok"] and constraint_report(hs.PIDFF())["ok"]  # today's defaults meet them
     gms, pms, _ = _independent_margins(PID(), 0)
     assert np.min(gms) < 1 and np.min(pms) < MIN_PHASE_MARGIN_DEG
 

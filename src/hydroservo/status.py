@@ -60,7 +60,7 @@ _TEXT = {
     Status.NONFINITE: "a state or the control became non-finite; stopped",
     Status.POSITION_LIMIT: "|y| exceeded the position limit (diverged); stopped",
     Status.END_STOP: "the cylinder reached an end stop (|y| = stroke/2); stopped",
-    Status.LOST_TRACKING: "|e| = |x_d − y| exceeded the run's tracking bound (lost tracking); stopped",
+    Status.LOST_TRACKING: "the tracking error |e| exceeded the run's tracking bound (lost tracking); stopped",
 }
 
 # Plain integers for the numba kernels (compile-time constants there).

@@ -188,7 +188,7 @@ class FOFA(ModelBasedParams):
     @classmethod
     def scaled_paper_law(cls, **changes) -> "FOFA":
         """The project's v0.1 default: law (A14) as printed with Γ = printed × 1e-4, θ1_min =
-        0.01, the printed θ0, θ_max, k1, k2 and no blend (the Taylor observer step of the
+        0.01, the printed θ0, θ_max, k1, k2, β1 and no blend (the Taylor observer step of the
         defaults). The subject of the report's Γ-scaling and observer studies, and the law the
         user-style re-implementation in ``benchmarks/reference_loops.py`` follows. ``changes``
         override fields."""
@@ -211,7 +211,7 @@ SCALED_GAMMA_FACTOR = 1e-4
 #: defaults, which the paper law does not read: gamma_pe, pe_*, s_dead_zone, sigma).
 SCALED_PAPER_LAW = dict(adaptation="paper", gamma=tuple(g * SCALED_GAMMA_FACTOR for g in PAPER_GAMMA),
                         theta0=PAPER_THETA0, theta_min=(0.01, 100.0, -10.0), theta_max=PAPER_THETA_MAX,
-                        k1=PAPER_K1, k2=PAPER_K2, gamma_pe=(0.0, 0.0, 0.0), reach_time=0.0)
+                        k1=PAPER_K1, k2=PAPER_K2, beta1=PAPER_BETA1, gamma_pe=(0.0, 0.0, 0.0), reach_time=0.0)
 
 
 class FOFATag(NamedTuple):

@@ -11,6 +11,8 @@ __all__ = ["ROBUST_ANCHOR", "FAIR_ANCHOR", "GAMMA_ANCHOR", "THETA1_ANCHOR", "DIS
 #: Anchors of REPORT.md's sections (GitHub's: lower case, punctuation dropped, spaces to hyphens).
 ROBUST_ANCHOR = "#5-robustness-envelope-fofa"
 FAIR_ANCHOR = "#6-fair-baselines-one-tuner-one-objective-one-budget"
+#: The selection study's section (7 in the full report, after the fair baselines).
+SELECTION_ANCHOR = "#7-equal-design-effort-judged-on-held-out-cases"
 GAMMA_ANCHOR = "#gamma-scaling-study"
 THETA1_ANCHOR = "#lower-bound-of-theta1"
 DISCRETISATION_ANCHOR = "#observer-discretisation"

@@ -13,16 +13,16 @@ from __future__ import annotations
 
 from ..experiments.studies.records import DefaultDifference
 from ..experiments.studies.reproduction import differing_defaults
-from .layout import (DISCRETISATION_ANCHOR, ESO_ANCHOR, FAIR_ANCHOR, GAMMA_ANCHOR, PID_ANCHOR, ROBUST_ANCHOR,
-                     THETA1_ANCHOR)
+from .layout import (DISCRETISATION_ANCHOR, ESO_ANCHOR, GAMMA_ANCHOR, PID_ANCHOR, ROBUST_ANCHOR,
+                     SELECTION_ANCHOR, THETA1_ANCHOR)
 
 __all__ = ["REASONS", "UNDOCUMENTED", "reason_of", "difference_entry", "defaults_differences"]
 
-_FAIR_TUNING = ("the fair tuning (`hs.tune`, CMA-ES, with the same objective, budget and seed as the other "
-                "controllers)")
-_PID_TUNING = ("PID gains: the fair tuning (`hs.tune`, the same objective, budget and seed as LOFC and FOFA), held to "
-               "a stable linearised sampled loop at 0.5 ms with and without one sample of delay; the printed set is "
-               "unstable sampled at 0.5 ms")
+_FAIR_TUNING = ("the selection study (`hs.tune`, CMA-ES, with the same objective, budget, seed and design set as "
+                "every other controller, judged on a held-out set)")
+_PID_TUNING = ("PID gains: " + _FAIR_TUNING + ", held to 6 dB / 30° and stability with one sample of delay on the "
+               "nominal plant at 0.5 ms; the printed set is unstable sampled at 0.5 ms")
+_FOFA_TUNED = "tuned with the other composite-law gains in " + _FAIR_TUNING
 _LOFC_GAINS = "backstepping gains k1, k2 of eq. (17) and the linear gain kL on e3: " + _FAIR_TUNING
 
 _BLEND = ("the reference pre-filter removing an initial offset over 0.3 s, the same for every controller (the "
@@ -34,12 +34,14 @@ REASONS = {
                         "(`FOFA.scaled_paper_law()`) was chosen by the Γ-scaling study", ROBUST_ANCHOR),
     ("FOFA", "adaptation"): ("adaptation law: composite (normalised prediction-error gradient) instead of (A14), "
                              "chosen on the robustness envelope", ROBUST_ANCHOR),
-    ("FOFA", "gamma_pe"): ("rates of the composite law's prediction-error gradient (not in the paper; 0 there)",
-                           ROBUST_ANCHOR),
+    ("FOFA", "gamma_pe"): ("rates of the composite law's prediction-error gradient (not in the paper; 0 there): "
+                           + _FOFA_TUNED, SELECTION_ANCHOR),
     ("FOFA", "theta0"): ("initial estimate θ̂(0): the nominal plant's θ with θ̂1 doubled", ROBUST_ANCHOR),
     ("FOFA", "theta_max"): ("upper bounds of Ω_θ: the envelope's range of θ, widened", ROBUST_ANCHOR),
-    ("FOFA", "k1"): ("backstepping gains k1/k2 = 60/300, chosen on the robustness envelope", ROBUST_ANCHOR),
-    ("FOFA", "k2"): ("backstepping gains k1/k2 = 60/300, chosen on the robustness envelope", ROBUST_ANCHOR),
+    ("FOFA", "k1"): ("backstepping gain k1 of eq. (17): " + _FOFA_TUNED, SELECTION_ANCHOR),
+    ("FOFA", "k2"): ("backstepping gain k2 of eq. (17): " + _FOFA_TUNED, SELECTION_ANCHOR),
+    ("FOFA", "beta1"): ("super-twisting gain β1 of eq. (21): " + _FOFA_TUNED + "; a short reaching phase, in which "
+                        "the observer's x̂4 is not yet a prediction error", SELECTION_ANCHOR),
     ("FOFA", "reach_time"): (_BLEND, ROBUST_ANCHOR),
     ("LOFC", "reach_time"): (_BLEND, ROBUST_ANCHOR),
     ("PID", "reach_time"): (_BLEND, ROBUST_ANCHOR),
@@ -47,10 +49,10 @@ REASONS = {
                         "rates (adaptation off in effect); the printed Γ drives θ̂1 to 0 (Γ-scaling study)",
                         GAMMA_ANCHOR),
     ("LOFC", "theta0"): ("initial estimate θ̂(0): the nominal plant's θ, the same knowledge FOFA starts from "
-                         "(the fair tuning starts both model-based controllers there)", FAIR_ANCHOR),
-    ("LOFC", "k1"): (_LOFC_GAINS, FAIR_ANCHOR),
-    ("LOFC", "k2"): (_LOFC_GAINS, FAIR_ANCHOR),
-    ("LOFC", "kL"): (_LOFC_GAINS, FAIR_ANCHOR),
+                         "(the selection study starts LOFC there)", SELECTION_ANCHOR),
+    ("LOFC", "k1"): (_LOFC_GAINS, SELECTION_ANCHOR),
+    ("LOFC", "k2"): (_LOFC_GAINS, SELECTION_ANCHOR),
+    ("LOFC", "kL"): (_LOFC_GAINS, SELECTION_ANCHOR),
     ("LOFC", "omega0"): ("ESO bandwidth (not printed; all four observer poles at −ω0): tuned with LOFC's gains in "
                          + _FAIR_TUNING + "; `LOFC.paper_literal()` keeps the earlier reading, 300 rad/s",
                          ESO_ANCHOR),
@@ -63,9 +65,9 @@ REASONS = {
                                  DISCRETISATION_ANCHOR),
     ("LOFC", "discretisation"): ("observer discretisation (not printed; explicit Euler is the plain reading)",
                                  DISCRETISATION_ANCHOR),
-    ("PID", "kp"): (_PID_TUNING, PID_ANCHOR),
-    ("PID", "ki"): (_PID_TUNING, PID_ANCHOR),
-    ("PID", "kd"): (_PID_TUNING, PID_ANCHOR),
+    ("PID", "kp"): (_PID_TUNING, SELECTION_ANCHOR),
+    ("PID", "ki"): (_PID_TUNING, SELECTION_ANCHOR),
+    ("PID", "kd"): (_PID_TUNING, SELECTION_ANCHOR),
     ("PID", "tau_d"): ("derivative filter time constant (not printed; the plain reading is the unfiltered backward "
                        "difference, τ_d = 0, as in `PID.paper_literal()`): tuned with kp, ki, kd in " + _FAIR_TUNING,
                        PID_ANCHOR),

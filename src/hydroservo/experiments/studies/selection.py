@@ -89,6 +89,11 @@ def _chirp(amplitude: float = 0.02, f0: float = 0.1, f1: float = 3.0, duration: 
     return SampledReference(t, amplitude * fade * np.sin(phase), name=f"chirp {f0:g}-{f1:g} Hz")
 
 
+def reference_names(refs) -> list[str]:
+    """The names of a list of references (a named case is its own name)."""
+    return [r if isinstance(r, str) else r.name for r in refs]
+
+
 def held_out_references() -> tuple:
     """References the design never saw."""
     return ("sine1", MultiSine(name="multisine"), _sine_from_rest(0.001, 0.05), _sine_from_rest(0.2, 0.25),
@@ -259,7 +264,9 @@ def run_selection(budget: int = BUDGET, seed: int = SEED, controllers=CONTROLLER
         "provenance": {"hydroservo": __version__, "date": datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
                        "budget": budget, "seed": seed, "optimiser": "CMA-ES (cma)",
                        "objective": objective.to_dict(), "design_runs": len(objective.points),
-                       "held_out_runs": len(held_out_cases()), "elapsed_s": time.perf_counter() - t0},
+                       "held_out_runs": len(held_out_cases()), "elapsed_s": time.perf_counter() - t0,
+                       "design_references": reference_names(design_references()),
+                       "held_out_references": reference_names(held_out_references())},
         "design": design, "held_out": held, "held_out_previous_defaults": held_previous,
     })
     Path(path).write_text(json.dumps(data, indent=1) + "\n", encoding="utf-8")

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from ...experiments.studies.plan import display
 from ...experiments.studies.selection import ranking
-from .cells import and_list, fmt_param, row, rule
+from .cells import and_list, fmt_param, row, rule, vec
 
 __all__ = ["selection_section", "ranking_sentence", "design_table", "ranking_table"]
 
@@ -23,10 +23,11 @@ def design_table(data: dict) -> str:
             "constraints"]
     lines = [row(head), rule(len(head))]
     for name, d in data["design"].items():
-        vals = ", ".join(f"{k} = {fmt_param(v)}" for k, v in d["fields"].items())
+        vals = ", ".join(f"{k} = {vec(v) if isinstance(v, list) else fmt_param(v)}" for k, v in d["fields"].items())
         cons = d.get("constraints") or {}
+        held = ("margins hold" if cons.get("ok") else "margins FAIL") if cons.get("margins_required") else "none"
         lines.append(row([display(name), f"{d['start_value']:.4g} → {d['best_value']:.4g}", str(d["evaluations"]),
-                          vals, ("hold" if cons.get("ok", True) else "FAIL") if cons else "none"]))
+                          vals, held]))
     return "\n".join(lines)
 
 
@@ -63,19 +64,18 @@ def selection_section(data: dict, number: int) -> str:
            f"{prov['budget']} evaluations (seed {prov['seed']}) on the same design set of {prov['design_runs']} runs "
            f"({prov['objective']['description']}), each from its previous default; PID and PIDFF held to "
            f"6 dB / 30° and stability with one sample of delay on the nominal plant; every controller with the "
-           f"same 0.3 s pre-filter for initial offsets. The design set: the paper's sine2 and p2p, two sines from "
-           f"rest (5 cm at 0.5 Hz, 1 cm at 2 Hz) and a 2 cm move, each on the nominal plant noise-free and at "
-           f"σ_y = 1 µm, plus two envelope points per reference. Stored in "
+           f"same pre-filter for initial offsets. The design set: {and_list(prov['design_references'])}, each on the "
+           f"nominal plant noise-free and at σ_y = 1 µm, plus envelope points per reference. Stored in "
            f"`src/hydroservo/experiments/studies/selection.json` ({prov['date']}); rerun with "
            f"`python -m hydroservo.experiments.studies.selection`.\n",
            design_table(data), "",
            f"**Held out** ({prov['held_out_runs']} cases per controller, on both plant models; none of them in the "
-           "design set): the paper's sine1, a multisine, sines from rest of 1 mm at 0.05 Hz, 20 cm at 0.25 Hz and "
-           "2 cm at 1 Hz, 10 cm and 30 cm moves, a chirp 0.1-3 Hz given as samples (a CSV-like reference); the "
-           "nominal plant noise-free and at 1 µm with two other seeds, two envelope points of another seed per "
+           f"design set): {and_list(prov['held_out_references'])} (the chirp given as samples, as a CSV reference "
+           "is); the nominal plant noise-free and at 1 µm with two other seeds, envelope points of another seed per "
            "reference, spool lags of 0.5, 1 and 2 ms, one sample of delay and ±5 cm offsets (on sine2 and a sine "
-           "from rest). Ranking rule: completion first (a run that loses tracking or stops counts as a failure), "
-           "then the 90th percentile of the final-window max |e| (a failure at ∞), control activity beside it.\n"]
+           "from rest). A run whose reference the plant cannot follow (`hs.feasibility`) is kept apart. Ranking "
+           "rule: completion first (a run that loses tracking or stops counts as a failure), then the 90th "
+           "percentile of the final-window max |e| (a failure at ∞), control activity beside it.\n"]
     for model, records in data["held_out"].items():
         out += [f"**{MODEL_NAMES.get(model, model).capitalize()}.**\n", ranking_table(records), "",
                 ranking_sentence(records, model), ""]
