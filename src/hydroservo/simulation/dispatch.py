@@ -9,13 +9,47 @@ What the loop needs to know of a controller's state beyond the kernels — where
 from its :class:`~hydroservo.registry.ControllerState` declaration, as compile-time constants
 (:func:`controller_theta_slots`). A plant model registered without ``outputs`` or ``check``
 gets those of :data:`hydroservo.registry.PAPER_PLANT`, looked up here.
+
+Every kernel reaches the loop through :func:`inlined`, which compiles it (and what it calls) to be
+inlined into the loop: that is what lets the loop keep the kernels' arrays in registers
+(:mod:`hydroservo.simulation.kernel`, "How it is compiled").
 """
 
 from __future__ import annotations
 
+import types
+
+from numba import njit
+from numba.core.registry import CPUDispatcher
 from numba.extending import overload
 
 from .. import registry
+
+_INLINED: dict = {}
+_INLINE = {"forceinline": True}
+
+
+def inlined(kernel):
+    """``kernel`` compiled to be inlined into its caller (numba's ``forceinline``: LLVM's
+    ``alwaysinline``), and so, recursively, every numba kernel it calls by a global name: the
+    same source and code object, with its globals pointing at the inlined versions of its
+    callees. Inlined, the arrays a kernel reads and writes are the loop's own, which LLVM keeps
+    in registers (:mod:`hydroservo.simulation.stack`); an out-of-line call would make it keep
+    them in memory. (numba's own ``inline="always"`` does the same on numba's IR, at many times
+    the compile time.) One clone per kernel, made on first use and compiled, not cached, with
+    the loop that uses it (the loop itself is cached)."""
+    if not isinstance(kernel, CPUDispatcher):
+        return kernel
+    hit = _INLINED.get(kernel)
+    if hit is None:
+        _INLINED[kernel] = kernel  # while its callees are cloned: a recursive kernel calls itself out of line
+        func = kernel.py_func
+        names = {name: inlined(value) for name, value in func.__globals__.items()
+                 if isinstance(value, CPUDispatcher) and name in func.__code__.co_names}
+        clone = types.FunctionType(func.__code__, {**func.__globals__, **names}, func.__name__,
+                                   func.__defaults__, func.__closure__)
+        hit = _INLINED[kernel] = njit(**_INLINE)(clone)
+    return hit
 
 
 def _entry(tag_type, what: str):
@@ -48,6 +82,12 @@ def controller_theta_slots(tag):
     raise NotImplementedError("called from compiled code only")
 
 
+def controller_n_logged(tag):
+    """The number of logged slots the controller declares: a constant of the compiled loop
+    (compiled code only)."""
+    raise NotImplementedError("called from compiled code only")
+
+
 def plant_sample(tag, x, u, k, nsub, dt, force_tab, force_scale, flow_tab, flow_scale, pp):
     """One held-input sample of the plant; returns a status code (compiled code only)."""
     raise NotImplementedError("called from compiled code only")
@@ -63,9 +103,9 @@ def plant_check(tag, x, position_limit):
     raise NotImplementedError("called from compiled code only")
 
 
-@overload(plant_outputs)
+@overload(plant_outputs, jit_options=_INLINE)
 def _plant_outputs(tag, x):
-    outputs = _plant_kernel(tag, "outputs")
+    outputs = inlined(_plant_kernel(tag, "outputs"))
 
     def impl(tag, x):
         return outputs(x)
@@ -73,9 +113,9 @@ def _plant_outputs(tag, x):
     return impl
 
 
-@overload(plant_check)
+@overload(plant_check, jit_options=_INLINE)
 def _plant_check(tag, x, position_limit):
-    check = _plant_kernel(tag, "check")
+    check = inlined(_plant_kernel(tag, "check"))
 
     def impl(tag, x, position_limit):
         return check(x, position_limit)
@@ -83,9 +123,9 @@ def _plant_check(tag, x, position_limit):
     return impl
 
 
-@overload(controller_init)
+@overload(controller_init, jit_options=_INLINE)
 def _controller_init(tag, st, cp, y0):
-    init = _entry(tag, "controller").init
+    init = inlined(_entry(tag, "controller").init)
 
     def impl(tag, st, cp, y0):
         init(st, cp, y0)
@@ -93,9 +133,9 @@ def _controller_init(tag, st, cp, y0):
     return impl
 
 
-@overload(controller_step)
+@overload(controller_step, jit_options=_INLINE)
 def _controller_step(tag, st, cp, y, p_meas, xd, xd1, xd2, xd3, dt):
-    step = _entry(tag, "controller").step
+    step = inlined(_entry(tag, "controller").step)
 
     def impl(tag, st, cp, y, p_meas, xd, xd1, xd2, xd3, dt):
         return step(st, cp, y, p_meas, xd, xd1, xd2, xd3, dt)
@@ -113,9 +153,19 @@ def _controller_theta_slots(tag):
     return impl
 
 
-@overload(plant_sample)
+@overload(controller_n_logged)
+def _controller_n_logged(tag):
+    n = len(_entry(tag, "controller").logged)
+
+    def impl(tag):
+        return n
+
+    return impl
+
+
+@overload(plant_sample, jit_options=_INLINE)
 def _plant_sample(tag, x, u, k, nsub, dt, force_tab, force_scale, flow_tab, flow_scale, pp):
-    sample = _entry(tag, "plant model").sample_step
+    sample = inlined(_entry(tag, "plant model").sample_step)
 
     def impl(tag, x, u, k, nsub, dt, force_tab, force_scale, flow_tab, flow_scale, pp):
         return sample(x, u, k, nsub, dt, force_tab, force_scale, flow_tab, flow_scale, pp)

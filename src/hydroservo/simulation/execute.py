@@ -18,6 +18,7 @@ from .kernel import loop_for
 from ..signals.references import (CallableReference, MultiSine, PointToPoint, Sine, reference as named_reference)
 from ..registry import ControllerEntry, PlantEntry, entry_for_controller, entry_for_plant
 from .memory import check_memory, estimate_bytes
+from .stack import params_size
 from .settings import default_tracking_bound
 from ..outcomes.summary import N_ACC, saturation_level, steady_start
 from ..status import Status
@@ -300,6 +301,11 @@ def _run_group(runs, refs, ref_index, inputs, dt, nsub, position_limit, bounds, 
     g = len(runs)
     cps = np.stack([r.controller.to_array() for r in runs])
     pps = np.stack([r.plant.to_array() for r in runs])
+    for arr, entry in ((cps, ce), (pps, pe)):  # the loop copies exactly the declared length to its stack
+        size = params_size(entry)
+        if size is not None and arr.shape[1] != size:
+            raise ParameterTypeError(f"{entry.cls.__name__}.to_array()", f"{arr.shape[1]} values",
+                                     f"the {size} values its class's layout packs (SLOTS, N_PACKED)")
     x0s = np.stack([r.x0 for r in runs])
     force_tabs, force_index, force_scale, flow_tabs, flow_index, flow_scale = inputs
     noise_y = np.array([r.noise_std for r in runs])
@@ -319,7 +325,7 @@ def _run_group(runs, refs, ref_index, inputs, dt, nsub, position_limit, bounds, 
     logs = tuple(np.empty((runs_kept, rows_kept, widths[name]) if name in widths else (runs_kept, rows_kept))
                  for name in SERIES)
     run_many = loop_for(ce, pe)
-    run_many(ce.tag(), cps, ce.state_size, nl, pe.tag(), pps, x0s, refs, ref_index,
+    run_many(ce.tag(), cps, pe.tag(), pps, x0s, refs, ref_index,
              force_tabs, force_index, force_scale, flow_tabs, flow_index, flow_scale,
              noise_y, noise_p, seeds, dt, nsub, delays, position_limit, bounds, steady_from, sat, floors,
              g_acc, log_every if keep_series else 0, *logs, g_nv, g_st)

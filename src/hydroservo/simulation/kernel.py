@@ -27,45 +27,96 @@ pressure limit, when the controller reports a status (θ̂1 reached 0), when u o
 becomes non-finite, when |y| exceeds ``position_limit``, or when |e| exceeds
 ``tracking_bound``; it returns the status code and the number of valid samples (for
 ``lost_tracking`` the last valid sample is the one that lost tracking).
+
+How it is compiled (one fused loop per (controller, plant model) pair, from the readable kernels):
+the dispatch (:mod:`hydroservo.simulation.dispatch`) hands the loop the registered kernels
+compiled to be inlined into it (:func:`~hydroservo.simulation.dispatch.inlined`: the same source,
+so every equation is still written once, in its kernel), and the loop keeps the controller's
+state, the plant's state, the metrics accumulator and copies of the two parameter arrays on its
+own stack (:mod:`hydroservo.simulation.stack`). With nothing left in memory that a store could
+alias, LLVM keeps the state in registers and hoists everything computed from parameters alone
+out of the sample loop. A run that keeps metrics only is compiled without the log branch
+(:class:`MetricsOnly`). The arithmetic, and its order, is that of the kernels: results are the
+same bit for bit.
 """
 
 from __future__ import annotations
 
 import math
 import types
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit, prange
+from numba.core import types as nbtypes
+from numba.extending import overload
 
 from .. import status as st
-from .dispatch import (controller_init, controller_step, controller_theta_slots, plant_check, plant_outputs,
-                       plant_sample)
-from ..outcomes.summary import accumulate, reset
+from .dispatch import (controller_init, controller_n_logged, controller_step, controller_theta_slots, plant_check,
+                       plant_outputs, plant_sample)
+from ..outcomes.summary import N_ACC, accumulate, reset
+from .stack import borrowed, local_params, local_state, local_zeros
+
+
+class WithLogs(NamedTuple):
+    """Mode tag of :func:`run_one`: the run keeps its series (the log branch is compiled in)."""
+
+
+class MetricsOnly(NamedTuple):
+    """Mode tag of :func:`run_one`: the run keeps its metrics only (no log branch, no store into
+    memory in the sample loop, so LLVM hoists the parameter loads out of it)."""
+
+
+def keeps_logs(mode):
+    """True for :class:`WithLogs`: a compile-time constant of the loop (compiled code only)."""
+    raise NotImplementedError("called from compiled code only")
+
+
+@overload(keeps_logs)
+def _keeps_logs(mode):
+    keep = isinstance(mode, nbtypes.NamedTuple) and mode.instance_class is WithLogs
+
+    def impl(mode):
+        return keep
+
+    return impl
 
 
 @njit(cache=True)
-def run_one(ctag, cp, state_size, n_logged, ptag, pp, x0, ref, force_tab, force_scale, flow_tab, flow_scale,
+def run_one(ctag, cp, ptag, pp, x0, ref, force_tab, force_scale, flow_tab, flow_scale,
             noise_y, noise_p, seed, dt, nsub, delay, position_limit, tracking_bound, steady_from, sat_level,
-            th1_floor, acc, log_every, x_log, y_log, est_log, u_log, aux_log, root_log):
-    """One closed-loop run. Logs go to the ``*_log`` arrays when ``log_every > 0`` (row
-    k // log_every for every k divisible by it). Returns (n_valid, status code).
+            th1_floor, acc, mode, log_every, x_log, y_log, est_log, u_log, aux_log, root_log):
+    """One closed-loop run. Logs go to the ``*_log`` arrays when ``mode`` is :class:`WithLogs`
+    (row k // log_every for every k divisible by ``log_every``). Returns (n_valid, status code).
 
-    ``state_size`` and ``n_logged`` are the controller's declared state size and number of
-    logged slots; θ̂'s slots come from the same declaration as constants of the dispatch
+    The controller's state, the plant's and the metrics accumulator are arrays on this
+    function's stack (:mod:`hydroservo.simulation.stack`), of the sizes their declarations
+    give; the accumulator is copied to ``acc`` at the end. The number of logged controller
+    slots and θ̂'s slots come from the same declaration, as constants of the dispatch
     (:func:`~hydroservo.simulation.dispatch.controller_theta_slots`)."""
     n = ref.shape[0]
-    ctrl = np.zeros(state_size)
-    x = x0.copy()
+    logs = keeps_logs(mode)
+    cp = local_params(ctag, cp)  # read-only copies: no store can alias them, LLVM keeps them in registers
+    pp = local_params(ptag, pp)
+    force_tab = borrowed(force_tab)  # held by the caller: no reference counting per sample
+    flow_tab = borrowed(flow_tab)
+    ctrl = local_state(ctag)
+    x = local_state(ptag)
     nx = x.shape[0]
-    reset(acc)
+    for i in range(nx):
+        x[i] = x0[i]
+    a = local_zeros(N_ACC)
+    reset(a)
     noisy = noise_y > 0.0 or noise_p > 0.0
     if noisy:
         np.random.seed(seed)
     t1, t2, t3 = controller_theta_slots(ctag)  # θ̂'s slots: constants from the declaration
     has_theta = t1 >= 0
+    n_est = controller_n_logged(ctag)  # logged slots: a constant, so the copy unrolls
     u_prev = 0.0
     row = 0  # next log row
     countdown = 0  # samples until the next logged one (a counter, not k % log_every: no division)
+    n_valid, code = n, st.OK
     for k in range(n):
         y_m, p_m = plant_outputs(ptag, x)  # 1. measure
         if noisy:
@@ -75,20 +126,22 @@ def run_one(ctag, cp, state_size, n_logged, ptag, pp, x0, ref, force_tab, force_
                 p_m += noise_p * np.random.standard_normal()
         if k == 0:
             controller_init(ctag, ctrl, cp, y_m)
-        logging = log_every > 0 and countdown == 0
+        logging = logs and countdown == 0
         if logging:  # 2. log
             for i in range(nx):
                 x_log[row, i] = x[i]
             y_log[row] = y_m
-            for i in range(n_logged):
+            for i in range(n_est):
                 est_log[row, i] = ctrl[i]
         th1, th2, th3 = (ctrl[t1], ctrl[t2], ctrl[t3]) if has_theta else (0.0, 0.0, 0.0)
         u, aux, root, cstat = controller_step(ctag, ctrl, cp, y_m, p_m,  # 3. control
                                               ref[k, 0], ref[k, 1], ref[k, 2], ref[k, 3], dt)
         if cstat != st.OK:
-            return k, cstat
+            n_valid, code = k, cstat
+            break
         if not (math.isfinite(u) and math.isfinite(aux)):
-            return k, st.NONFINITE
+            n_valid, code = k, st.NONFINITE
+            break
         if logging:
             u_log[row] = u
             aux_log[row] = aux
@@ -97,25 +150,30 @@ def run_one(ctag, cp, state_size, n_logged, ptag, pp, x0, ref, force_tab, force_
             countdown = log_every
         countdown -= 1
         e = x[0] - ref[k, 0]
-        accumulate(acc, k, e, u, u_prev, k >= steady_from, sat_level,  # 4. summarise
+        accumulate(a, k, e, u, u_prev, k >= steady_from, sat_level,  # 4. summarise
                    has_theta, th1, th2, th3, th1_floor)
         if abs(e) > tracking_bound:
-            return k + 1, st.LOST_TRACKING
+            n_valid, code = k + 1, st.LOST_TRACKING
+            break
         if k == n - 1:
             break
         u_applied = u_prev if delay == 1 else u  # 5. hold and integrate
         u_prev = u
         pstat = plant_sample(ptag, x, u_applied, k, nsub, dt, force_tab, force_scale, flow_tab, flow_scale, pp)
         if pstat != st.OK:
-            return k + 1, pstat
+            n_valid, code = k + 1, pstat
+            break
         cs = plant_check(ptag, x, position_limit)
         if cs != st.OK:
-            return k + 1, cs
-    return n, st.OK
+            n_valid, code = k + 1, cs
+            break
+    for i in range(N_ACC):
+        acc[i] = a[i]
+    return n_valid, code
 
 
 @njit(cache=True, parallel=True)
-def run_many(ctag, cps, state_size, n_logged, ptag, pps, x0s, refs, ref_index, force_tabs, force_index, force_scale,
+def run_many(ctag, cps, ptag, pps, x0s, refs, ref_index, force_tabs, force_index, force_scale,
              flow_tabs, flow_index, flow_scale,
              noise_y, noise_p, seeds, dt, nsub, delays, position_limit, tracking_bounds, steady_from, sat_levels,
              th1_floors, accs, log_every, x_logs, y_logs, est_logs, u_logs, aux_logs, root_logs, n_valid, status):
@@ -127,16 +185,22 @@ def run_many(ctag, cps, state_size, n_logged, ptag, pps, x0s, refs, ref_index, f
     per run (zero rows when no series are kept).
     """
     m = cps.shape[0]
-    keep = x_logs.shape[0] > 0
-    every = log_every if keep else 0
+    keep = x_logs.shape[0] > 0 and log_every > 0
     for i in prange(m):
         j = np.int64(i) if keep else np.int64(0)
-        nv, code = run_one(ctag, cps[i], state_size, n_logged, ptag, pps[i], x0s[i], refs[ref_index[i]],
-                           force_tabs[force_index[i]], force_scale[i], flow_tabs[flow_index[i]], flow_scale[i],
-                           noise_y[i], noise_p[i], seeds[i], dt, nsub, delays[i],
-                           position_limit, tracking_bounds[i], steady_from, sat_levels[i], th1_floors[i], accs[i],
-                           every, x_logs[j], y_logs[j], est_logs[j], u_logs[j], aux_logs[j],
-                           root_logs[j])
+        if keep:
+            nv, code = run_one(ctag, cps[i], ptag, pps[i], x0s[i], refs[ref_index[i]],
+                               force_tabs[force_index[i]], force_scale[i], flow_tabs[flow_index[i]], flow_scale[i],
+                               noise_y[i], noise_p[i], seeds[i], dt, nsub, delays[i], position_limit,
+                               tracking_bounds[i], steady_from, sat_levels[i], th1_floors[i], accs[i], WithLogs(),
+                               log_every, x_logs[j], y_logs[j], est_logs[j], u_logs[j], aux_logs[j], root_logs[j])
+        else:
+            nv, code = run_one(ctag, cps[i], ptag, pps[i], x0s[i], refs[ref_index[i]],
+                               force_tabs[force_index[i]], force_scale[i], flow_tabs[flow_index[i]], flow_scale[i],
+                               noise_y[i], noise_p[i], seeds[i], dt, nsub, delays[i], position_limit,
+                               tracking_bounds[i], steady_from, sat_levels[i], th1_floors[i], accs[i],
+                               MetricsOnly(), 0, x_logs[j], y_logs[j], est_logs[j], u_logs[j], aux_logs[j],
+                               root_logs[j])
         n_valid[i] = nv
         status[i] = code
 
