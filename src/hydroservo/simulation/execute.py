@@ -171,6 +171,11 @@ def _cached(cache: dict, key, make):
 #: The package's analytic references: pure functions of their (frozen) fields, so their samples
 #: can be remembered across calls. A user's callable or samples are evaluated every time.
 _PURE_REFERENCES = (Sine, MultiSine, PointToPoint)
+#: Samples per segment of a streamed run (a multiple of :data:`EVAL_CHUNK`): a metrics-only call
+#: of more samples, whose inputs are all element-wise analytic functions of time, is computed
+#: segment by segment, with one segment's reference and input tables in memory at a time
+#: (:func:`_execute_streamed`); a run may then be as long as its user likes.
+STREAM_SAMPLES = 4 * EVAL_CHUNK
 
 
 def sample_times(n: int, dt: float, start: int = 0, stop: int | None = None) -> np.ndarray:
@@ -242,6 +247,11 @@ def execute(runs: list[Run], n: int, dt: float, nsub: int, position_limit: float
     n_tables = len({id(r.disturbance) for r in runs})
     rows = (n - 1) // log_every + 1
     width = max((len(r.plant_entry.state_names) + len(r.controller_entry.logged) + 4 for r in runs), default=0)
+    specs = [r.disturbance.kernel_tables(r.plant) for r in runs]
+    if _streamable(runs, specs, n, keep_series):
+        check_memory(estimate_bytes(STREAM_SAMPLES + EVAL_CHUNK, nsub, n_refs=n_refs, n_tables=2 * n_tables,
+                                    runs_kept=0, rows=0, width=0), n=n, dt=dt, keep_series=False)
+        return _execute_streamed(runs, specs, n, dt, nsub, position_limit, steady_window, threads, progress)
     check_memory(estimate_bytes(n, nsub, n_refs=n_refs, n_tables=2 * n_tables, runs_kept=m if keep_series else 0,
                                 rows=rows, width=width), n=n, dt=dt, keep_series=keep_series)
     ref_cache: dict[int, int] = {}
@@ -260,7 +270,6 @@ def execute(runs: list[Run], n: int, dt: float, nsub: int, position_limit: float
                                                    refs_arr[ref_index[i], 0, 0] - r.x0[0])
                        for i, r in enumerate(runs)])
     # every input is evaluated (and so checked) before any run starts
-    specs = [r.disturbance.kernel_tables(r.plant) for r in runs]
     inputs = (*tables([f for f, _ in specs], n, dt, nsub), *tables([q for _, q in specs], n, dt, nsub))
     steady_from = steady_start(n, dt, steady_window)
 
@@ -297,39 +306,68 @@ SERIES = ("x", "y_meas", "logged", "u", "aux", "valve_root")
 def _run_group(runs, refs, ref_index, inputs, dt, nsub, position_limit, bounds, steady_from, keep_series, log_every,
                rows):
     """One parallel call for runs of one (controller, plant model); returns its outputs."""
-    ce, pe = runs[0].controller_entry, runs[0].plant_entry
-    g = len(runs)
-    cps = np.stack([r.controller.to_array() for r in runs])
-    pps = np.stack([r.plant.to_array() for r in runs])
-    for arr, entry in ((cps, ce), (pps, pe)):  # the loop copies exactly the declared length to its stack
-        size = params_size(entry)
-        if size is not None and arr.shape[1] != size:
-            raise ParameterTypeError(f"{entry.cls.__name__}.to_array()", f"{arr.shape[1]} values",
-                                     f"the {size} values its class's layout packs (SLOTS, N_PACKED)")
-    x0s = np.stack([r.x0 for r in runs])
-    force_tabs, force_index, force_scale, flow_tabs, flow_index, flow_scale = inputs
-    noise_y = np.array([r.noise_std for r in runs])
-    noise_p = np.array([r.pressure_noise_std for r in runs])
-    seeds = np.array([kernel_seed(r.seed) for r in runs], dtype=np.int64)
-    delays = np.array([r.delay_samples for r in runs], dtype=np.int64)
-    sat = np.array([saturation_level(r.plant.u_max) for r in runs])
-    floors = np.array([_theta1_floor(r.controller) for r in runs])
-    nl = len(ce.logged)
-    nx = len(pe.state_names)
-    g_acc = np.zeros((g, N_ACC))
-    g_nv = np.zeros(g, dtype=np.int64)
-    g_st = np.zeros(g, dtype=np.int64)
-    # one row per run and per kept sample; empty (0, 0, ...) when only metrics are kept
-    runs_kept, rows_kept = (g, rows) if keep_series else (0, 0)
-    widths = {"x": nx, "logged": nl}  # the 2-D series; the others are one value per sample
-    logs = tuple(np.empty((runs_kept, rows_kept, widths[name]) if name in widths else (runs_kept, rows_kept))
-                 for name in SERIES)
-    run_many = loop_for(ce, pe)
-    run_many(ce.tag(), cps, pe.tag(), pps, x0s, refs, ref_index,
-             force_tabs, force_index, force_scale, flow_tabs, flow_index, flow_scale,
-             noise_y, noise_p, seeds, dt, nsub, delays, position_limit, bounds, steady_from, sat, floors,
-             g_acc, log_every if keep_series else 0, *logs, g_nv, g_st)
-    return g_acc, g_nv, g_st, (dict(zip(SERIES, logs)) if keep_series else None)
+    group = _Group(runs, dt, nsub, position_limit, bounds, steady_from)
+    logs = group.call(refs, ref_index, inputs, 0, refs.shape[1], keep_series, log_every, rows)
+    return group.acc, group.n_valid, group.status, logs
+
+
+class _Group:
+    """The per-run arrays of one (controller, plant model) group as the compiled loop reads them,
+    and its outputs: prepared once, then one :meth:`call` for the whole run, or one per segment
+    of a streamed run (the plant state, the controller's carry and the accumulator stay here
+    between segments)."""
+
+    def __init__(self, runs, dt, nsub, position_limit, bounds, steady_from):
+        ce, pe = runs[0].controller_entry, runs[0].plant_entry
+        self.runs, self.ce, self.pe = runs, ce, pe
+        g = len(runs)
+        self.cps = np.stack([r.controller.to_array() for r in runs])
+        self.pps = np.stack([r.plant.to_array() for r in runs])
+        for arr, entry in ((self.cps, ce), (self.pps, pe)):  # the loop copies exactly the declared length
+            size = params_size(entry)
+            if size is not None and arr.shape[1] != size:
+                raise ParameterTypeError(f"{entry.cls.__name__}.to_array()", f"{arr.shape[1]} values",
+                                         f"the {size} values its class's layout packs (SLOTS, N_PACKED)")
+        self.x = np.stack([r.x0 for r in runs])  # the plant state: x(0), then where a segment left it
+        self.noise_y = np.array([r.noise_std for r in runs])
+        self.noise_p = np.array([r.pressure_noise_std for r in runs])
+        self.seeds = np.array([kernel_seed(r.seed) for r in runs], dtype=np.int64)
+        self.delays = np.array([r.delay_samples for r in runs], dtype=np.int64)
+        self.sat = np.array([saturation_level(r.plant.u_max) for r in runs])
+        self.floors = np.array([_theta1_floor(r.controller) for r in runs])
+        self.carry = np.zeros((g, ce.state_size + 1))  # controller state and u_{k-1} between segments
+        self.acc = np.zeros((g, N_ACC))
+        self.n_valid = np.zeros(g, dtype=np.int64)
+        self.status = np.zeros(g, dtype=np.int64)
+        self.dt, self.nsub, self.position_limit = dt, nsub, position_limit
+        self.bounds, self.steady_from = bounds, steady_from
+
+    def call(self, refs, ref_index, inputs, k0, n_total, keep_series=False, log_every=1, rows=0, part=None):
+        """Samples ``k0 …`` (as many as ``refs`` has rows) of the runs ``part`` (indices into the
+        group; None: all), whose inputs these tables hold; the logs when ``keep_series``."""
+        p = slice(None) if part is None else part
+        ce, pe = self.ce, self.pe
+        g = self.cps[p].shape[0]
+        nl = len(ce.logged)
+        nx = len(pe.state_names)
+        # one row per run and per kept sample; empty (0, 0, ...) when only metrics are kept
+        runs_kept, rows_kept = (g, rows) if keep_series else (0, 0)
+        widths = {"x": nx, "logged": nl}  # the 2-D series; the others are one value per sample
+        logs = tuple(np.empty((runs_kept, rows_kept, widths[name]) if name in widths else (runs_kept, rows_kept))
+                     for name in SERIES)
+        x, carry, acc = self.x[p], self.carry[p], self.acc[p]  # copies where part is given: written back
+        n_valid, status = self.n_valid[p], self.status[p]
+        force_tabs, force_index, force_scale, flow_tabs, flow_index, flow_scale = inputs
+        run_many = loop_for(ce, pe)
+        run_many(ce.tag(), self.cps[p], pe.tag(), self.pps[p], x, refs, ref_index[p],
+                 force_tabs, force_index[p], force_scale[p], flow_tabs, flow_index[p], flow_scale[p],
+                 self.noise_y[p], self.noise_p[p], self.seeds[p], self.dt, self.nsub, self.delays[p],
+                 self.position_limit, self.bounds[p], self.steady_from, self.sat[p], self.floors[p],
+                 acc, k0, n_total, carry, log_every if keep_series else 0, *logs, n_valid, status)
+        if part is not None:
+            self.x[part], self.carry[part], self.acc[part] = x, carry, acc
+            self.n_valid[part], self.status[part] = n_valid, status
+        return dict(zip(SERIES, logs)) if keep_series else None
 
 
 def tables(specs: list, n: int, dt: float, nsub: int):
@@ -383,3 +421,125 @@ def _theta1_floor(ctrl) -> float:
     if lo is None or not entry_for_controller(ctrl).state.theta_hat:
         return -np.inf
     return lo[0] + 1e-12 * max(1.0, abs(lo[0]))
+
+
+# --------------------------------------------------------------------------- streamed runs
+
+
+def _streamable(runs, specs, n: int, keep_series: bool) -> bool:
+    """True when a call is computed segment by segment (:data:`STREAM_SAMPLES`): metrics only,
+    longer than a segment, every reference one of the package's analytic ones and every input
+    table a sine (element-wise functions of time: a segment's values are those of the whole
+    evaluation), and noise-free (the noise generator is the executing thread's, and the
+    segments of a run may execute on different threads)."""
+    if keep_series or n <= STREAM_SAMPLES:
+        return False
+    if any(type(r.reference) not in _PURE_REFERENCES or r.noise_std > 0.0 or r.pressure_noise_std > 0.0
+           for r in runs):
+        return False
+    return all(s is None or s[0][0] == "sine" for pair in specs for s in pair)
+
+
+def _chunks(evaluate, total: int, a: int, b: int) -> np.ndarray:
+    """Entries ``a … b−1`` of an element-wise evaluation of ``total`` entries that is done in
+    :data:`EVAL_CHUNK` slices from 0 (``evaluate(c0, c1)``: entries c0 … c1−1): the same slices
+    as the whole evaluation makes, so the same values bit for bit."""
+    parts = []
+    for c0 in range(a - a % EVAL_CHUNK, b, EVAL_CHUNK):
+        part = evaluate(c0, min(total, c0 + EVAL_CHUNK))
+        parts.append(part[max(a - c0, 0):b - c0])
+    return parts[0] if len(parts) == 1 else np.concatenate(parts)
+
+
+def _reference_rows(ref, n: int, dt: float, a: int, b: int) -> np.ndarray:
+    """Rows ``a … b−1`` of :func:`evaluate_reference` (``ref, n=n, dt=dt``), of an analytic reference."""
+    return _chunks(lambda c0, c1: _evaluate_reference(ref, sample_times(n, dt, c0, c1)), n, a, b)
+
+
+def _reference_span(ref, n: int, dt: float) -> tuple[float, float, float]:
+    """(x_d(0), min x_d, max x_d) over the ``n`` samples, a slice at a time."""
+    lo, hi, first = np.inf, -np.inf, None
+    for a in range(0, n, STREAM_SAMPLES):
+        x = _reference_rows(ref, n, dt, a, min(n, a + STREAM_SAMPLES))[:, 0]
+        first = float(x[0]) if first is None else first
+        lo, hi = min(lo, float(x.min())), max(hi, float(x.max()))
+    return first, lo, hi
+
+
+def _table_rows(specs: list, n: int, dt: float, nsub: int, a: int, b: int):
+    """:func:`tables` restricted to the grid points of samples ``a … b−1`` and the step after
+    the last of them (sine tables only): (tables, index, scale)."""
+    from ..signals.disturbances import evaluate_signal
+
+    keys: dict = {}
+    rows: list[np.ndarray] = []
+    index = np.zeros(len(specs), dtype=np.int64)
+    scale = np.zeros(len(specs))
+    size, h = 2 * (n - 1) * nsub + 1, dt / (2 * nsub)
+    g0, g1 = 2 * a * nsub, min(size, 2 * b * nsub + 1)
+    for i, spec in enumerate(specs):
+        if spec is None:
+            continue
+        key, func, sc, name = spec
+        if key not in keys:
+            keys[key] = len(rows)
+            rows.append(_chunks(lambda c0, c1: evaluate_signal(name, func, sample_times(size, h, c0, c1)),
+                                size, g0, g1))
+        index[i], scale[i] = keys[key], sc
+    tabs = np.stack(rows) if rows else np.zeros((1, 0))
+    return tabs, index, scale
+
+
+def _execute_streamed(runs, specs, n: int, dt: float, nsub: int, position_limit: float, steady_window: float,
+                      threads, progress) -> Raw:
+    """:func:`execute` for a metrics-only call of analytic inputs (:func:`_streamable`), segment
+    by segment: each segment's reference rows and input tables are evaluated, every run still
+    going advances through them (the compiled loop resumes where the previous segment left,
+    :func:`~hydroservo.simulation.kernel.run_one`), and they are freed. The metrics are those
+    of the whole run computed at once, bit for bit."""
+    m = len(runs)
+    distinct: dict[int, int] = {}
+    ref_objs = []
+    ref_index = np.empty(m, dtype=np.int64)
+    for i, r in enumerate(runs):
+        key = id(r.reference)
+        if key not in distinct:
+            distinct[key] = len(ref_objs)
+            ref_objs.append(r.reference)
+        ref_index[i] = distinct[key]
+    spans = [_reference_span(ref, n, dt) for ref in ref_objs]
+    bounds = np.array([r.tracking_bound if r.tracking_bound is not None
+                       else default_tracking_bound(np.array(spans[ref_index[i]][1:]), r.plant,
+                                                   spans[ref_index[i]][0] - r.x0[0])
+                       for i, r in enumerate(runs)])
+    steady_from = steady_start(n, dt, steady_window)
+    groups: dict[tuple, list[int]] = {}
+    for i, r in enumerate(runs):
+        groups.setdefault((r.controller_entry.name, r.plant_entry.name), []).append(i)
+    members = {key: _Group([runs[i] for i in idx], dt, nsub, position_limit, bounds[idx], steady_from)
+               for key, idx in groups.items()}
+    live = {key: np.arange(len(idx)) for key, idx in groups.items()}
+    with thread_count(threads):
+        for a in range(0, n, STREAM_SAMPLES):
+            b = min(n, a + STREAM_SAMPLES)
+            refs = np.stack([_reference_rows(ref, n, dt, a, b) for ref in ref_objs])
+            inputs = (*_table_rows([f for f, _ in specs], n, dt, nsub, a, b),
+                      *_table_rows([q for _, q in specs], n, dt, nsub, a, b))
+            for key, idx in groups.items():
+                part = live[key]
+                if part.size == 0:
+                    continue
+                group = members[key]
+                sel = np.asarray(idx)
+                group.call(refs, ref_index[sel], [x[sel] if x.ndim == 1 else x for x in inputs], a, n,
+                           part=None if part.size == len(idx) else part)
+                live[key] = part[(group.status[part] == Status.OK.code) & (group.n_valid[part] == b)]
+            del refs, inputs
+    acc = np.zeros((m, N_ACC))
+    n_valid = np.zeros(m, dtype=np.int64)
+    status = np.zeros(m, dtype=np.int64)
+    for key, idx in groups.items():
+        acc[idx], n_valid[idx], status[idx] = members[key].acc, members[key].n_valid, members[key].status
+    if progress is not None:
+        progress(m)
+    return Raw(acc, n_valid, status, [None] * m, None, 1, (), nsub, dt / (2 * nsub), bounds)

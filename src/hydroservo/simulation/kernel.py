@@ -85,13 +85,21 @@ def _keeps_logs(mode):
 @njit(cache=True)
 def run_one(ctag, cp, ptag, pp, x0, ref, force_tab, force_scale, flow_tab, flow_scale,
             noise_y, noise_p, seed, dt, nsub, delay, position_limit, tracking_bound, steady_from, sat_level,
-            th1_floor, acc, mode, log_every, x_log, y_log, est_log, u_log, aux_log, root_log):
+            th1_floor, acc, k0, n_total, carry, mode, log_every, x_log, y_log, est_log, u_log, aux_log, root_log):
     """One closed-loop run. Logs go to the ``*_log`` arrays when ``mode`` is :class:`WithLogs`
     (row k // log_every for every k divisible by ``log_every``). Returns (n_valid, status code).
 
     The controller's state, the plant's and the metrics accumulator are arrays on this
     function's stack (:mod:`hydroservo.simulation.stack`), of the sizes their declarations
-    give; the accumulator is copied to ``acc`` at the end. The number of logged controller
+    give; the accumulator is copied to ``acc`` at the end.
+
+    A run may be computed in segments (a metrics-only run streamed through its inputs,
+    :func:`hydroservo.simulation.execute.execute`): this call computes samples ``k0 … k0 + n − 1``
+    of a run of ``n_total`` samples, ``ref`` and the tables holding that segment's rows (the
+    plant reads them at the segment's own sample index). At the end the plant state goes back
+    to ``x0``, the controller state and u_{k−1} to ``carry`` (its first slots, then the last),
+    the accumulator to ``acc``; a call with ``k0 > 0`` starts from them instead of from rest,
+    and does not seed the noise generator again. The number of logged controller
     slots and θ̂'s slots come from the same declaration, as constants of the dispatch
     (:func:`~hydroservo.simulation.dispatch.controller_theta_slots`)."""
     n = ref.shape[0]
@@ -106,25 +114,35 @@ def run_one(ctag, cp, ptag, pp, x0, ref, force_tab, force_scale, flow_tab, flow_
     for i in range(nx):
         x[i] = x0[i]
     a = local_zeros(N_ACC)
-    reset(a)
+    ns = ctrl.shape[0]
+    resume = k0 > 0
+    u_prev = 0.0
+    if resume:  # the state the previous segment left
+        for i in range(ns):
+            ctrl[i] = carry[i]
+        u_prev = carry[ns]
+        for i in range(N_ACC):
+            a[i] = acc[i]
+    else:
+        reset(a)
     noisy = noise_y > 0.0 or noise_p > 0.0
-    if noisy:
+    if noisy and not resume:
         np.random.seed(seed)
     t1, t2, t3 = controller_theta_slots(ctag)  # θ̂'s slots: constants from the declaration
     has_theta = t1 >= 0
     n_est = controller_n_logged(ctag)  # logged slots: a constant, so the copy unrolls
-    u_prev = 0.0
     row = 0  # next log row
     countdown = 0  # samples until the next logged one (a counter, not k % log_every: no division)
-    n_valid, code = n, st.OK
+    n_valid, code = k0 + n, st.OK
     for k in range(n):
+        kg = k0 + k  # the sample's index in the run
         y_m, p_m = plant_outputs(ptag, x)  # 1. measure
         if noisy:
             if noise_y > 0.0:
                 y_m += noise_y * np.random.standard_normal()
             if noise_p > 0.0:
                 p_m += noise_p * np.random.standard_normal()
-        if k == 0:
+        if kg == 0:
             controller_init(ctag, ctrl, cp, y_m)
         logging = logs and countdown == 0
         if logging:  # 2. log
@@ -137,10 +155,10 @@ def run_one(ctag, cp, ptag, pp, x0, ref, force_tab, force_scale, flow_tab, flow_
         u, aux, root, cstat = controller_step(ctag, ctrl, cp, y_m, p_m,  # 3. control
                                               ref[k, 0], ref[k, 1], ref[k, 2], ref[k, 3], dt)
         if cstat != st.OK:
-            n_valid, code = k, cstat
+            n_valid, code = kg, cstat
             break
         if not (math.isfinite(u) and math.isfinite(aux)):
-            n_valid, code = k, st.NONFINITE
+            n_valid, code = kg, st.NONFINITE
             break
         if logging:
             u_log[row] = u
@@ -150,25 +168,30 @@ def run_one(ctag, cp, ptag, pp, x0, ref, force_tab, force_scale, flow_tab, flow_
             countdown = log_every
         countdown -= 1
         e = x[0] - ref[k, 0]
-        accumulate(a, k, e, u, u_prev, k >= steady_from, sat_level,  # 4. summarise
+        accumulate(a, kg, e, u, u_prev, kg >= steady_from, sat_level,  # 4. summarise
                    has_theta, th1, th2, th3, th1_floor)
         if abs(e) > tracking_bound:
-            n_valid, code = k + 1, st.LOST_TRACKING
+            n_valid, code = kg + 1, st.LOST_TRACKING
             break
-        if k == n - 1:
+        if kg == n_total - 1:
             break
         u_applied = u_prev if delay == 1 else u  # 5. hold and integrate
         u_prev = u
         pstat = plant_sample(ptag, x, u_applied, k, nsub, dt, force_tab, force_scale, flow_tab, flow_scale, pp)
         if pstat != st.OK:
-            n_valid, code = k + 1, pstat
+            n_valid, code = kg + 1, pstat
             break
         cs = plant_check(ptag, x, position_limit)
         if cs != st.OK:
-            n_valid, code = k + 1, cs
+            n_valid, code = kg + 1, cs
             break
     for i in range(N_ACC):
         acc[i] = a[i]
+    for i in range(nx):
+        x0[i] = x[i]
+    for i in range(ns):
+        carry[i] = ctrl[i]
+    carry[ns] = u_prev
     return n_valid, code
 
 
@@ -176,13 +199,14 @@ def run_one(ctag, cp, ptag, pp, x0, ref, force_tab, force_scale, flow_tab, flow_
 def run_many(ctag, cps, ptag, pps, x0s, refs, ref_index, force_tabs, force_index, force_scale,
              flow_tabs, flow_index, flow_scale,
              noise_y, noise_p, seeds, dt, nsub, delays, position_limit, tracking_bounds, steady_from, sat_levels,
-             th1_floors, accs, log_every, x_logs, y_logs, est_logs, u_logs, aux_logs, root_logs, n_valid, status):
+             th1_floors, accs, k0, n_total, carries, log_every, x_logs, y_logs, est_logs, u_logs, aux_logs, root_logs, n_valid, status):
     """:func:`run_one` for every row of the per-run arrays, in parallel over runs (prange).
 
     Every run has the same controller and plant model (the dispatch tags). External inputs
     are rows of shared tables (run i reads ``force_tabs[force_index[i]]`` scaled by
     ``force_scale[i]``; scale 0: no input, the table is not read); logs have one leading row
-    per run (zero rows when no series are kept).
+    per run (zero rows when no series are kept). ``k0``, ``n_total``: the segment these
+    tables hold (:func:`run_one`); ``x0s``, ``carries`` and ``accs`` are updated in place.
     """
     m = cps.shape[0]
     keep = x_logs.shape[0] > 0 and log_every > 0
@@ -192,14 +216,15 @@ def run_many(ctag, cps, ptag, pps, x0s, refs, ref_index, force_tabs, force_index
             nv, code = run_one(ctag, cps[i], ptag, pps[i], x0s[i], refs[ref_index[i]],
                                force_tabs[force_index[i]], force_scale[i], flow_tabs[flow_index[i]], flow_scale[i],
                                noise_y[i], noise_p[i], seeds[i], dt, nsub, delays[i], position_limit,
-                               tracking_bounds[i], steady_from, sat_levels[i], th1_floors[i], accs[i], WithLogs(),
+                               tracking_bounds[i], steady_from, sat_levels[i], th1_floors[i], accs[i], k0, n_total,
+                               carries[i], WithLogs(),
                                log_every, x_logs[j], y_logs[j], est_logs[j], u_logs[j], aux_logs[j], root_logs[j])
         else:
             nv, code = run_one(ctag, cps[i], ptag, pps[i], x0s[i], refs[ref_index[i]],
                                force_tabs[force_index[i]], force_scale[i], flow_tabs[flow_index[i]], flow_scale[i],
                                noise_y[i], noise_p[i], seeds[i], dt, nsub, delays[i], position_limit,
-                               tracking_bounds[i], steady_from, sat_levels[i], th1_floors[i], accs[i],
-                               MetricsOnly(), 0, x_logs[j], y_logs[j], est_logs[j], u_logs[j], aux_logs[j],
+                               tracking_bounds[i], steady_from, sat_levels[i], th1_floors[i], accs[i], k0, n_total,
+                               carries[i], MetricsOnly(), 0, x_logs[j], y_logs[j], est_logs[j], u_logs[j], aux_logs[j],
                                root_logs[j])
         n_valid[i] = nv
         status[i] = code

@@ -7,7 +7,9 @@ neither the time grids nor the temporaries of their evaluation are ever full-siz
 states + 4) floats per run) and what the result derives from them. :func:`check_memory` compares
 that estimate with the memory this machine has available and refuses, with the figures and the
 ways out, a call that would take more than :data:`SAFE_SHARE` of it, so that a run never fills
-the machine and gets killed without a word.
+the machine and gets killed without a word. A long metrics-only call of the package's analytic
+references and sine inputs, noise-free, is computed segment by segment
+(:data:`hydroservo.simulation.execute.STREAM_SAMPLES`): its estimate is one segment's.
 """
 
 from __future__ import annotations

@@ -1,0 +1,43 @@
+"""A long metrics-only call is computed segment by segment (execute._execute_streamed): the
+same metrics, status and stop times as the whole run at once, bit for bit, with one segment's
+inputs in memory."""
+
+import numpy as np
+import pytest
+
+import hydroservo as hs
+from hydroservo.simulation import execute as engine
+
+# a run of 300,000 samples: past the smallest segment sizes below, still quick
+DT, DURATION = 5e-5, 15.0
+
+
+def _batch(plant, ctrl, ref, **kw):
+    plants = [plant, plant.replace(m=45.0), plant.replace(m=400.0)]
+    return hs.simulate_batch(plants, ctrl, ref, DURATION, dt=DT, seeds=range(3), **kw)
+
+
+@pytest.mark.parametrize("plant, ctrl, ref", [
+    (hs.PlantParams(), hs.FOFA(), "sine2"),
+    (hs.ServoValvePlantParams(), hs.LOFC(), "p2p"),
+    (hs.TwoChamberPlantParams(), hs.PIDFF(), "sine1"),
+], ids=["fofa-ideal", "lofc-servo", "pidff-two-chamber"])
+@pytest.mark.parametrize("segment", [2**18, 100_003])
+def test_a_streamed_call_gives_the_whole_call_bit_for_bit(plant, ctrl, ref, segment, monkeypatch):
+    whole = _batch(plant, ctrl, ref)
+    calls = []
+    streamed_fn = engine._execute_streamed
+    monkeypatch.setattr(engine, "STREAM_SAMPLES", segment)
+    monkeypatch.setattr(engine, "_execute_streamed", lambda *a, **k: calls.append(1) or streamed_fn(*a, **k))
+    streamed = _batch(plant, ctrl, ref)
+    assert calls, "the call was not streamed"
+    np.testing.assert_array_equal(np.asarray(streamed.summaries), np.asarray(whole.summaries))
+    assert list(streamed.status) == list(whole.status)
+    np.testing.assert_array_equal(streamed.t_stop, whole.t_stop)
+
+
+def test_noisy_or_logged_calls_are_not_streamed(monkeypatch):
+    monkeypatch.setattr(engine, "STREAM_SAMPLES", 2**18)
+    monkeypatch.setattr(engine, "_execute_streamed", lambda *a, **k: pytest.fail("streamed"))
+    _batch(hs.PlantParams(), hs.PID(), "sine2", noise_std=1e-6)
+    hs.simulate(hs.PlantParams(), hs.PID(), "sine2", DURATION, dt=DT)
