@@ -15,6 +15,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.colors import to_hex
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
+from matplotlib.ticker import NullLocator
 from matplotlib.layout_engine import ConstrainedLayoutEngine
 from matplotlib.transforms import blended_transform_factory
 from PIL import Image
@@ -94,10 +95,29 @@ def new_figure(nrows: int = 1, ncols: int = 1, *, path=None, figsize=(8.0, 5.0),
     return fig, axes
 
 
+#: A log axis spanning more decades than this shows no minor ticks (nor minor grid lines): at that
+#: span they are a dense hatch between the decades, and each one is a tick object with its label
+#: for the layout engine to measure (a quarter of the drawing time of a figure of log axes).
+MINOR_TICK_DECADES = 3.0
+
+
+def _lighten_ticks(fig: Figure) -> None:
+    """Minor ticks off on the log axes of ``fig`` that span more than :data:`MINOR_TICK_DECADES`."""
+    for ax in fig.axes:
+        for axis, lim in ((ax.xaxis, ax.get_xlim), (ax.yaxis, ax.get_ylim)):
+            if axis.get_scale() != "log":
+                continue
+            lo, hi = sorted(lim())
+            if lo > 0.0 and np.log10(hi / lo) > MINOR_TICK_DECADES:
+                axis.set_minor_locator(NullLocator())
+
+
 def save_figure(fig: Figure, path) -> Figure:
     """Write ``fig`` as a PNG at ``path`` (nothing if None) with one draw of its Agg canvas
-    (a figure on another canvas is written by ``fig.savefig``); returns ``fig``."""
+    (a figure on another canvas is written by ``fig.savefig``); returns ``fig``. Log axes of many
+    decades lose their minor ticks first (:func:`_lighten_ticks`)."""
     if path is not None:
+        _lighten_ticks(fig)
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
         if isinstance(fig.canvas, FigureCanvasAgg):
