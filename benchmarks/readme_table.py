@@ -35,7 +35,8 @@ def _get(res: dict, *path):
     return cur
 
 
-# (id, what, op, limit, unit, where in the JSON) — the targets of issue 5, as written there.
+# (id, what, op, limit, unit, where in the JSON) — the targets of issue 15 ("At the floor"), and
+# those of issue 5 that it keeps (the python-control and NumPy ratios, the thread scaling).
 TARGETS = (
     ("fofa_metrics_ns", "FOFA sample, metrics-only, 1 thread", "<=", 100.0, "ns",
      ("per_sample", "controllers", "fofa", "metrics_ns")),
@@ -46,11 +47,20 @@ TARGETS = (
     ("fofa_vs_numpy", "FOFA: plain NumPy loop time / ours", ">=", 300.0, "x",
      ("reference_loops", "controllers", "fofa", "numpy", "ratio")),
     ("batch_scaling", "batch speed-up, 1 → 2 threads", ">=", 1.8, "x", ("batch", "scaling", "speedup")),
-    ("big_case_s", "1,000 runs of a 20 s case, 2 threads", "<=", 3.0, "s", ("big_case", "wall_s")),
-    ("reproduce_cold_s", "`hydroservo reproduce`, cold (empty numba cache)", "<=", 20.0, "s",
+    ("batch_thread_ns", "batch, per run-sample per thread (largest batch, 2 threads)", "<=", 100.0, "ns",
+     ("batch", "scaling", "ns_per_sample_per_thread")),
+    ("big_case_s", "1,000 runs of a 20 s case, 2 threads", "<=", 2.5, "s", ("big_case", "wall_s")),
+    ("reproduce_cold_s", "`hydroservo reproduce`, cold (empty numba cache)", "<=", 35.0, "s",
      ("startup", "reproduce", "cold_s")),
-    ("reproduce_warm_s", "`hydroservo reproduce`, warm", "<=", 6.0, "s", ("startup", "reproduce", "warm_s")),
+    ("reproduce_warm_s", "`hydroservo reproduce`, warm", "<=", 15.0, "s", ("startup", "reproduce", "warm_s")),
+    ("reproduce_peak_mb", "`hydroservo reproduce`, peak memory (largest process)", "<=", 1000.0, "MB",
+     ("startup", "reproduce", "peak_mb")),
 )
+
+
+def _target(tid: str) -> tuple:
+    """(op, limit, unit) of the target ``tid`` of :data:`TARGETS`."""
+    return next((op, limit, unit) for t, _, op, limit, unit, _ in TARGETS if t == tid)
 
 
 def _fmt(value: float | None, unit: str) -> str:
@@ -121,7 +131,7 @@ def render(res: dict) -> str:
     lines.append("")
 
     # targets
-    lines += ["**Targets of issue 5**", "", "| quantity | target | measured | |", "|---|---|---|---|"]
+    lines += ["**Targets of issue 15** (and of issue 5 where issue 15 sets none)", "", "| quantity | target | measured | |", "|---|---|---|---|"]
     for t in evaluate_targets(res):
         lines.append(f"| {t['what']} | {t['target']} | {t['measured']} | {_verdict(t['met'])} |")
     lines.append("")
@@ -236,10 +246,14 @@ def render(res: dict) -> str:
                   f"{c['warm_import_s']:.2f} s | |"]
         rp = st.get("reproduce")
         if rp:
-            lines += [f"| `hydroservo reproduce`, cold (empty cache, figures included) | ≤ 20 s | "
-                      f"{_fmt(rp['cold_s'], 's')} | {_check(rp['cold_s'], '<=', 20.0)} |",
-                      f"| `hydroservo reproduce`, warm | ≤ 6 s | {_fmt(rp['warm_s'], 's')} | "
-                      f"{_check(rp['warm_s'], '<=', 6.0)} |"]
+            cold, warm, peak = (_target(t) for t in ("reproduce_cold_s", "reproduce_warm_s", "reproduce_peak_mb"))
+            lines += [f"| `hydroservo reproduce`, cold (empty cache, figures included) | "
+                      f"{_target_text(*cold)} | {_fmt(rp['cold_s'], 's')} | {_check(rp['cold_s'], *cold[:2])} |",
+                      f"| `hydroservo reproduce`, warm | {_target_text(*warm)} | {_fmt(rp['warm_s'], 's')} | "
+                      f"{_check(rp['warm_s'], *warm[:2])} |"]
+            if rp.get("peak_mb") is not None:
+                lines.append(f"| `hydroservo reproduce`, peak resident memory of its largest process | "
+                             f"{_target_text(*peak)} | {_fmt(rp['peak_mb'], 'MB')} | {_check(rp['peak_mb'], *peak[:2])} |")
         lines.append("")
 
     mem = res.get("memory")

@@ -25,7 +25,8 @@ machine this project runs on is shared and noisy, so medians and ratios are what
 4. **Start-up**, in fresh subprocesses: compile time (first ``simulate`` call of each controller
    with an empty numba cache, minus a warm call in the same process; then the same with the cache
    that run filled: the cache-load time), and ``hydroservo reproduce --out TMP --quiet`` cold
-   (``NUMBA_CACHE_DIR`` an empty temporary folder) and warm (a second run on that folder).
+   (``NUMBA_CACHE_DIR`` an empty temporary folder) and warm (a second run on that folder), with
+   its peak resident memory (:data:`REPRODUCE_PROBE`).
 5. **Peak memory** of a 10,000-run metrics-only batch of the 2 s case (2 threads) in a fresh
    subprocess, after a warm-up call: the resident memory (RSS: everything, NumPy, Python objects,
    numba's own) just before the batch, and its high-water mark during it (``VmHWM`` of
@@ -231,7 +232,8 @@ def batch_throughput(run_counts: list[int]) -> dict:
         top = max(run_counts)
         t1 = next(r["wall_s"] for r in rows if r["runs"] == top and r["threads"] == 1)
         t2 = next(r["wall_s"] for r in rows if r["runs"] == top and r["threads"] == 2)
-        scaling = {"runs": top, "t1_s": t1, "t2_s": t2, "speedup": t1 / t2}
+        scaling = {"runs": top, "t1_s": t1, "t2_s": t2, "speedup": t1 / t2,
+                   "ns_per_sample_per_thread": 1e9 * t2 * 2 / (top * n)}
     return {"case": {"controller": "fofa", "reference": REFERENCE, "duration": SHORT, "dt": DT, "noise_std": 0.0,
                      "samples_per_run": n},
             "threads": threads, "rows": rows, "scaling": scaling}
@@ -297,6 +299,21 @@ def _probe(cache_dir: str) -> dict:
     return json.loads(proc.stdout.strip().splitlines()[-1])
 
 
+#: ``hydroservo reproduce --out OUT --quiet`` in this process, then its peak resident memory [bytes]:
+#: the larger of this process's own high-water mark (``VmHWM``: of its own address space, unlike
+#: ``ru_maxrss``, which keeps the parent's mark across the ``exec``) and the largest figure process
+#: it forked and waited for (``RUSAGE_CHILDREN``).
+REPRODUCE_PROBE = textwrap.dedent("""
+    import json, re, resource, sys
+    from hydroservo.cli import main
+    code = main(["reproduce", "--out", sys.argv[1], "--quiet"])
+    own = 1024 * int(re.search(r"VmHWM:\\s+(\\d+)", open("/proc/self/status").read()).group(1))
+    kids = 1024 * resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+    print(json.dumps({"code": code, "peak": max(own, kids), "own": own, "children": kids}))
+    sys.exit(code)
+""")
+
+
 def startup(with_reproduce: bool) -> dict:
     out: dict = {}
     with tempfile.TemporaryDirectory(prefix="hs-bench-cache-") as cache:
@@ -315,15 +332,17 @@ def startup(with_reproduce: bool) -> dict:
     if with_reproduce:
         with tempfile.TemporaryDirectory(prefix="hs-bench-cache-") as cache, \
                 tempfile.TemporaryDirectory(prefix="hs-bench-out-") as tmp:
-            times = {}
+            times, peaks = {}, {}
             for label in ("cold", "warm"):
                 t0 = time.perf_counter()
-                subprocess.run([sys.executable, "-m", "hydroservo", "reproduce", "--out", str(Path(tmp) / label),
-                                "--quiet"], env=_env(cache), check=True, cwd=ROOT, stdout=subprocess.DEVNULL)
+                proc = subprocess.run([sys.executable, "-c", REPRODUCE_PROBE, str(Path(tmp) / label)],
+                                      env=_env(cache), check=True, cwd=ROOT, capture_output=True, text=True)
                 times[label] = time.perf_counter() - t0
-                log(f"  reproduce {label}: {times[label]:.1f} s")
+                peaks[label] = json.loads(proc.stdout.strip().splitlines()[-1])["peak"] / 1e6
+                log(f"  reproduce {label}: {times[label]:.1f} s, peak {peaks[label]:.0f} MB")
         out["reproduce"] = {"command": "python3 -m hydroservo reproduce --out TMP --quiet",
-                            "cold_s": times["cold"], "warm_s": times["warm"]}
+                            "cold_s": times["cold"], "warm_s": times["warm"], "peak_mb": max(peaks.values()),
+                            "peak_cold_mb": peaks["cold"], "peak_warm_mb": peaks["warm"]}
     return out
 
 

@@ -48,7 +48,8 @@ def synthetic(fofa_metrics=80.0, fofa_sim=160.0, control_ratio=1500.0, numpy_rat
                   "rows": [{"runs": r, "threads": th, "wall_s": w * r / 10_000, "runs_per_s": 10_000 / w,
                             "ns_per_sample": 1e9 * w / (10_000 * 4000), "cpu_s": t1 * r / 10_000}
                            for r in (1, 10, 100, 1000, 10_000) for th, w in ((1, t1), (2, t2))],
-                  "scaling": {"runs": 10_000, "t1_s": t1, "t2_s": t2, "speedup": t1 / t2}},
+                  "scaling": {"runs": 10_000, "t1_s": t1, "t2_s": t2, "speedup": t1 / t2,
+                              "ns_per_sample_per_thread": 1e9 * t2 * 2 / (10_000 * 4000)}},
         "big_case": {"runs": 1000, "duration": 20.0, "threads": 2, "noise_std": 1e-6, "wall_s": big,
                      "repeats": 3, "ok": 1000, "ns_per_sample": 1e9 * big / (1000 * 40000)},
         "duration_scaling": {"controller": "fofa", "reference": "sine2", "runs": 4, "threads": 1, "repeats": 5,
@@ -58,7 +59,7 @@ def synthetic(fofa_metrics=80.0, fofa_sim=160.0, control_ratio=1500.0, numpy_rat
         "startup": {"compile": {"controllers": ["fofa", "lofc", "pid"], "cold_import_s": 0.9, "warm_import_s": 0.8,
                                 "compile_s": {"fofa": 7.0, "lofc": 3.0, "pid": 2.5}, "compile_total_s": 12.5,
                                 "cache_load_s": {"fofa": 0.2, "lofc": 0.1, "pid": 0.1}, "cache_load_total_s": 0.4},
-                    "reproduce": {"cold_s": cold, "warm_s": warm}},
+                    "reproduce": {"cold_s": cold, "warm_s": warm, "peak_mb": 800.0}},
         "memory": {"runs": 10_000, "duration": 2.0, "threads": 2, "controller": "fofa", "reference": "sine2",
                    "keep": "metrics", "ok": 10_000, "wall_s": 3.0, "hwm_reset": True, "rss_start_mb": 160.0,
                    "hwm_after_mb": 182.0, "rss_end_mb": 180.0, "maxrss_before_mb": 300.0, "maxrss_after_mb": 300.0,
@@ -103,9 +104,9 @@ def test_every_target_has_a_row_with_target_and_measured_figure():
     ("fofa_sim", 150.0, 151.0, "FOFA sample, whole `simulate` call with full logs, 1 thread"),
     ("control_ratio", 1000.0, 999.0, "FOFA: python-control loop time / ours"),
     ("numpy_ratio", 301.0, 299.0, "FOFA: plain NumPy loop time / ours"),
-    ("big", 3.0, 3.01, "1,000 runs of a 20 s case, 2 threads"),
-    ("cold", 19.9, 20.1, "`hydroservo reproduce`, cold (empty numba cache)"),
-    ("warm", 6.0, 6.5, "`hydroservo reproduce`, warm"),
+    ("big", 2.5, 2.51, "1,000 runs of a 20 s case, 2 threads"),
+    ("cold", 34.9, 35.1, "`hydroservo reproduce`, cold (empty numba cache)"),
+    ("warm", 15.0, 15.5, "`hydroservo reproduce`, warm"),
 ])
 def test_verdict_follows_the_measured_value(field, good, bad, what):
     assert target_rows(rt.render(synthetic(**{field: good})))[what][3] == "met"
