@@ -46,7 +46,8 @@ def render(st: Studies, f: Findings, *, version: str, date: str) -> str:
     add("")
     add("How each quoted number is measured: *max* → `max_abs_error` (whole run); *steady* and PID's "
         f"\"maintained at about\" → `steady_max_abs_error` (max |e| over the final {STEADY_WINDOW:g} s); *final* → "
-        "`final_abs_error` (|e| at the last sample); PID's point-to-point \"chattering amplitude\" → half the "
+        "`steady_max_abs_error` too, a band rather than one sample, with `final_abs_error` (|e| at the last sample, what "
+        "the paper's word means) beside it; PID's point-to-point \"chattering amplitude\" → half the "
         f"peak-to-peak of e over the final {STEADY_WINDOW:g} s. A run that stopped early is marked **stopped**, with "
         "the value over what it computed in parentheses; that value is not a result. \"default ÷ paper\" is our "
         "default-configuration value divided by the paper's magnitude.\n")

@@ -39,14 +39,14 @@ class PaperQuote:
 QUANTITY_METRIC = {
     "max": "max_abs_error",
     "steady": "steady_max_abs_error",
-    "final": "final_abs_error",
+    "final": "steady_max_abs_error",  # a band, not one sample (issue 14, item 4); the sample is shown beside it
     "about": "steady_max_abs_error",
     "chattering": "chattering_amplitude",
 }
 QUANTITY_WORDS = {
     "max": "max |e| (whole run)",
     "steady": "max |e|, final 5 s",
-    "final": "|e| at the end",
+    "final": "max |e|, final 5 s (|e| at the last sample beside it)",
     "about": "max |e|, final 5 s",
     "chattering": "½ peak-to-peak of e, final 5 s",
 }

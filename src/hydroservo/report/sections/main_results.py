@@ -29,7 +29,10 @@ def format_table(metrics_by_run: dict) -> str:
         cells = []
         for conf in CONFIGURATIONS:
             m = metrics_by_run.get((q.case, q.controller, conf))
-            cells.append("—" if m is None else format_cell(m, q.metric))
+            cell = "—" if m is None else format_cell(m, q.metric)
+            if m is not None and q.quantity == "final":  # the paper's single sample, beside the band
+                cell += f" (last sample: {format_cell(m, 'final_abs_error')})"
+            cells.append(cell)
         r = ratio_to_paper(metrics_by_run.get((q.case, q.controller, "default")), q)
         lines.append(row([q.case, display(q.controller), q.text, paper_number(q.value),
                           f"{QUANTITY_WORDS[q.quantity]} (`{q.metric}`)", cells[0], cells[1],

@@ -76,7 +76,12 @@ def selection_section(data: dict, number: int) -> str:
            "from rest). A run whose reference the plant cannot follow (`hs.feasibility`) is kept apart. Ranking "
            "rule: completion first (a run that loses tracking or stops counts as a failure), then the 90th "
            "percentile of the final-window max |e| (a failure at ∞), control activity beside it.\n"]
+    previous = data.get("held_out_previous_defaults", {})
     for model, records in data["held_out"].items():
         out += [f"**{MODEL_NAMES.get(model, model).capitalize()}.**\n", ranking_table(records), "",
                 ranking_sentence(records, model), ""]
+        if model in previous:
+            before = ", ".join(f"{display(r['controller'])} {r['completed']}/{r['runs']}"
+                               for r in ranking(previous[model]))
+            out += [f"The previous defaults (each search's start) on the same held-out runs: {before} completed.", ""]
     return "\n".join(out)
