@@ -152,3 +152,50 @@ def test_the_docs_prose_quotes_the_computed_span():
               f"{min(f_h(p) for p in plants.values()):.0f} to {max(f_h(p) for p in plants.values()):.0f} Hz"]
     for figure in quoted:
         assert figure in text, figure
+
+
+# --------------------------------------------------------------------------- every designed controller on them
+from hydroservo.experiments.studies import cylinders as cyl_study  # noqa: E402
+from hydroservo.report.sections.cylinders import cylinders_section, cylinders_sentence  # noqa: E402
+
+STORED = cyl_study.load_cylinders()
+
+
+def test_the_stored_runs_cover_every_file_controller_and_case():
+    assert STORED["provenance"]["files"] == sorted(p.name for p in FILES)
+    keys = {(r["cylinder"], r["controller"], r["case"]) for r in STORED["runs"]}
+    names = ["paper"] + [p.stem for p in FILES]
+    assert keys == {(n, c, k) for n in names for c in cyl_study.CONTROLLERS for k in cyl_study.CASES}
+
+
+def test_a_rerun_from_the_files_reproduces_the_stored_runs():
+    # all at once, as stored: a batch derives its RK4 substeps from the stiffest plant it holds
+    runs = cyl_study.cylinder_runs(cyl_study.plants_from_files(FILES))
+    stored = {(r["cylinder"], r["controller"], r["case"]): r for r in STORED["runs"]}
+    for r in runs:
+        s = stored[(r["cylinder"], r["controller"], r["case"])]
+        assert r["status"] == s["status"]
+        if s["steady_max_abs_error"] is not None:
+            assert r["steady_max_abs_error"] == pytest.approx(s["steady_max_abs_error"], rel=1e-9)
+
+
+@pytest.mark.parametrize("name", ["fofa", "lofc", "pidff"])
+def test_the_designed_controllers_complete_every_cylinder(name):
+    mine = [r for r in STORED["runs"] if r["controller"] == name]
+    assert all(r["status"] == "ok" for r in mine)
+    for r in mine:
+        bound = 0.05 * r["amplitude"] if name == "pidff" else 1e-5  # PIDFF: a few per cent of the amplitude
+        assert r["steady_max_abs_error"] <= bound, r
+
+
+@pytest.mark.xfail(strict=True, reason="measured: PID.for_plant, held to 6 dB / 30° (issue 14), loses tracking on "
+                   "sine2 and p2p on all three published cylinders (its crossover, ≈ 2 rad/s on the paper's plant, "
+                   "is too slow for a stroke-sized reference)")
+def test_the_designed_pid_completes_every_cylinder():
+    assert all(r["status"] == "ok" for r in STORED["runs"] if r["controller"] == "pid")
+
+
+def test_the_report_section_is_generated_from_the_stored_runs(produced_report):
+    assert cylinders_sentence(STORED) in produced_report.text
+    assert "### Other cylinders" in produced_report.text and cylinders_section(STORED).splitlines()[2] in \
+        produced_report.text

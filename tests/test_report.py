@@ -225,7 +225,11 @@ def test_table_numbers_equal_metrics_of_run_scenario(produced):
         for row, q, entry in zip(rows, report.PAPER_QUOTES, data["table"]):
             if (q.case, q.controller) == (case, ctrl):
                 assert entry[f"ours_{conf}"] == m[q.metric]  # exactly: same code path, deterministic
-                assert row[col] == report.format_value(m[q.metric])
+                band, _, sample = row[col].partition(" (last sample: ")
+                assert band == report.format_value(m[q.metric])
+                if q.quantity == "final":  # the band, and the paper's single sample beside it
+                    assert q.metric == "steady_max_abs_error"
+                    assert sample == report.format_value(m["final_abs_error"]) + ")"
         run = next(x for x in data["runs"] if x["group"] == "main" and
                    (x["case"], x["controller"], x["configuration"]) == (case, ctrl, conf))
         assert run["metrics"]["max_abs_error"] == m["max_abs_error"]

@@ -21,6 +21,7 @@ from .sections.defaults import defaults_table, not_printed_table
 from .sections.dynamics import delay_section, delay_sentence, valve_section, valve_sentence
 from .sections.fairness import render_markdown as fairness_markdown
 from .sections.margins import margins_section
+from .sections.cylinders import cylinders_section
 from .sections.family import family_section
 from .sections.selection import selection_section
 from .sections.main_results import _SIDE, agreement_text, convergence_text, format_table, stops_text, warnings_text
@@ -139,6 +140,10 @@ def render(st: Studies, f: Findings, *, version: str, date: str) -> str:
     if st.family:
         add("### References beyond the paper's\n")
         add(family_section(st.family))
+
+    if st.cylinders is not None:
+        add("### Other cylinders\n")
+        add(cylinders_section(st.cylinders))
 
     add("### ESO bandwidth\n")
     add(f"The LOFC's ESO gains are not printed; all four poles are put at −ω0. Steady max |e| [m] of LOFC "

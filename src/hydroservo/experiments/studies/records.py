@@ -285,6 +285,8 @@ class Studies:
     selection: dict | None = field(default=None, repr=False, compare=False)
     #: the reference family (:func:`hydroservo.experiments.studies.family.run_family`)
     family: tuple = field(default=(), repr=False, compare=False)
+    #: the stored runs of the published cylinders (:mod:`hydroservo.experiments.studies.cylinders`)
+    cylinders: dict | None = field(default=None, repr=False, compare=False)
 
     @property
     def valve_taus(self) -> tuple:

@@ -275,7 +275,7 @@ def compute(outcomes: list[Outcome], calls=(), duration_scale: float = 1.0, robu
         n_runs=len(outcomes), batch_calls=tuple(calls), duration_scale=float(duration_scale),
         outcomes=tuple(outcomes), robustness=robustness, fairness=fairness,
         theta1_min_fofa_default=float(default.theta_min[0]), loop_margins=loop_margins_study(),
-        selection=_stored_selection(), family=tuple(run_family()))
+        selection=_stored_selection(), family=tuple(run_family()), cylinders=_stored_cylinders())
 
 
 def run_family():
@@ -283,6 +283,13 @@ def run_family():
     from .family import run_family as run
 
     return run()
+
+
+def _stored_cylinders() -> dict | None:
+    """The stored runs of the published cylinders (:mod:`.cylinders`), if the package holds them."""
+    from .cylinders import CYLINDERS_PATH, load_cylinders
+
+    return load_cylinders() if CYLINDERS_PATH.exists() else None
 
 
 def _stored_selection() -> dict | None:
