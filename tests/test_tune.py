@@ -296,7 +296,7 @@ def test_a_tiny_pid_tune_meets_the_margins_and_the_previous_default_does_not():
     assert old["margins"]["delay0"]["gain_margin"] < 1 and old["margins"]["delay1"]["phase_margin_deg"] < 1
     assert constraint_report(previous, margins=False)["ok"]  # stable: only the margins fail
     assert constraint_report(PID())["ok"] and constraint_report(hs.PIDFF())["ok"]  # today's defaults meet them
-    gms, pms, _ = _independent_margins(PID(), 0)
+    gms, pms, _ = _independent_margins(previous, 0)  # and the independent check agrees on the previous one
     assert np.min(gms) < 1 and np.min(pms) < MIN_PHASE_MARGIN_DEG
 
 
