@@ -1,0 +1,214 @@
+"""Pareto fronts of FOFA, LOFC, PID and PIDFF (issue 14, item 5): nominal accuracy, envelope p90
+and control activity, one search per controller with the same budget, seed policy and design set.
+
+Two steps, because they cost very different amounts of time:
+
+* :func:`run_search` (``python3 -m hydroservo.experiments.studies.pareto --search``, ~20 min on
+  one core; or ``hydroservo pareto``) runs :func:`hydroservo.experiments.tuning.pareto.pareto_search`
+  for every controller and writes the fronts, with their provenance (budget, seed, design set,
+  optimiser, library versions, date), to :data:`FRONTS_PATH` (committed as package data);
+* :func:`study` (milliseconds; what ``hydroservo reproduce`` runs) reads that file into a
+  :class:`ParetoRecords`. Nothing is re-run.
+
+The report words the records (:mod:`hydroservo.report.sections.pareto`) and draws them
+(:func:`hydroservo.plotting.plot_pareto_fronts`).
+"""
+
+from __future__ import annotations
+
+import datetime
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+from ...errors import ParameterError, ParameterTypeError
+from ...registry import controller_entry
+
+__all__ = ["FRONTS_PATH", "PARETO_BUDGET", "PARETO_SEED", "CONTROLLERS", "FrontPoint", "ControllerFront",
+           "ParetoRecords", "run_search", "load_fronts", "records_from_data", "study", "main"]
+
+#: Where the fronts live (committed data; :func:`run_search` rewrites it).
+FRONTS_PATH = Path(__file__).with_name("pareto_fronts.json")
+#: Candidate evaluations per controller (1 start + 7 weights × 16 generations × 8) and the seed.
+PARETO_BUDGET = 897
+PARETO_SEED = 0
+#: The controllers, in the order of the report's table.
+CONTROLLERS = ("fofa", "lofc", "pid", "pidff")
+
+
+def _versions() -> dict:
+    from importlib.metadata import PackageNotFoundError, version
+
+    from ..._version import __version__
+
+    out = {"hydroservo": __version__}
+    for dist in ("cma", "numpy", "numba", "control"):
+        try:
+            out[dist] = version(dist)
+        except PackageNotFoundError:  # pragma: no cover
+            out[dist] = None
+    return out
+
+
+def run_search(budget: int = PARETO_BUDGET, seed: int = PARETO_SEED, path=FRONTS_PATH, controllers=CONTROLLERS,
+               design=None, *, threads: int | None = 1, progress: bool = True) -> dict:
+    """Search every controller's front on one design set (default
+    :func:`~hydroservo.experiments.tuning.pareto_design.default_design_set`) with the same budget
+    and seed; write (``path`` not None) and return the data."""
+    from ..tuning.pareto import (ACTIVITY_PENALTY, DEFAULT_POPSIZE, DEFAULT_WEIGHTS, FAILURE_PENALTY,
+                                 IDEAL_POINT, OBJECTIVE_LABELS, PERCENTILE, pareto_search)
+    from ..tuning.pareto_design import default_design_set
+
+    design = default_design_set() if design is None else design
+    names = tuple(controllers)
+    if not names:
+        raise ParameterError("controllers", names, "at least one controller")
+    data = {"created": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+            "versions": _versions(), "budget": int(budget), "seed": int(seed), "popsize": DEFAULT_POPSIZE,
+            "weights": [list(w) for w in DEFAULT_WEIGHTS], "ideal_point": list(IDEAL_POINT),
+            "objectives": OBJECTIVE_LABELS, "failure_penalty": FAILURE_PENALTY, "activity_penalty": ACTIVITY_PENALTY,
+            "percentile": PERCENTILE, "design": design.to_dict(), "controllers": {}}
+    for name in names:
+        res = pareto_search(name, design, budget=budget, seed=seed, threads=threads, progress=progress)
+        data["optimiser"] = res.optimiser
+        data["controllers"][res.controller] = res.record()
+    if path is not None:
+        Path(path).write_text(json.dumps(data, indent=1) + "\n", encoding="utf-8")
+    return data
+
+
+def load_fronts(path=FRONTS_PATH) -> dict:
+    """The data written by :func:`run_search`."""
+    p = Path(path)
+    if not p.is_file():
+        raise ParameterError("path", str(p), "a file written by run_search "
+                             "(python3 -m hydroservo.experiments.studies.pareto --search, or hydroservo pareto)")
+    return json.loads(p.read_text(encoding="utf-8"))
+
+
+@dataclass(frozen=True)
+class FrontPoint:
+    """One non-dominated candidate: its three objectives, what is reported beside them, its gains."""
+
+    nominal_error: float  # [m]
+    envelope_p90: float  # [m]
+    activity: float  # [V/s]
+    chattering: float  # [m] (NaN: a nominal run failed)
+    envelope_failures: int
+    envelope_activity_median: float  # [V/s]
+    params: dict
+
+    @property
+    def objectives(self) -> tuple:
+        return (self.nominal_error, self.envelope_p90, self.activity)
+
+
+@dataclass(frozen=True)
+class ControllerFront:
+    """One controller's front (ordered by nominal error) and its knee."""
+
+    name: str
+    display: str
+    points: tuple
+    knee: int
+    evaluations: int
+    feasible: int
+    infeasible: int
+
+    @property
+    def knee_point(self) -> FrontPoint:
+        return self.points[self.knee]
+
+
+@dataclass(frozen=True)
+class ParetoRecords:
+    """The stored fronts of every controller, with their provenance."""
+
+    budget: int
+    seed: int
+    popsize: int
+    n_weights: int
+    optimiser: str
+    created: str
+    versions: dict
+    design: str
+    n_nominal: int
+    n_envelope: int
+    failure_penalty: float
+    activity_penalty: float
+    percentile: float
+    fronts: tuple
+
+    def of(self, name: str) -> ControllerFront:
+        for f in self.fronts:
+            if f.name == name:
+                return f
+        raise KeyError(name)
+
+
+def _num(x) -> float:
+    return math.nan if x is None else float(x)
+
+
+def records_from_data(data: dict) -> ParetoRecords:
+    """The records of the data written by :func:`run_search` (a dict, as :func:`load_fronts` reads it)."""
+    if not isinstance(data, dict):
+        raise ParameterTypeError("data", data, "a dict as written by run_search")
+    for key in ("budget", "seed", "controllers", "design"):
+        if key not in data:
+            raise ParameterError("data", f"a dict without {key!r}", "the data written by run_search")
+    fronts = []
+    for name, rec in data["controllers"].items():
+        pts = tuple(FrontPoint(_num(p["nominal_error"]), _num(p["envelope_p90"]), _num(p["activity"]),
+                               _num(p["chattering"]), int(p["envelope_failures"]), _num(p["envelope_activity_median"]),
+                               dict(p["params"])) for p in rec["front"])
+        if not pts:
+            raise ParameterError(f"data.controllers.{name}.front", [], "at least one front point")
+        knee = int(rec["knee"])
+        if not 0 <= knee < len(pts):
+            raise ParameterError(f"data.controllers.{name}.knee", knee, f"an index into its {len(pts)} front points")
+        fronts.append(ControllerFront(name, controller_entry(name).display, pts, knee, int(rec["evaluations"]),
+                                      int(rec["feasible"]), int(rec["infeasible"])))
+    d = data["design"]
+    return ParetoRecords(int(data["budget"]), int(data["seed"]), int(data.get("popsize", 0)),
+                         len(data.get("weights", [])), str(data.get("optimiser", "")), str(data.get("created", "")),
+                         dict(data.get("versions", {})), str(d.get("description", "")), len(d.get("nominal", [])),
+                         len(d.get("envelope", [])), float(data.get("failure_penalty", 1.0)),
+                         float(data.get("activity_penalty", math.inf)), float(data.get("percentile", 90.0)),
+                         tuple(fronts))
+
+
+def study(path=FRONTS_PATH) -> ParetoRecords:
+    """The stored fronts as records (no run)."""
+    return records_from_data(load_fronts(path))
+
+
+def main(argv=None) -> int:
+    """``--search`` re-runs the searches (about 20 min on one core) and rewrites the data; then the
+    knee points are printed."""
+    import argparse
+
+    ap = argparse.ArgumentParser(prog="python3 -m hydroservo.experiments.studies.pareto",
+                                 description="Pareto fronts: --search re-runs them and rewrites the data file; "
+                                             "otherwise the stored knee points are printed.")
+    ap.add_argument("--search", action="store_true", help="re-run every controller's search and rewrite the data")
+    ap.add_argument("--budget", type=int, default=PARETO_BUDGET)
+    ap.add_argument("--seed", type=int, default=PARETO_SEED)
+    ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--data", default=str(FRONTS_PATH), help="the fronts file")
+    args = ap.parse_args(argv)
+    if args.search:
+        run_search(args.budget, args.seed, args.data, threads=args.threads)
+    rec = study(args.data)
+    for f in rec.fronts:
+        k = f.knee_point
+        print(f"{f.display}: {len(f.points)} front points; knee nominal {k.nominal_error:.3g} m, envelope "
+              f"p{rec.percentile:g} {k.envelope_p90:.3g} m ({k.envelope_failures}/{rec.n_envelope} fail), "
+              f"TV(u)/s {k.activity:.3g} V/s, chattering {k.chattering:.3g} m; "
+              + ", ".join(f"{p} = {x:.4g}" for p, x in k.params.items()))
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    raise SystemExit(main())

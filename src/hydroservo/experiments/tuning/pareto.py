@@ -1,0 +1,447 @@
+"""Pareto fronts of a controller's gains (issue 14, item 5): the trade-off between three objectives,
+all minimised, on one design set (:mod:`.pareto_design`):
+
+1. **nominal accuracy** [m]: the largest final-window max |e| (``steady_max_abs_error``) over the
+   design set's nominal runs;
+2. **envelope p90** [m]: the 90th percentile (nearest rank: the value of an actual run) of the
+   final-window max |e| over the envelope runs;
+3. **control activity** [V/s]: the largest total variation of u per second over the final window
+   (``steady_u_total_variation_per_s``) over the nominal runs; the chattering amplitude (half the
+   peak-to-peak of e over the final window, the largest over the nominal runs) is kept beside it.
+
+A run that does not complete (any status other than ``ok``: ``lost_tracking``, ``pressure_limit``,
+``diverged``, ...) is a **failure**: its error counts :data:`FAILURE_PENALTY` × (2 − t_stop/T), 1-2 m,
+larger than any completed run's (a run more than 20 % of the reference's range off stops with
+``lost_tracking``), worse the earlier it stops; a candidate with a failed nominal run has
+activity :data:`ACTIVITY_PENALTY`. So a candidate that fails on more than 10 % of the envelope
+runs has an envelope p90 of at least 1 m.
+
+**Constraints.** PID and PIDFF candidates must meet the tuner's margin rule
+(:func:`.constraints.margin_violation`: GM ≥ 6 dB up and down, PM ≥ 30°, stable) on the design
+plant at each nominal Ts, with and without one sample of delay. An infeasible candidate is not
+simulated and is not on the front; the search sees it as a score worse than any feasible one.
+
+**Search: a scalarised CMA-ES sweep** (the ``cma`` package the tuner already uses; no new
+dependency). The objectives are compared in decades (log10). For each weight vector w of
+:data:`DEFAULT_WEIGHTS` (the centre, the three corners and the three edge mid-points of the
+simplex) one CMA-ES run minimises the augmented Chebyshev scalarisation
+
+    s_w(f) = max_i w_i (log10 f_i − log10 z_i) + ρ Σ_i w_i (log10 f_i − log10 z_i),
+
+ρ = :data:`CHEBYSHEV_RHO`, z = :data:`IDEAL_POINT` (fixed, the same for every controller), which
+can reach non-convex parts of a front that a weighted sum cannot. Each run gets the same share
+of the budget and starts from the archive's best point for its weights (the first from the base
+controller), with seed ``seed + 1 + k``. Every feasible candidate evaluated goes into an
+archive; the front is the archive's non-dominated set (:func:`non_dominated`), and its **knee**
+(:func:`knee_index`) the front point nearest the ideal corner after normalising each log
+objective to [0, 1] over the front, among the points that fail on at most 10 % of the envelope.
+
+Why not NSGA-II (pymoo, optuna)? At a budget of a few hundred evaluations per controller in
+4-5 dimensions, an evolutionary front of population ≥ 40 gets fewer than ten generations; the
+CMA-ES sweep spends the same budget along chosen directions of the trade-off, re-uses the
+optimiser and seed policy of :func:`~.search.tune` (so the front and the tuned defaults are
+comparable), and adds nothing to install. What it gives up: the spread of the front is set by the
+weights, not adapted, and no run sees the others' points but through its start.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+import warnings
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ... import _validate as v
+from ...errors import ParameterError, ParameterTypeError
+from ...registry import controller_entry, controllers
+from ..scenario import metric_arrays, run_scenarios
+from .constraints import MIN_GAIN_MARGIN_DB, MIN_PHASE_MARGIN_DEG, _is_loop_controller, margin_violation
+from .pareto_design import DesignSet, default_design_set
+from .space import SearchSpace, search_space
+
+__all__ = ["OBJECTIVES", "OBJECTIVE_LABELS", "FAILURE_PENALTY", "ACTIVITY_PENALTY", "PERCENTILE", "IDEAL_POINT",
+           "CHEBYSHEV_RHO", "DEFAULT_WEIGHTS", "DEFAULT_POPSIZE", "PARETO_BOUNDS", "PARETO_STARTS", "pareto_space", "Evaluation", "evaluate_design", "loop_violation",
+           "non_dominated", "knee_index", "ParetoResult", "pareto_search"]
+
+#: The three objectives, in order (all minimised).
+OBJECTIVES = ("nominal_error", "envelope_p90", "activity")
+#: Axis labels with units.
+OBJECTIVE_LABELS = {"nominal_error": "nominal max |e|, final 5 s [m]",
+                    "envelope_p90": "envelope p90 of max |e|, final 5 s [m]",
+                    "activity": "control activity TV(u)/s, final 5 s [V/s]"}
+#: Error [m] a failed run counts, × (2 − t_stop/T).
+FAILURE_PENALTY = 1.0
+#: Activity [V/s] of a candidate with a failed nominal run.
+ACTIVITY_PENALTY = 1e6
+#: Percentile of the envelope errors (nearest rank).
+PERCENTILE = 90.0
+#: The ideal point of the scalarisation [m, m, V/s]: the same for every controller.
+IDEAL_POINT = (1e-9, 1e-9, 1e-3)
+#: Augmentation ρ of the Chebyshev scalarisation.
+CHEBYSHEV_RHO = 0.05
+#: Weights of the sweep (nominal, envelope, activity): the centre, the corners (each with 5 % on
+#: the others, so that no weight is zero) and the edge mid-points.
+DEFAULT_WEIGHTS = ((1 / 3, 1 / 3, 1 / 3), (0.9, 0.05, 0.05), (0.05, 0.9, 0.05), (0.05, 0.05, 0.9),
+                   (0.475, 0.475, 0.05), (0.475, 0.05, 0.475), (0.05, 0.475, 0.475))
+#: CMA-ES population of every run of the sweep (the same for every controller).
+DEFAULT_POPSIZE = 8
+#: Search-space bounds of the Pareto search that differ from :data:`~.space.DEFAULT_SPACES`: the PID
+#: and PIDFF gains reach down to where the margin rule holds (on the paper's plant, whose
+#: hydraulic resonance is about 20 rad/s, a loop with GM ≥ 6 dB and PM ≥ 30° has kp of order 1 V/m,
+#: below the default space's lower bounds).
+PARETO_BOUNDS = {"pid": {"kp": (1e-2, 1e3), "ki": (1e-3, 1e5), "kd": (1e-4, 1e2), "tau_d": (1e-6, 1e-2)},
+                 "pidff": {"kp": (1e-2, 1e3), "ki": (1e-3, 1e5), "kd": (1e-4, 1e2), "tau_d": (1e-6, 1e-2)}}
+#: Start of the PID and PIDFF searches (base controller fields): a low-gain loop that meets the
+#: margin rule on the paper's plant (the default PID and PIDFF do not; the other controllers start
+#: from their defaults).
+PARETO_STARTS = {"pid": {"kp": 1.0, "ki": 1.0, "kd": 0.01, "tau_d": 1e-3},
+                 "pidff": {"kp": 1.0, "ki": 1.0, "kd": 0.01, "tau_d": 1e-3}}
+
+
+def pareto_space(controller: str) -> SearchSpace:
+    """The search space of :func:`pareto_search` for ``controller``: the default space
+    (:func:`~.space.search_space`) with :data:`PARETO_BOUNDS` and :data:`PARETO_STARTS`."""
+    name = controller_entry(controller).name
+    return search_space(name, PARETO_BOUNDS.get(name), base_overrides=PARETO_STARTS.get(name))
+
+
+#: Value of an infeasible candidate in the scalarised search (above any feasible one).
+_INFEASIBLE = 1e3
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """The objectives of candidates on a design set (one entry per candidate)."""
+
+    nominal_error: np.ndarray
+    envelope_p90: np.ndarray
+    activity: np.ndarray
+    chattering: np.ndarray
+    envelope_failures: np.ndarray  # number of envelope runs that did not complete
+    nominal_failures: np.ndarray
+    envelope_activity_median: np.ndarray  # median TV(u)/s over the completed envelope runs (noise included)
+    n_envelope: int
+
+    def objectives(self) -> np.ndarray:
+        """(n, 3) array of the objectives in :data:`OBJECTIVES` order."""
+        return np.column_stack([self.nominal_error, self.envelope_p90, self.activity])
+
+
+def _percentile(x: np.ndarray, q: float) -> np.ndarray:
+    return np.percentile(x, q, axis=1, method="inverted_cdf")
+
+
+def evaluate_design(candidates, design: DesignSet, *, threads: int | None = None) -> Evaluation:
+    """Run every candidate on every run of ``design`` (one :func:`~hydroservo.run_scenarios` call)
+    and compute the three objectives (module docstring)."""
+    cands = list(candidates)
+    if not isinstance(design, DesignSet):
+        raise ParameterTypeError("design", design, "a hydroservo.experiments.tuning.DesignSet")
+    n_c, n_n, n_e = len(cands), len(design.nominal), len(design.envelope)
+    if n_c == 0:
+        z = np.zeros(0)
+        return Evaluation(z, z, z, z, z.astype(int), z.astype(int), z, n_e)
+    scenarios = [sc for c in cands for sc in design.scenarios(c)]
+    outcomes = run_scenarios(scenarios, threads=threads)
+    m = metric_arrays(outcomes)
+    err, tv, chat = m["steady_max_abs_error"], m["steady_u_total_variation_per_s"], m["chattering_amplitude"]
+    ok = np.array([o.ok for o in outcomes]) & np.isfinite(err)
+    frac = np.clip(np.array([o.t_stop for o in outcomes]) / np.array([sc.duration for sc in scenarios]), 0.0, 1.0)
+    val = np.where(ok, np.abs(err), FAILURE_PENALTY * (2.0 - frac)).reshape(n_c, n_n + n_e)
+    ok = ok.reshape(n_c, n_n + n_e)
+    tv, chat = tv.reshape(n_c, n_n + n_e), chat.reshape(n_c, n_n + n_e)
+    nom_ok = ok[:, :n_n].all(axis=1)
+    activity = np.where(nom_ok, np.nanmax(np.where(ok[:, :n_n], tv[:, :n_n], -np.inf), axis=1), ACTIVITY_PENALTY)
+    chattering = np.where(nom_ok, np.nanmax(np.where(ok[:, :n_n], chat[:, :n_n], -np.inf), axis=1), np.nan)
+    env_tv = np.where(ok[:, n_n:], tv[:, n_n:], np.nan)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # a candidate with no completed envelope run
+        env_med = np.nanmedian(env_tv, axis=1)
+    return Evaluation(val[:, :n_n].max(axis=1), _percentile(val[:, n_n:], PERCENTILE), activity, chattering,
+                      (~ok[:, n_n:]).sum(axis=1), (~ok[:, :n_n]).sum(axis=1), env_med, n_e)
+
+
+def loop_violation(ctrl, design: DesignSet, *, min_gain_margin_db: float = MIN_GAIN_MARGIN_DB,
+                   min_phase_margin_deg: float = MIN_PHASE_MARGIN_DEG) -> float:
+    """0 if ``ctrl`` meets the margin rule on every (design plant, Ts) of ``design``'s nominal
+    runs with delay 0 and 1 (a PID or PIDFF; other controllers: 0), else the largest violation
+    (:func:`.constraints.margin_violation`)."""
+    if not _is_loop_controller(ctrl):
+        return 0.0
+    from ...analysis.margins import loop_margins
+
+    worst = 0.0
+    for plant, dt in design.loops():
+        for d in (0, 1):
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", UserWarning)  # python-control: frequencies above Nyquist
+                m = loop_margins(plant, ctrl, dt, d, n_freq=10)
+            worst = max(worst, margin_violation(m, min_gain_margin_db, min_phase_margin_deg))
+            if worst >= 3.0:  # unstable: no need to look further
+                return worst
+    return worst
+
+
+def non_dominated(points) -> np.ndarray:
+    """Indices of the non-dominated rows of ``points`` ((n, k), all minimised): no other row is ≤
+    in every column and < in one. Of identical rows the first is kept."""
+    p = np.asarray(points, dtype=float)
+    if p.ndim != 2:
+        raise ParameterError("points", p.shape, "a 2-D array (n points × k objectives)")
+    if np.isnan(p).any():
+        raise ParameterError("points", "an array with NaN", "finite or infinite values, no NaN")
+    keep = []
+    for i in range(p.shape[0]):
+        le = np.all(p <= p[i], axis=1)
+        lt = np.any(p < p[i], axis=1)
+        dominated = np.any(le & lt)
+        duplicate = np.any(np.all(p[:i] == p[i], axis=1)) if i else False
+        if not dominated and not duplicate:
+            keep.append(i)
+    return np.array(keep, dtype=int)
+
+
+def knee_index(front, failure_level: float = FAILURE_PENALTY) -> int:
+    """The knee of a front ((n, 3): nominal error, envelope p90, activity; all > 0): the point
+    nearest the ideal corner once each log10 objective is scaled to [0, 1] over the front, among
+    the points whose envelope p90 is below ``failure_level`` (fail on at most 10 % of the
+    envelope; all points if none does). Returns its row index."""
+    f = np.asarray(front, dtype=float)
+    if f.ndim != 2 or f.shape[0] == 0 or f.shape[1] != 3:
+        raise ParameterError("front", f.shape, "a non-empty (n, 3) array")
+    if np.isnan(f).any() or np.any(f < 0):
+        raise ParameterError("front", "values < 0 or NaN", "non-negative objectives (compared in decades)")
+    f = np.maximum(f, 1e-300)
+    rows = np.flatnonzero(f[:, 1] < failure_level)
+    if rows.size == 0:
+        rows = np.arange(f.shape[0])
+    z = np.log10(f[rows])
+    lo, hi = z.min(axis=0), z.max(axis=0)
+    span = np.where(hi > lo, hi - lo, 1.0)
+    d = np.sqrt((((z - lo) / span) ** 2).sum(axis=1))
+    return int(rows[int(np.argmin(d))])
+
+
+def _scalarise(obj: np.ndarray, w: np.ndarray) -> np.ndarray:
+    d = np.log10(np.maximum(obj, 1e-300)) - np.log10(np.asarray(IDEAL_POINT))
+    wd = d * w
+    return wd.max(axis=1) + CHEBYSHEV_RHO * wd.sum(axis=1)
+
+
+@dataclass(frozen=True)
+class ParetoResult:
+    """The outcome of :func:`pareto_search` for one controller.
+
+    ``archive`` holds every feasible candidate evaluated (unit coordinates ``u``, objectives,
+    chattering, failures); ``front`` the indices of its non-dominated rows, ordered by nominal
+    error; ``knee`` the index (into ``front``) of its knee point.
+    """
+
+    controller: str
+    space: SearchSpace
+    design: DesignSet
+    u: np.ndarray = field(repr=False)
+    objectives: np.ndarray = field(repr=False)
+    chattering: np.ndarray = field(repr=False)
+    envelope_failures: np.ndarray = field(repr=False)
+    envelope_activity_median: np.ndarray = field(repr=False)
+    front: np.ndarray
+    knee: int
+    budget: int
+    seed: int
+    popsize: int
+    weights: tuple
+    evaluations: int
+    infeasible: int
+    elapsed_s: float
+    optimiser: str = "scalarised CMA-ES sweep (cma, augmented Chebyshev)"
+
+    def params(self, i: int) -> dict:
+        """The tuned values of archive row ``i`` (by dimension)."""
+        return self.space.values(self.u[i])
+
+    def fields(self, i: int) -> dict:
+        """The controller fields of archive row ``i`` that the search set: each dimension's field
+        (a scaled vector as the vector) and the space's base overrides."""
+        vals = self.space.values(self.u[i])
+        out = {k: (list(x) if isinstance(x, tuple) else x) for k, x in self.space.base_overrides.items()}
+        for d in self.space.dimensions:
+            fv = d.field_value(vals[d.field])
+            out[d.field] = list(fv) if isinstance(fv, tuple) else fv
+        return out
+
+    def controller_at(self, i: int):
+        """The controller of archive row ``i``."""
+        return self.space.build(self.u[i])
+
+    def front_rows(self) -> list[dict]:
+        """One dict per front point: objectives, chattering, failures, gains; the knee flagged."""
+        out = []
+        for k, i in enumerate(self.front):
+            o = self.objectives[i]
+            out.append({"nominal_error": float(o[0]), "envelope_p90": float(o[1]), "activity": float(o[2]),
+                        "chattering": float(self.chattering[i]), "envelope_failures": int(self.envelope_failures[i]),
+                        "envelope_activity_median": float(self.envelope_activity_median[i]),
+                        "params": self.params(int(i)), "fields": self.fields(int(i)), "knee": k == self.knee})
+        return out
+
+    def record(self) -> dict:
+        """A JSON-ready record of the front and its provenance."""
+        from ...outcomes.results import json_safe
+
+        return json_safe({
+            "controller": self.controller, "optimiser": self.optimiser, "budget": self.budget, "seed": self.seed,
+            "popsize": self.popsize, "weights": [list(w) for w in self.weights], "evaluations": self.evaluations,
+            "feasible": int(self.u.shape[0]), "infeasible": self.infeasible, "elapsed_s": self.elapsed_s,
+            "space": [{"field": d.field, "low": d.low, "high": d.high, "log": d.log,
+                       "scale": list(d.scale) if d.scale is not None else None} for d in self.space.dimensions],
+            "base_overrides": {k: list(x) if isinstance(x, tuple) else x for k, x in self.space.base_overrides.items()},
+            "front": self.front_rows(), "knee": self.knee,
+        })
+
+
+def _check_weights(weights) -> tuple:
+    try:
+        w = np.asarray(weights, dtype=float)
+    except (TypeError, ValueError):
+        raise ParameterTypeError("weights", weights, "a sequence of (w_nominal, w_envelope, w_activity)") from None
+    if w.ndim != 2 or w.shape[1] != 3 or w.shape[0] == 0:
+        raise ParameterError("weights", weights, "a non-empty sequence of 3-tuples")
+    if not np.all(np.isfinite(w)) or np.any(w < 0) or np.any(w.sum(axis=1) <= 0):
+        raise ParameterError("weights", weights, "non-negative finite weights, each tuple summing to > 0")
+    w = w / w.sum(axis=1, keepdims=True)
+    return tuple(tuple(float(x) for x in row) for row in w)
+
+
+def pareto_search(controller: str, design: DesignSet | None = None, *, budget: int = 449, seed: int = 0,
+                  popsize: int = DEFAULT_POPSIZE, weights=DEFAULT_WEIGHTS, space: SearchSpace | None = None,
+                  sigma0: float = 0.25, threads: int | None = None, progress: bool = False,
+                  min_gain_margin_db: float = MIN_GAIN_MARGIN_DB,
+                  min_phase_margin_deg: float = MIN_PHASE_MARGIN_DEG) -> ParetoResult:
+    """The Pareto front of a controller's gains on a design set (module docstring).
+
+    Parameters
+    ----------
+    controller : str
+        A registered controller with a search space (``"fofa"``, ``"lofc"``, ``"pid"``, ``"pidff"``).
+    design : DesignSet, optional
+        The runs that score a candidate (default :func:`~.pareto_design.default_design_set`).
+    budget : int
+        Candidate evaluations in all, the base controller's included: 1 + ``len(weights)`` runs of
+        ⌊(budget − 1) / len(weights) / popsize⌋ generations each (at least one each).
+    seed : int
+        Run k of the sweep seeds CMA-ES with ``seed + 1 + k``.
+    popsize : int
+        CMA-ES population (default :data:`DEFAULT_POPSIZE` for every controller).
+    weights : sequence of 3-tuples
+        The sweep's weight vectors (normalised to sum 1).
+    space : SearchSpace, optional
+        Default :func:`pareto_space` of the controller.
+    sigma0 : float
+        CMA-ES initial step, in unit-cube coordinates.
+    threads : int, optional
+        numba threads per batch.
+    progress : bool
+        A tqdm bar over the evaluations (on stderr).
+    min_gain_margin_db, min_phase_margin_deg : float
+        PID/PIDFF margin rule (:func:`loop_violation`).
+
+    Returns
+    -------
+    ParetoResult
+    """
+    import cma
+
+    if not isinstance(controller, str):
+        raise ParameterTypeError("controller", controller, "a controller name")
+    if controller not in controllers():
+        controller_entry(controller)  # raises the named error
+    entry = controller_entry(controller)
+    design = default_design_set() if design is None else design
+    if not isinstance(design, DesignSet):
+        raise ParameterTypeError("design", design, "a hydroservo.experiments.tuning.DesignSet")
+    space = pareto_space(entry.name) if space is None else space
+    if not isinstance(space, SearchSpace):
+        raise ParameterTypeError("space", space, "a hydroservo.experiments.tuning.SearchSpace")
+    if space.controller != entry.name:
+        raise ParameterError("space", space.controller, f"a search space of {entry.name}")
+    seed = v.integer("seed", seed, 0)
+    pop = v.integer("popsize", popsize, 2)
+    ws = _check_weights(weights)
+    if isinstance(budget, bool) or not isinstance(budget, (int, np.integer)):
+        raise ParameterTypeError("budget", budget, "an integer number of evaluations")
+    budget = int(budget)
+    if budget < 1 + len(ws) * pop:
+        raise ParameterError("budget", budget, f"an integer ≥ 1 + len(weights) × popsize = {1 + len(ws) * pop} "
+                             "(one generation per weight)")
+    sigma0 = v.positive("sigma0", sigma0)
+    gens = (budget - 1) // len(ws) // pop
+    cons = {"min_gain_margin_db": v.nonnegative("min_gain_margin_db", min_gain_margin_db),
+            "min_phase_margin_deg": v.nonnegative("min_phase_margin_deg", min_phase_margin_deg)}
+
+    t0 = time.perf_counter()
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=1 + len(ws) * gens * pop, desc=f"pareto {entry.name}", unit="cand", leave=True)
+    us, objs, chat, fails, envmed = [], [], [], [], []
+    infeasible, used = 0, 0
+
+    def evaluate(xs) -> np.ndarray:
+        nonlocal infeasible, used
+        cands = [space.build(x) for x in xs]
+        viol = np.array([loop_violation(c, design, **cons) for c in cands])
+        feas = np.flatnonzero(viol == 0)
+        out = np.full((len(xs), 3), np.nan)
+        if feas.size:
+            ev = evaluate_design([cands[i] for i in feas], design, threads=threads)
+            o = ev.objectives()
+            out[feas] = o
+            for j, i in enumerate(feas):
+                us.append(np.array(xs[i], dtype=float))
+                objs.append(o[j])
+                chat.append(ev.chattering[j])
+                fails.append(ev.envelope_failures[j])
+                envmed.append(ev.envelope_activity_median[j])
+        infeasible += int(len(xs) - feas.size)
+        used += len(xs)
+        if bar is not None:
+            bar.update(len(xs))
+        return out, viol
+
+    x0 = space.start()
+    evaluate([x0])
+    for k, w in enumerate(ws):
+        wv = np.array(w)
+        if objs:
+            start = us[int(np.argmin(_scalarise(np.array(objs), wv)))]
+        else:
+            start = x0
+        es = cma.CMAEvolutionStrategy(list(start), sigma0, {
+            "bounds": [0.0, 1.0], "popsize": pop, "seed": seed + 1 + k, "verbose": -9, "verb_log": 0,
+            "verb_disp": 0, "tolfun": 0, "tolx": 1e-12, "tolfunhist": 0, "tolstagnation": 10 ** 9})
+        for _ in range(gens):
+            xs = es.ask()
+            o, viol = evaluate(xs)
+            s = np.where(viol > 0, _INFEASIBLE * (1.0 + viol), 0.0)
+            ok = viol == 0
+            if ok.any():
+                s[ok] = _scalarise(o[ok], wv)
+            es.tell(xs, list(s))
+        if bar is not None:
+            bar.set_postfix_str(f"weights {k + 1}/{len(ws)}, {len(objs)} feasible")
+    if bar is not None:
+        bar.close()
+    if not objs:
+        raise ParameterError("controller", entry.name, "a controller with at least one feasible candidate in the "
+                             f"search ({infeasible} evaluated, all break the margin rule)")
+    U, O = np.array(us), np.array(objs)
+    nd = non_dominated(O)
+    nd = nd[np.lexsort((O[nd, 2], O[nd, 1], O[nd, 0]))]
+    knee = knee_index(O[nd])
+    return ParetoResult(entry.name, space, design, U, O, np.array(chat, dtype=float), np.array(fails, dtype=int),
+                        np.array(envmed, dtype=float), nd, knee, budget, seed, pop, ws, used, infeasible,
+                        time.perf_counter() - t0)
