@@ -1,7 +1,8 @@
 """Command-line interface: the ``hydroservo`` parser, :func:`main`, exit codes and error printing.
 
 The subcommands live in their own modules, each adding its parsers with ``add_parsers(sub)``:
-:mod:`.paper` (``reproduce``, ``check-gains``), :mod:`.run` (``run``), :mod:`.tune` (``tune``) and
+:mod:`.paper` (``reproduce``, ``check-gains``), :mod:`.run` (``run``), :mod:`.tune` (``tune``),
+:mod:`.pareto` (``pareto``) and
 :mod:`.sweep` (``sweep``, ``sweep-export``, ``sweep-report``); what they share is in
 :mod:`.common`. They never import this module.
 
@@ -23,6 +24,7 @@ from .._version import __version__
 from ..errors import ConfigError, ParameterError, ParameterTypeError, UsageError
 from ..plugins import PluginError, load_entry_points, load_plugins
 from . import paper as _paper
+from . import pareto as _pareto
 from . import run as _run
 from . import excite as _excite
 from . import identify as _identify
@@ -87,6 +89,7 @@ def build_parser() -> argparse.ArgumentParser:
     _paper.add_parsers(sub)
     _run.add_parsers(sub)
     _tune.add_parsers(sub)
+    _pareto.add_parser(sub)
     _sweep.add_parsers(sub)
     _excite.add_parser(sub)
     _identify.add_parser(sub)

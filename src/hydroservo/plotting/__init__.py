@@ -19,12 +19,13 @@ A run that stopped early (``result.status != "ok"``) is marked with a vertical l
 
 The modules: :mod:`.style` (figure factory, PNG writer, colours, shared helpers), :mod:`.runs`
 (one run), :mod:`.comparisons` (runs of one case), :mod:`.studies` (the report's studies) and
-:mod:`.experiments` (robustness, fair baselines, tuning).
+:mod:`.experiments` (robustness, fair baselines, tuning) and :mod:`.pareto` (the Pareto fronts).
 """
 
 from .comparisons import plot_control, plot_error_comparison
 from .experiments import (plot_fairness_envelope, plot_robustness_factors, plot_robustness_status,
                           plot_tuning_convergence)
+from .pareto import plot_pareto_fronts
 from .runs import plot_observer, plot_parameters, plot_tracking
 from .studies import plot_discretisation, plot_gamma_scan, plot_noise_study, plot_pid_stability, plot_valve_study
 from .style import CONTROLLER_COLORS
@@ -45,4 +46,5 @@ __all__ = [
     "plot_robustness_status",
     "plot_fairness_envelope",
     "plot_tuning_convergence",
+    "plot_pareto_fronts",
 ]

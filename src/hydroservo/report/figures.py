@@ -23,11 +23,11 @@ from ..experiments.studies.plan import CASES, CONFIGURATIONS, CONTROLLERS, GAMMA
 from ..experiments.studies.records import Studies
 from ..experiments.studies.robustness import STEADY_BAR
 from .. import plotting, registry
-from .layout import CONFIG_TITLES, FAIRNESS_FIGURES, PID_ZOOM, ROBUST_FIGURES
+from .layout import CONFIG_TITLES, FAIRNESS_FIGURES, PARETO_FIGURES, PID_ZOOM, ROBUST_FIGURES
 from .paper import PAPER_FIGURES, paper_quotes
 
 __all__ = ["write_figures", "render", "default_workers", "paper_lines", "robustness_figure_data", "write_robustness_figures",
-           "write_fairness_figures"]
+           "write_fairness_figures", "pareto_figure_data", "pareto_jobs"]
 
 
 def paper_lines(case: str) -> dict:
@@ -201,6 +201,8 @@ def figure_jobs(st: Studies) -> list:
         jobs.extend(robustness_jobs(st.robustness))
     if st.fairness is not None:
         jobs.extend(fairness_jobs(st.fairness))
+    if getattr(st, "pareto", None) is not None:
+        jobs.extend(pareto_jobs(st.pareto))
     if st.valve:
         save("valve_study.png", "plot_valve_study", _valve_rows(st),
              title=r"servo-valve study: default gains against the spool time constant $\tau_v$")
@@ -251,3 +253,20 @@ def fairness_jobs(records) -> list:
             (FAIRNESS_FIGURES[1], "plot_tuning_convergence",
              ({display(name): h for name, h in records.histories.items()},),
              {"title": f"tuning: CMA-ES, seed {records.seed}, budget {records.budget}"})]
+
+
+def pareto_figure_data(records) -> dict:
+    """What the Pareto figure draws, from a :class:`hydroservo.experiments.studies.pareto.ParetoRecords`:
+    display name -> {"nominal_error", "envelope_p90", "activity": one value per front point, "knee"}."""
+    return {f.display: {"nominal_error": [p.nominal_error for p in f.points],
+                        "envelope_p90": [p.envelope_p90 for p in f.points],
+                        "activity": [p.activity for p in f.points], "knee": f.knee} for f in records.fronts}
+
+
+def pareto_jobs(records) -> list:
+    """The Pareto study's figure as a :func:`render` job (:data:`.layout.PARETO_FIGURES`)."""
+    return [(PARETO_FIGURES[0], "plot_pareto_fronts", (pareto_figure_data(records),),
+             {"failure_level": records.failure_penalty, "activity_failure": records.activity_penalty,
+              "title": f"Pareto fronts of the gains: {records.optimiser.split(' (')[0]}, budget {records.budget} "
+                       f"per controller, seed {records.seed}, {records.n_nominal} nominal + {records.n_envelope} "
+                       f"envelope runs"})]

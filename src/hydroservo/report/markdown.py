@@ -24,6 +24,7 @@ from .sections.margins import margins_section
 from .sections.cylinders import cylinders_section
 from .sections.family import family_section
 from .sections.selection import selection_section
+from .sections.pareto import render_markdown as pareto_markdown
 from .sections.main_results import _SIDE, agreement_text, convergence_text, format_table, stops_text, warnings_text
 from .sections.provenance import header, rerun_section, theorem_section
 from .sections.robustness import robustness_section
@@ -176,6 +177,9 @@ def render(st: Studies, f: Findings, *, version: str, date: str) -> str:
         add(fairness_markdown(st.fairness).replace("## Fair baselines:", "## 6. Fair baselines:", 1))
         add("")
         per_case = 7
+    if st.pareto is not None:
+        add(pareto_markdown(st.pareto, level=3 if st.fairness is not None else 2))
+        add("")
     if st.selection is not None:
         add(selection_section(st.selection, per_case))
         per_case += 1

@@ -115,6 +115,7 @@ class ControllerFront:
     evaluations: int
     feasible: int
     infeasible: int
+    scaled: tuple = ()  # dimensions tuned as a factor of a printed vector (e.g. Γ)
 
     @property
     def knee_point(self) -> FrontPoint:
@@ -168,8 +169,9 @@ def records_from_data(data: dict) -> ParetoRecords:
         knee = int(rec["knee"])
         if not 0 <= knee < len(pts):
             raise ParameterError(f"data.controllers.{name}.knee", knee, f"an index into its {len(pts)} front points")
+        scaled = tuple(d["field"] for d in rec.get("space", []) if d.get("scale") is not None)
         fronts.append(ControllerFront(name, controller_entry(name).display, pts, knee, int(rec["evaluations"]),
-                                      int(rec["feasible"]), int(rec["infeasible"])))
+                                      int(rec["feasible"]), int(rec["infeasible"]), scaled))
     d = data["design"]
     return ParetoRecords(int(data["budget"]), int(data["seed"]), int(data.get("popsize", 0)),
                          len(data.get("weights", [])), str(data.get("optimiser", "")), str(data.get("created", "")),

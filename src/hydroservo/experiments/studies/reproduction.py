@@ -52,7 +52,7 @@ __all__ = [
     "ExcitationRecord", "GammaDefault", "DefaultDifference", "NotPrintedValues", "BatchCall", "Studies",
     # running and computing (here)
     "Outcome", "all_metrics", "run_all", "compute", "run_studies", "differing_fields", "differing_defaults",
-    "not_printed", "pid_stability", "loop_margins_study", "fairness_study",
+    "not_printed", "pid_stability", "loop_margins_study", "fairness_study", "pareto_study",
 ]
 
 
@@ -236,7 +236,7 @@ def _disc_record(o: Outcome) -> DiscretisationRecord:
     return DiscretisationRecord(o.spec.case, o.spec.controller, o.spec.info["discretisation"], m,
                                 None if not obs else float(obs[1]), lag, r)
 def compute(outcomes: list[Outcome], calls=(), duration_scale: float = 1.0, robustness=None,
-            fairness=None) -> Studies:
+            fairness=None, pareto=None) -> Studies:
     """The records of every study from the runs' outcomes (and the analyses that need no run)."""
     by = {}
     for o in outcomes:
@@ -275,7 +275,8 @@ def compute(outcomes: list[Outcome], calls=(), duration_scale: float = 1.0, robu
         n_runs=len(outcomes), batch_calls=tuple(calls), duration_scale=float(duration_scale),
         outcomes=tuple(outcomes), robustness=robustness, fairness=fairness,
         theta1_min_fofa_default=float(default.theta_min[0]), loop_margins=loop_margins_study(),
-        selection=_stored_selection(), family=tuple(run_family()), cylinders=_stored_cylinders())
+        selection=_stored_selection(), family=tuple(run_family()), cylinders=_stored_cylinders(),
+        pareto=pareto)
 
 
 def run_family():
@@ -324,7 +325,16 @@ def run_studies(*, duration_scale: float = 1.0, progress: bool = False, threads:
     t0 = begin("fair-baselines study")
     fair = fairness_study(quick)
     end(f"fair-baselines study: {len(fair.point_labels) * len(fair.results)} runs,", t0)
-    return compute(outcomes, calls, duration_scale, robustness=study, fairness=fair)
+    pareto = pareto_study()
+    return compute(outcomes, calls, duration_scale, robustness=study, fairness=fair, pareto=pareto)
+
+
+def pareto_study():
+    """The stored Pareto fronts (:func:`hydroservo.experiments.studies.pareto.study`: read from the
+    package data, not re-run; the same in a quick report)."""
+    from . import pareto
+
+    return pareto.study()
 
 
 def fairness_study(quick: bool):
