@@ -179,6 +179,13 @@ def reproduce(out_dir="results", progress: bool = True, *, duration_scale: float
                              worst=c.worst, median=c.median) for c in st.fairness.results],
             "pid_continuous": None if st.fairness.pid_continuous is None else
             pid_continuous_text(st.fairness.pid_continuous)},
+        "pareto": None if st.pareto is None else {
+            "budget": st.pareto.budget, "seed": st.pareto.seed, "optimiser": st.pareto.optimiser,
+            "design": st.pareto.design, "created": st.pareto.created,
+            "knees": [dict(controller=f.name, front_points=len(f.points), nominal_error=f.knee_point.nominal_error,
+                           envelope_p90=f.knee_point.envelope_p90, envelope_failures=f.knee_point.envelope_failures,
+                           activity=f.knee_point.activity, chattering=f.knee_point.chattering,
+                           params=f.knee_point.params) for f in st.pareto.fronts]},
         "figures": figs,
         "runs": _run_entries(st),
     }

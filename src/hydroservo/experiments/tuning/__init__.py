@@ -24,13 +24,19 @@ seed, started from the base controller's own values; every generation is one cal
 :func:`hydroservo.simulate_batch` per sampling period (all candidates × all points), and the
 search stops when the budget (the number of candidate evaluations) is spent. The same seed
 gives the same gains.
+
+:func:`pareto_search` (:mod:`.pareto`) searches a controller's Pareto front between nominal
+accuracy, an envelope percentile and control activity on a :class:`DesignSet` (:mod:`.pareto_design`).
 """
 
 from .constraints import DEFAULT_STABILITY_LOOPS, MIN_GAIN_MARGIN_DB, MIN_PHASE_MARGIN_DEG, constraint_report
 from .objective import AGGREGATES, Objective, evaluate_candidates
+from .pareto import ParetoResult, evaluate_design, pareto_search
+from .pareto_design import DesignRun, DesignSet, default_design_set
 from .search import TuneResult, toml_text, tune, write_outputs
 from .space import DEFAULT_SPACES, Dimension, SearchSpace, register_search_space, search_space
 
 __all__ = ["Dimension", "SearchSpace", "DEFAULT_SPACES", "register_search_space", "search_space", "Objective",
            "AGGREGATES", "TuneResult", "tune", "evaluate_candidates", "constraint_report", "write_outputs",
-           "toml_text", "DEFAULT_STABILITY_LOOPS", "MIN_GAIN_MARGIN_DB", "MIN_PHASE_MARGIN_DEG"]
+           "toml_text", "DEFAULT_STABILITY_LOOPS", "MIN_GAIN_MARGIN_DB", "MIN_PHASE_MARGIN_DEG", "pareto_search",
+           "ParetoResult", "evaluate_design", "DesignRun", "DesignSet", "default_design_set"]

@@ -214,7 +214,7 @@ class DesignSet:
 
 def default_design_set(n_envelope: int = DEFAULT_ENVELOPE_RUNS, seed: int = DEFAULT_DESIGN_SEED, *,
                        references: dict | None = None, duration: float = DEFAULT_DURATION,
-                       plant: PlantParams | None = None) -> DesignSet:
+                       plant: PlantParams | None = None, steady_window: float = 5.0) -> DesignSet:
     """The default design set: each design reference once on the nominal plant (Ts = 0.5 ms,
     noise-free, no delay, no offset), and ``n_envelope`` envelope points per reference
     (:func:`hydroservo.experiments.envelope.sample` of ``n_envelope × len(references)`` points,
@@ -232,10 +232,15 @@ def default_design_set(n_envelope: int = DEFAULT_ENVELOPE_RUNS, seed: int = DEFA
         Length of every run [s]; longer than the 5 s steady window.
     plant : PlantParams, optional
         The nominal plant (default ``PlantParams()``); envelope points are relative to it.
+    steady_window : float
+        The final window [s] every metric is taken over (shorter than ``duration``).
     """
     n_envelope = v.integer("n_envelope", n_envelope, 1)
     seed = v.integer("seed", seed, 0)
     duration = v.positive("duration", duration)
+    steady_window = v.positive("steady_window", steady_window)
+    if duration <= steady_window:
+        raise ParameterError("duration", duration, f"a duration longer than the steady window ({steady_window:g} s)")
     refs = design_references() if references is None else references
     if not isinstance(refs, dict) or not refs:
         raise ParameterTypeError("references", refs, "a non-empty dict name -> reference")
@@ -244,17 +249,19 @@ def default_design_set(n_envelope: int = DEFAULT_ENVELOPE_RUNS, seed: int = DEFA
     names = list(refs)
     nominal = []
     for name in names:
-        st = RunSettings(dt=PAPER_DT, duration=math.floor(duration / PAPER_DT + 1e-9) * PAPER_DT)
+        st = RunSettings(dt=PAPER_DT, duration=math.floor(duration / PAPER_DT + 1e-9) * PAPER_DT,
+                         steady_window=steady_window)
         nominal.append(DesignRun(base, refs[name], st, 0, base, f"{name}: nominal"))
     pts = env.sample(n_envelope * len(names), seed, cases=("sine2",), envelope=factors)
     envelope_runs = []
     for k, p in enumerate(pts):
         name = names[k % len(names)]
         label = p.label().split(": ", 1)[1]
-        envelope_runs.append(DesignRun(p.plant(base), refs[name], p.settings(duration), p.seed, base,
+        envelope_runs.append(DesignRun(p.plant(base), refs[name], p.settings(duration, steady_window), p.seed, base,
                                        f"{name}: {label}"))
     desc = (f"{len(names)} references ({', '.join(names)}), each on the nominal plant (Ts = 0.5 ms, noise-free) "
             f"and on {n_envelope} envelope points (envelope.sample seed {seed}: plant factors, σ_y ≤ 1e-5 m, "
-            f"Ts 0.1-1 ms, delay 0/1, offset ±5 cm); {duration:g} s runs, final 5 s steady window")
+            f"Ts 0.1-1 ms, delay 0/1, offset ±5 cm); {duration:g} s runs, final {steady_window:g} s steady window")
     return DesignSet(tuple(nominal), tuple(envelope_runs), desc,
-                     {"n_envelope": n_envelope, "seed": seed, "duration": duration, "references": names})
+                     {"n_envelope": n_envelope, "seed": seed, "duration": duration, "steady_window": steady_window,
+                      "references": names})

@@ -11,7 +11,7 @@ from ..findings.pareto import ParetoFinding, pareto_finding
 from ..layout import PARETO_FIGURES
 from .cells import and_list, fig, row, rule
 
-__all__ = ["knee_table", "pareto_sentences", "render_markdown", "TITLE"]
+__all__ = ["knee_table", "pareto_sentences", "render_markdown", "docs_block", "TITLE"]
 
 #: The section's title (its anchor is :data:`hydroservo.report.layout.PARETO_ANCHOR`).
 TITLE = "Pareto fronts: accuracy, robustness and control activity"
@@ -111,3 +111,12 @@ def render_markdown(records, figdir: str = "figures", level: int = 3) -> str:
     lines.append(fig(PARETO_FIGURES[0], "Pareto fronts: nominal accuracy (left) and control activity (right) against "
                      "the envelope percentile, every controller on the same axes; stars: knee points; grey: failures."))
     return "\n".join(lines)
+
+
+def docs_block(records, figure: str = "figures/pareto_fronts.png") -> str:
+    """The block of docs/robustness.md: provenance, the knee table, the sentences and the figure."""
+    r = records
+    return "\n".join([
+        f"Searched {r.created[:10]} (hydroservo {r.versions.get('hydroservo', '?')}, cma {r.versions.get('cma', '?')}): "
+        f"{r.optimiser}, budget {r.budget} per controller, seed {r.seed}; {r.n_nominal} nominal and {r.n_envelope} "
+        "envelope runs.", "", knee_table(r), "", " ".join(pareto_sentences(r)), "", f"![Pareto fronts]({figure})"])
