@@ -308,12 +308,3 @@ def test_the_docs_block_is_the_stored_records():
     page = (Path(__file__).resolve().parents[1] / "docs" / "robustness.md").read_text(encoding="utf-8")
     block = page.split("<!-- pareto-knees:start -->", 1)[1].split("<!-- pareto-knees:end -->", 1)[0]
     assert block.strip() == docs_block(study.study()).strip(), "run scripts/update_docs_pareto.py"
-
-
-def test_the_report_shows_the_stored_knees_and_the_figure(produced_report):
-    text, data = produced_report.text, produced_report.data
-    assert "### Pareto fronts: accuracy, robustness and control activity" in text
-    section = text.split("### Pareto fronts:", 1)[1].split("\n## ", 1)[0]
-    assert knee_table(study.study()) in section and "(figures/pareto_fronts.png)" in section
-    assert "pareto_fronts.png" in data["figures"] and (produced_report.out / "figures" / "pareto_fronts.png").is_file()
-    assert [k["controller"] for k in data["pareto"]["knees"]] == list(study.CONTROLLERS)

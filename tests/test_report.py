@@ -440,3 +440,16 @@ def test_the_eso_study_scans_the_project_default(produced):
     section = text.split("### ESO bandwidth\n", 1)[1].split("\n### ", 1)[0]
     assert f"| {omega0:g} (project default) |" in section
     assert "not one of the scanned" not in section
+
+
+def test_the_report_shows_the_stored_knees_and_the_figure(produced):
+    """The Pareto section (issue 14.5) is the stored fronts: its knee table is generated from them."""
+    from hydroservo.experiments.studies import pareto as study
+    from hydroservo.report.sections.pareto import knee_table
+
+    out, _, text, data = produced
+    assert "### Pareto fronts: accuracy, robustness and control activity" in text
+    section = text.split("### Pareto fronts:", 1)[1].split("\n## ", 1)[0]
+    assert knee_table(study.study()) in section and "(figures/pareto_fronts.png)" in section
+    assert "pareto_fronts.png" in data["figures"] and (out / "figures" / "pareto_fronts.png").is_file()
+    assert [k["controller"] for k in data["pareto"]["knees"]] == list(study.CONTROLLERS)

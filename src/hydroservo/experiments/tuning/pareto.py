@@ -34,7 +34,8 @@ of the budget and starts from the archive's best point for its weights (the firs
 controller), with seed ``seed + 1 + k``. Every feasible candidate evaluated goes into an
 archive; the front is the archive's non-dominated set (:func:`non_dominated`), and its **knee**
 (:func:`knee_index`) the front point nearest the ideal corner after normalising each log
-objective to [0, 1] over the front, among the points that fail on at most 10 % of the envelope.
+objective by its range over the front (at least one decade), among the points that fail on at most
+10 % of the envelope.
 
 Why not NSGA-II (pymoo, optuna)? At a budget of a few hundred evaluations per controller in
 4-5 dimensions, an evolutionary front of population ≥ 40 gets fewer than ten generations; the
@@ -46,6 +47,7 @@ weights, not adapted, and no run sees the others' points but through its start.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass, field
 
@@ -58,10 +60,10 @@ from .constraints import MIN_GAIN_MARGIN_DB, MIN_PHASE_MARGIN_DEG
 from .pareto_design import DesignSet, default_design_set
 from .pareto_objectives import (ACTIVITY_PENALTY, FAILURE_PENALTY, OBJECTIVE_LABELS, OBJECTIVES, PERCENTILE,
                                 Evaluation, evaluate_design, knee_index, loop_violation, non_dominated)
-from .space import SearchSpace, search_space
+from .space import Dimension, SearchSpace, search_space
 
 __all__ = ["OBJECTIVES", "OBJECTIVE_LABELS", "FAILURE_PENALTY", "ACTIVITY_PENALTY", "PERCENTILE", "IDEAL_POINT",
-           "CHEBYSHEV_RHO", "DEFAULT_WEIGHTS", "DEFAULT_POPSIZE", "PARETO_BOUNDS", "PARETO_STARTS", "pareto_space",
+           "CHEBYSHEV_RHO", "DEFAULT_WEIGHTS", "DEFAULT_POPSIZE", "PARETO_BOUNDS", "PARETO_STARTS", "PARETO_EXTRA_DIMENSIONS", "pareto_space",
            "Evaluation", "evaluate_design", "loop_violation", "non_dominated", "knee_index", "ParetoResult",
            "pareto_search"]
 
@@ -85,14 +87,27 @@ PARETO_BOUNDS = {"pid": {"kp": (1e-2, 1e3), "ki": (1e-3, 1e5), "kd": (1e-4, 1e2)
 #: margin rule on the paper's plant (the default PID and PIDFF do not; the other controllers start
 #: from their defaults).
 PARETO_STARTS = {"pid": {"kp": 1.0, "ki": 1.0, "kd": 0.01, "tau_d": 1e-3},
-                 "pidff": {"kp": 1.0, "ki": 1.0, "kd": 0.01, "tau_d": 1e-3}}
+                 "pidff": {"kp": 1.0, "ki": 1.0, "kd": 0.01, "tau_d": 1e-3, "kp_L": 0.0}}
+
+
+#: Dimensions the Pareto search adds to a default space: the PIDFF's load-pressure feedback kp_L
+#: [V/Pa] (the damping of the industrial loop; with it the margin rule admits a proportional gain
+#: some 30 × larger on the paper's plant). Its start, kp_L = 0, sits at the bottom of the range.
+PARETO_EXTRA_DIMENSIONS = {"pidff": ((Dimension("kp_L", 1e-9, 1e-4),),
+                                     "kp, ki, kd, τ_d (as PID's) and the load-pressure feedback kp_L, log-scaled; "
+                                     "the feed-forward kv and ka those of the base controller")}
 
 
 def pareto_space(controller: str) -> SearchSpace:
     """The search space of :func:`pareto_search` for ``controller``: the default space
-    (:func:`~.space.search_space`) with :data:`PARETO_BOUNDS` and :data:`PARETO_STARTS`."""
+    (:func:`~.space.search_space`) with :data:`PARETO_BOUNDS`, :data:`PARETO_EXTRA_DIMENSIONS`
+    and :data:`PARETO_STARTS`."""
     name = controller_entry(controller).name
-    return search_space(name, PARETO_BOUNDS.get(name), base_overrides=PARETO_STARTS.get(name))
+    space = search_space(name, PARETO_BOUNDS.get(name), base_overrides=PARETO_STARTS.get(name))
+    if name in PARETO_EXTRA_DIMENSIONS:
+        dims, doc = PARETO_EXTRA_DIMENSIONS[name]
+        space = dataclasses.replace(space, dimensions=space.dimensions + tuple(dims), doc=doc)
+    return space
 
 
 #: Value of an infeasible candidate in the scalarised search (above any feasible one).

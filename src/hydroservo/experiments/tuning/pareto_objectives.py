@@ -131,7 +131,8 @@ def non_dominated(points) -> np.ndarray:
 
 def knee_index(front, failure_level: float = FAILURE_PENALTY) -> int:
     """The knee of a front ((n, 3): nominal error, envelope p90, activity; all > 0): the point
-    nearest the ideal corner once each log10 objective is scaled to [0, 1] over the front, among
+    nearest the ideal corner once each log10 objective is scaled by its range over the front (by
+    one decade where it spans less, so that a nearly flat objective does not pick the knee), among
     the points whose envelope p90 is below ``failure_level`` (fail on at most 10 % of the
     envelope; all points if none does). Returns its row index."""
     f = np.asarray(front, dtype=float)
@@ -145,6 +146,6 @@ def knee_index(front, failure_level: float = FAILURE_PENALTY) -> int:
         rows = np.arange(f.shape[0])
     z = np.log10(f[rows])
     lo, hi = z.min(axis=0), z.max(axis=0)
-    span = np.where(hi > lo, hi - lo, 1.0)
+    span = np.maximum(hi - lo, 1.0)  # an objective that spans less than a decade counts in decades
     d = np.sqrt((((z - lo) / span) ** 2).sum(axis=1))
     return int(rows[int(np.argmin(d))])

@@ -40,6 +40,7 @@ class ParetoFinding:
     none_completes: tuple  # displays of controllers none of whose front points complete
     coverage: tuple  # (A, B, share of B's front points dominated by a point of A's), A ≠ B
     fofa_vs: tuple  # (display, "dominates" | "is dominated by" | "trades off with"): FOFA's knee against each other knee
+    noisy_activity: tuple = ()  # (display, median TV(u)/s over the envelope runs) of the completing knees, lowest first
 
 
 def _dominates(a, b) -> bool:
@@ -86,5 +87,7 @@ def pareto_finding(records) -> ParetoFinding:
             rk = (r.nominal_error, r.envelope_p90, r.activity)
             rel = "dominates" if _dominates(fk, rk) else "is dominated by" if _dominates(rk, fk) else "trades off with"
             fofa_vs.append((r.display, rel))
+    noisy = tuple(sorted(((r.display, r.envelope_activity_median) for r in knees
+                          if r.completes and np.isfinite(r.envelope_activity_median)), key=lambda x: x[1]))
     return ParetoFinding(tuple(knees), best, tuple(r.display for r in knees if not r.any_completes), cov,
-                         tuple(fofa_vs))
+                         tuple(fofa_vs), noisy)

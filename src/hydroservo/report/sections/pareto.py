@@ -70,6 +70,10 @@ def pareto_sentences(records, finding: ParetoFinding | None = None) -> list[str]
             else:
                 out.append(f"Every {r.display} front point fails on more than 10 % of the envelope runs (the knee: "
                            f"{r.envelope_failures} of {r.n_envelope}).")
+    if len(f.noisy_activity) > 1:
+        out.append("The activity objective is noise-free; over the envelope runs, with their measurement noise, the "
+                   "knees' median TV(u)/s orders them " + " < ".join(f"{d} ({_g(x, 'V/s')})" for d, x in f.noisy_activity)
+                   + ".")
     for other, rel in f.fofa_vs:
         out.append(f"FOFA's knee {rel} {other}'s.")
     strong = [(a, b, c) for a, b, c in f.coverage if c >= 0.5]
@@ -101,8 +105,8 @@ def render_markdown(records, figdir: str = "figures", level: int = 3) -> str:
              "of delay, is not simulated and is not on its front ("
              + ", ".join(f"{x.display}: {x.infeasible} of {x.evaluations} candidates"
                          for x in r.fronts if x.name in ("pid", "pidff")) + "). "
-             "The knee is the front point nearest the ideal corner once each log objective is scaled to [0, 1] over "
-             "the front, among the points that fail on at most 10 % of the envelope. The fronts were searched on "
+             "The knee is the front point nearest the ideal corner once each log objective is scaled by its range over "
+             "the front (at least one decade), among the points that fail on at most 10 % of the envelope. The fronts were searched on "
              f"{r.created[:10]} (hydroservo {r.versions.get('hydroservo', '?')}, cma {r.versions.get('cma', '?')}) and "
              "are read from the package data (`python3 -m hydroservo.experiments.studies.pareto --search` or "
              "`hydroservo pareto` searches them again).", "",
