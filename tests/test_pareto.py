@@ -124,7 +124,8 @@ def test_the_objectives_are_the_runs_metrics():
 # --------------------------------------------------------------------------- margins
 def test_loop_violation_is_the_margin_rule():
     design = _tiny_design(1)
-    assert loop_violation(hs.PID(), design) > 0  # the default PID is conditionally stable
+    old = hs.PID(kp=11.35, ki=6650.0, kd=9.61, tau_d=8.45e-6)  # the v0.1 tuned PID: conditionally stable
+    assert loop_violation(old, design) > 0 and loop_violation(hs.PID.paper_literal(), design) >= 3.0
     low = hs.PID(kp=1.0, ki=1.0, kd=0.01, tau_d=1e-3)
     assert loop_violation(low, design) == 0.0
     assert loop_violation(hs.FOFA(), design) == 0.0 and loop_violation(hs.LOFC(), design) == 0.0
@@ -228,6 +229,9 @@ def test_the_stored_fronts_hold_every_controller_with_provenance():
         assert sum(p["knee"] for p in rec["front"]) == 1 and rec["front"][rec["knee"]]["knee"]
     rec = study.study()
     assert [f.name for f in rec.fronts] == list(study.CONTROLLERS)
+    shared = study.shared_design_set()  # the stored fronts were searched on the selection study's design set
+    assert [r["label"] for r in data["design"]["nominal"]] == [r.label for r in shared.nominal]
+    assert len(data["design"]["envelope"]) == len(shared.envelope)
 
 
 def test_the_knee_table_is_generated_from_the_stored_record():

@@ -21,28 +21,33 @@ def _settings(args, controllers) -> dict:
 
 def default_out(settings: dict) -> Path:
     """``results/pareto-CONTROLLERS-bBUDGET-seedSEED[-envN][-dseedN][-TS]``: CONTROLLERS joined by ``+``;
-    the design-set options only where they differ from their defaults."""
-    from ..experiments.tuning.pareto_design import DEFAULT_DESIGN_SEED, DEFAULT_DURATION, DEFAULT_ENVELOPE_RUNS
-
+    the standalone design set's options where given."""
     parts = ["pareto", "+".join(settings["controllers"]), f"b{settings['budget']}", f"seed{settings['seed']}"]
-    if settings["envelope_runs"] != DEFAULT_ENVELOPE_RUNS:
+    if settings["envelope_runs"] is not None:
         parts.append(f"env{settings['envelope_runs']}")
-    if settings["design_seed"] != DEFAULT_DESIGN_SEED:
+    if settings["design_seed"] is not None:
         parts.append(f"dseed{settings['design_seed']}")
-    if settings["duration"] != DEFAULT_DURATION:
+    if settings["duration"] is not None:
         parts.append(f"T{settings['duration']:g}")
     return Path("results") / "-".join(parts)
 
 
 def cmd_pareto(args) -> int:
     from ..experiments.studies import pareto as study
-    from ..experiments.tuning.pareto_design import default_design_set
+    from ..experiments.tuning.pareto_design import (DEFAULT_DESIGN_SEED, DEFAULT_DURATION, DEFAULT_ENVELOPE_RUNS,
+                                                    default_design_set)
     from ..report.figures import pareto_jobs, render
     from ..report.sections.pareto import render_markdown
 
     controllers = tuple(dict.fromkeys(args.controller or study.CONTROLLERS))
+    own = (args.envelope_runs, args.design_seed, args.duration) != (None, None, None)
     try:
-        design = default_design_set(args.envelope_runs, args.design_seed, duration=args.duration)
+        if own:  # the standalone design set (pareto_design.default_design_set) with these options
+            design = default_design_set(DEFAULT_ENVELOPE_RUNS if args.envelope_runs is None else args.envelope_runs,
+                                        DEFAULT_DESIGN_SEED if args.design_seed is None else args.design_seed,
+                                        duration=DEFAULT_DURATION if args.duration is None else args.duration)
+        else:  # the report's: the selection study's design set
+            design = study.shared_design_set()
     except (ParameterError, ParameterTypeError) as err:
         raise flag_error({"n_envelope": "--envelope-runs", "seed": "--design-seed"}.get(str(err.field), "--duration"),
                          err) from None
@@ -91,9 +96,10 @@ def add_parser(sub) -> None:
         "pareto", formatter_class=Formatter,
         help="Pareto fronts of controllers' gains: nominal accuracy, envelope p90, control activity",
         description=(
-            "Search each --controller's Pareto front on one design set (each design reference on the\n"
-            "nominal plant, and --envelope-runs envelope points per reference) between three\n"
-            "objectives: the nominal max |e| over the final 5 s, the 90th percentile of that error\n"
+            "Search each --controller's Pareto front on one design set (the report's: the selection\n"
+            "study's design set; with --envelope-runs, --design-seed or --duration the standalone one:\n"
+            "three references on the nominal plant and on envelope points) between three\n"
+            "objectives: the nominal max |e| over the final window, the 90th percentile of that error\n"
             "over the envelope runs (a run that does not complete, lost tracking included, counts\n"
             "1 m × (2 − t_stop/T)), and the total variation of u per second. A scalarised CMA-ES\n"
             "sweep, the same --budget and --seed for every controller; PID and PIDFF candidates\n"
@@ -104,7 +110,7 @@ def add_parser(sub) -> None:
         epilog=(
             "examples:\n"
             "  hydroservo pareto --controller lofc --controller pidff --budget 113 --out fronts\n"
-            "  hydroservo pareto --budget 897 --seed 0      # the report's searches, about 20 min\n"
+            "  hydroservo pareto --budget 897 --seed 0      # the report's searches, about 40 min\n"
             "\n"
             "output folder (without --out):\n"
             "  results/pareto-CONTROLLERS-bBUDGET-seedSEED[-envN][-dseedN][-TS], CONTROLLERS joined by '+';\n"
@@ -117,12 +123,13 @@ def add_parser(sub) -> None:
                    help=f"candidate evaluations per controller (default {PARETO_BUDGET}; at least 57: one "
                         "generation of 8 per weight vector, plus the start)")
     p.add_argument("--seed", type=int, metavar="N", default=PARETO_SEED, help="seed of the search (default 0)")
-    p.add_argument("--envelope-runs", type=int, metavar="N", default=DEFAULT_ENVELOPE_RUNS,
-                   help=f"envelope points per design reference (default {DEFAULT_ENVELOPE_RUNS})")
-    p.add_argument("--design-seed", type=int, metavar="N", default=DEFAULT_DESIGN_SEED,
-                   help="seed of the envelope sample of the design set (default 0)")
-    p.add_argument("--duration", type=float, metavar="S", default=DEFAULT_DURATION,
-                   help=f"length of every design run [s] (default {DEFAULT_DURATION:g}; final 5 s scored)")
+    p.add_argument("--envelope-runs", type=int, metavar="N", default=None,
+                   help=f"standalone design set: envelope points per reference (default {DEFAULT_ENVELOPE_RUNS})")
+    p.add_argument("--design-seed", type=int, metavar="N", default=None,
+                   help=f"standalone design set: seed of its envelope sample (default {DEFAULT_DESIGN_SEED})")
+    p.add_argument("--duration", type=float, metavar="S", default=None,
+                   help=f"standalone design set: length of every run [s] (default {DEFAULT_DURATION:g}; final "
+                        "5 s scored)")
     p.add_argument("--threads", type=int, metavar="N", default=1, help="numba threads per batch (default 1)")
     add_default_out_options(p, "Pareto search")
     p.add_argument("--quiet", action="store_true", help="no progress bar")

@@ -20,7 +20,7 @@ def _color(label: str, j: int) -> str:
 
 
 def plot_pareto_fronts(fronts, path=None, *, failure_level: float = 1.0, activity_failure: float = 1e6,
-                       title: str | None = None) -> Figure:
+                       window: float | None = None, title: str | None = None) -> Figure:
     """Every controller's front: nominal accuracy against the envelope percentile (left) and
     control activity against the same percentile (right), log axes; each knee a large star.
 
@@ -33,6 +33,8 @@ def plot_pareto_fronts(fronts, path=None, *, failure_level: float = 1.0, activit
         Error [m] from which a value is a failure's penalty: the band above it is shaded and named.
     activity_failure : float
         Activity [V/s] of a point whose nominal run failed (not drawn on the right; named).
+    window : float, optional
+        The final window [s] the metrics are taken over (named in the axis labels).
     path : str or Path, optional
     title : str, optional
     """
@@ -80,9 +82,10 @@ def plot_pareto_fronts(fronts, path=None, *, failure_level: float = 1.0, activit
     if missing:
         ax_b.text(0.98, 0.03, "not drawn (a nominal run fails, activity undefined): " + ", ".join(missing),
                   transform=ax_b.transAxes, fontsize=8, ha="right", va="bottom")
-    ax_a.set_xlabel("nominal accuracy: max |e| over the final 5 s, worst design reference [m]")
-    ax_a.set_ylabel("envelope: 90th percentile of max |e| over the final 5 s [m]")
-    ax_b.set_xlabel("control activity: total variation of u per second, final 5 s, worst nominal run [V/s]")
+    w = "the final window" if window is None else f"the final {window:g} s"
+    ax_a.set_xlabel(f"nominal accuracy: max |e| over {w}, worst nominal run [m]")
+    ax_a.set_ylabel(f"envelope: 90th percentile of max |e| over {w} [m]")
+    ax_b.set_xlabel(f"control activity: total variation of u per second over {w}, worst nominal run [V/s]")
     ax_a.set_title("accuracy against robustness", fontsize=10)
     ax_b.set_title("control activity against robustness", fontsize=10)
     fig.legend(*ax_a.get_legend_handles_labels(), loc="outside lower center", fontsize=8, ncol=4)

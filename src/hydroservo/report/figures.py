@@ -267,6 +267,7 @@ def pareto_jobs(records) -> list:
     """The Pareto study's figure as a :func:`render` job (:data:`.layout.PARETO_FIGURES`)."""
     return [(PARETO_FIGURES[0], "plot_pareto_fronts", (pareto_figure_data(records),),
              {"failure_level": records.failure_penalty, "activity_failure": records.activity_penalty,
+              "window": records.steady_window,
               "title": f"Pareto fronts of the gains: {records.optimiser.split(' (')[0]}, budget {records.budget} "
                        f"per controller, seed {records.seed}, {records.n_nominal} nominal + {records.n_envelope} "
                        f"envelope runs"})]

@@ -3,9 +3,9 @@ and control activity, one search per controller with the same budget, seed polic
 
 Two steps, because they cost very different amounts of time:
 
-* :func:`run_search` (``python3 -m hydroservo.experiments.studies.pareto --search``, ~20 min on
+* :func:`run_search` (``python3 -m hydroservo.experiments.studies.pareto --search``, ~40 min on
   one core; or ``hydroservo pareto``) runs :func:`hydroservo.experiments.tuning.pareto.pareto_search`
-  for every controller and writes the fronts, with their provenance (budget, seed, design set,
+  for every controller on the selection study's design set (:func:`shared_design_set`) and writes the fronts, with their provenance (budget, seed, design set,
   optimiser, library versions, date), to :data:`FRONTS_PATH` (committed as package data);
 * :func:`study` (milliseconds; what ``hydroservo reproduce`` runs) reads that file into a
   :class:`ParetoRecords`. Nothing is re-run.
@@ -26,7 +26,7 @@ from ...errors import ParameterError, ParameterTypeError
 from ...registry import controller_entry
 
 __all__ = ["FRONTS_PATH", "PARETO_BUDGET", "PARETO_SEED", "CONTROLLERS", "FrontPoint", "ControllerFront",
-           "ParetoRecords", "run_search", "load_fronts", "records_from_data", "study", "main"]
+           "ParetoRecords", "shared_design_set", "run_search", "load_fronts", "records_from_data", "study", "main"]
 
 #: Where the fronts live (committed data; :func:`run_search` rewrites it).
 FRONTS_PATH = Path(__file__).with_name("pareto_fronts.json")
@@ -51,16 +51,37 @@ def _versions() -> dict:
     return out
 
 
+def shared_design_set():
+    """The selection study's design set (:func:`hydroservo.experiments.studies.selection.design_set`,
+    the one every default is tuned on) as a :class:`~hydroservo.experiments.tuning.DesignSet`: its
+    nominal-plant runs (each design reference noise-free and at σ_y = 1 µm) are the nominal runs,
+    its envelope sample the envelope runs, with its run length and window."""
+    from ...controllers import LOFC
+    from ..tuning.pareto_design import DesignSet
+    from . import selection
+
+    pts = selection.design_set()
+    n_nominal = 2 * len(selection.design_references())
+    placeholder = LOFC()  # replaced by every candidate
+
+    def scenarios(points):
+        return [p.scenario(placeholder, duration=selection.DURATION, steady_window=selection.WINDOW) for p in points]
+
+    names = [getattr(r, "name", r) for r in selection.design_references()]
+    desc = (f"the selection study's design set: {len(names)} references ({', '.join(names)}), each on the nominal "
+            f"plant noise-free and at σ_y = {selection.NOISE_STD:g} m ({n_nominal} nominal runs) and on "
+            f"{selection.N_DESIGN_ENVELOPE} envelope points ({len(pts) - n_nominal} envelope runs: plant factors, "
+            f"noise, Ts, delay, offset); {selection.DURATION:g} s runs, final {selection.WINDOW:g} s window")
+    return DesignSet.from_scenarios(scenarios(pts[:n_nominal]), scenarios(pts[n_nominal:]), desc)
+
+
 def run_search(budget: int = PARETO_BUDGET, seed: int = PARETO_SEED, path=FRONTS_PATH, controllers=CONTROLLERS,
                design=None, *, threads: int | None = 1, progress: bool = True) -> dict:
-    """Search every controller's front on one design set (default
-    :func:`~hydroservo.experiments.tuning.pareto_design.default_design_set`) with the same budget
-    and seed; write (``path`` not None) and return the data."""
+    """Search every controller's front on one design set (default :func:`shared_design_set`) with
+    the same budget and seed; write (``path`` not None) and return the data."""
     from ..tuning.pareto import (ACTIVITY_PENALTY, DEFAULT_POPSIZE, DEFAULT_WEIGHTS, FAILURE_PENALTY,
                                  IDEAL_POINT, OBJECTIVE_LABELS, PERCENTILE, pareto_search)
-    from ..tuning.pareto_design import default_design_set
-
-    design = default_design_set() if design is None else design
+    design = shared_design_set() if design is None else design
     names = tuple(controllers)
     if not names:
         raise ParameterError("controllers", names, "at least one controller")
@@ -140,6 +161,7 @@ class ParetoRecords:
     activity_penalty: float
     percentile: float
     fronts: tuple
+    steady_window: float = 5.0  # the final window every metric is taken over [s]
 
     def of(self, name: str) -> ControllerFront:
         for f in self.fronts:
@@ -178,7 +200,7 @@ def records_from_data(data: dict) -> ParetoRecords:
                          dict(data.get("versions", {})), str(d.get("description", "")), len(d.get("nominal", [])),
                          len(d.get("envelope", [])), float(data.get("failure_penalty", 1.0)),
                          float(data.get("activity_penalty", math.inf)), float(data.get("percentile", 90.0)),
-                         tuple(fronts))
+                         tuple(fronts), float(d["nominal"][0].get("steady_window", 5.0)) if d.get("nominal") else 5.0)
 
 
 def study(path=FRONTS_PATH) -> ParetoRecords:
@@ -187,7 +209,7 @@ def study(path=FRONTS_PATH) -> ParetoRecords:
 
 
 def main(argv=None) -> int:
-    """``--search`` re-runs the searches (about 20 min on one core) and rewrites the data; then the
+    """``--search`` re-runs the searches (about 40 min on one core) and rewrites the data; then the
     knee points are printed."""
     import argparse
 

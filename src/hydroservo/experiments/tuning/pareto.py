@@ -63,7 +63,8 @@ from .pareto_objectives import (ACTIVITY_PENALTY, FAILURE_PENALTY, OBJECTIVE_LAB
 from .space import Dimension, SearchSpace, search_space
 
 __all__ = ["OBJECTIVES", "OBJECTIVE_LABELS", "FAILURE_PENALTY", "ACTIVITY_PENALTY", "PERCENTILE", "IDEAL_POINT",
-           "CHEBYSHEV_RHO", "DEFAULT_WEIGHTS", "DEFAULT_POPSIZE", "PARETO_BOUNDS", "PARETO_STARTS", "PARETO_EXTRA_DIMENSIONS", "pareto_space",
+           "CHEBYSHEV_RHO", "DEFAULT_WEIGHTS", "DEFAULT_POPSIZE", "PARETO_BOUNDS", "PARETO_STARTS",
+           "PARETO_EXTRA_DIMENSIONS", "pareto_space",
            "Evaluation", "evaluate_design", "loop_violation", "non_dominated", "knee_index", "ParetoResult",
            "pareto_search"]
 
@@ -79,30 +80,32 @@ DEFAULT_WEIGHTS = ((1 / 3, 1 / 3, 1 / 3), (0.9, 0.05, 0.05), (0.05, 0.9, 0.05), 
 DEFAULT_POPSIZE = 8
 #: Search-space bounds of the Pareto search that differ from :data:`~.space.DEFAULT_SPACES`: the PID
 #: and PIDFF gains reach down to where the margin rule holds (on the paper's plant, whose
-#: hydraulic resonance is about 20 rad/s, a loop with GM ≥ 6 dB and PM ≥ 30° has kp of order 1 V/m,
-#: below the default space's lower bounds).
+#: hydraulic resonance is about 20 rad/s, a loop with GM ≥ 6 dB and PM ≥ 30° and no pressure
+#: feedback has kp of a few V/m, at the default space's lower bounds).
 PARETO_BOUNDS = {"pid": {"kp": (1e-2, 1e3), "ki": (1e-3, 1e5), "kd": (1e-4, 1e2), "tau_d": (1e-6, 1e-2)},
                  "pidff": {"kp": (1e-2, 1e3), "ki": (1e-3, 1e5), "kd": (1e-4, 1e2), "tau_d": (1e-6, 1e-2)}}
-#: Start of the PID and PIDFF searches (base controller fields): a low-gain loop that meets the
-#: margin rule on the paper's plant (the default PID and PIDFF do not; the other controllers start
-#: from their defaults).
-PARETO_STARTS = {"pid": {"kp": 1.0, "ki": 1.0, "kd": 0.01, "tau_d": 1e-3},
-                 "pidff": {"kp": 1.0, "ki": 1.0, "kd": 0.01, "tau_d": 1e-3, "kp_L": 0.0}}
+#: Base-controller fields the Pareto search starts from, where they differ from the class defaults
+#: (none: every controller starts from its default, a PIDFF from no pressure feedback).
+PARETO_STARTS: dict = {}
 
 
 #: Dimensions the Pareto search adds to a default space: the PIDFF's load-pressure feedback kp_L
 #: [V/Pa] (the damping of the industrial loop; with it the margin rule admits a proportional gain
-#: some 30 × larger on the paper's plant). Its start, kp_L = 0, sits at the bottom of the range.
+#: an order of magnitude larger on the paper's plant). Its start, kp_L = 0, sits at the bottom of the range.
 PARETO_EXTRA_DIMENSIONS = {"pidff": ((Dimension("kp_L", 1e-9, 1e-4),),
                                      "kp, ki, kd, τ_d (as PID's) and the load-pressure feedback kp_L, log-scaled; "
                                      "the feed-forward kv and ka those of the base controller")}
 
 
 def pareto_space(controller: str) -> SearchSpace:
-    """The search space of :func:`pareto_search` for ``controller``: the default space
-    (:func:`~.space.search_space`) with :data:`PARETO_BOUNDS`, :data:`PARETO_EXTRA_DIMENSIONS`
-    and :data:`PARETO_STARTS`."""
+    """The search space of :func:`pareto_search` for ``controller``: FOFA's composite-law space
+    (:func:`~.space.fofa_composite_space`, its default law), the others' default spaces
+    (:func:`~.space.search_space`) with :data:`PARETO_BOUNDS` and :data:`PARETO_EXTRA_DIMENSIONS`."""
+    from .space import fofa_composite_space
+
     name = controller_entry(controller).name
+    if name == "fofa":
+        return fofa_composite_space()
     space = search_space(name, PARETO_BOUNDS.get(name), base_overrides=PARETO_STARTS.get(name))
     if name in PARETO_EXTRA_DIMENSIONS:
         dims, doc = PARETO_EXTRA_DIMENSIONS[name]

@@ -128,7 +128,7 @@ class DesignRun:
         s = self.settings
         return {"label": self.label, "reference": getattr(self.reference, "name", type(self.reference).__name__),
                 "dt": s.dt, "duration": s.duration, "noise_std": s.noise_std, "delay_samples": s.delay_samples,
-                "x0_offset": s.x0_offset, "seed": self.seed}
+                "x0_offset": s.x0_offset, "steady_window": s.steady_window, "seed": self.seed}
 
 
 def _runs(name: str, runs) -> tuple:

@@ -26,9 +26,9 @@ __all__ = ["OBJECTIVES", "OBJECTIVE_LABELS", "FAILURE_PENALTY", "ACTIVITY_PENALT
 #: The three objectives, in order (all minimised).
 OBJECTIVES = ("nominal_error", "envelope_p90", "activity")
 #: Axis labels with units.
-OBJECTIVE_LABELS = {"nominal_error": "nominal max |e|, final 5 s [m]",
-                    "envelope_p90": "envelope p90 of max |e|, final 5 s [m]",
-                    "activity": "control activity TV(u)/s, final 5 s [V/s]"}
+OBJECTIVE_LABELS = {"nominal_error": "nominal max |e|, final window [m]",
+                    "envelope_p90": "envelope p90 of max |e|, final window [m]",
+                    "activity": "control activity TV(u)/s, final window [V/s]"}
 #: Error [m] a failed run counts, × (2 − t_stop/T).
 FAILURE_PENALTY = 1.0
 #: Activity [V/s] of a candidate with a failed nominal run.

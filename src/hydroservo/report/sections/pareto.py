@@ -60,7 +60,8 @@ def pareto_sentences(records, finding: ParetoFinding | None = None) -> list[str]
     if f.best:
         parts = [f"{what} is {f.best[k][0]}'s ({_g(f.best[k][1], unit)})" for k, (what, unit) in words.items()
                  if k in f.best]
-        out.append("Among the knees that complete every nominal run and at least 90 % of the envelope runs, "
+        out.append(f"Among the knees that complete every nominal run and at least {records.percentile:g} % of the "
+                   "envelope runs, "
                    + and_list(parts) + ".")
     for r in f.knees:
         if not r.any_completes:
@@ -68,7 +69,8 @@ def pareto_sentences(records, finding: ParetoFinding | None = None) -> list[str]
                 out.append(f"No {r.display} candidate on its front completes every nominal design run: within the "
                            f"constraints the search found no gains that track the design references.")
             else:
-                out.append(f"Every {r.display} front point fails on more than 10 % of the envelope runs (the knee: "
+                out.append(f"Every {r.display} front point fails on more than {100 - records.percentile:g} % of the "
+                           f"envelope runs (the knee: "
                            f"{r.envelope_failures} of {r.n_envelope}).")
     if len(f.noisy_activity) > 1:
         out.append("The activity objective is noise-free; over the envelope runs, with their measurement noise, the "
@@ -91,13 +93,16 @@ def render_markdown(records, figdir: str = "figures", level: int = 3) -> str:
     r = records
     lines = ["#" * level + f" {TITLE}", "",
              f"For each controller, the trade-off between three objectives, all on one design set ({r.design}): "
-             f"(1) the nominal accuracy, the largest max |e| over the final 5 s of the {r.n_nominal} nominal runs; "
+             f"(1) the nominal accuracy, the largest max |e| over the final {r.steady_window:g} s of the {r.n_nominal} "
+             "nominal runs; "
              f"(2) the {r.percentile:g}th percentile (nearest rank) of that error over the {r.n_envelope} envelope runs; "
-             f"(3) the control activity, the largest total variation of u per second over the final 5 s of the "
+             f"(3) the control activity, the largest total variation of u per second over the final {r.steady_window:g} s "
+             "of the "
              f"nominal runs, with the chattering amplitude (half the peak-to-peak of e) beside it. A run that does "
              f"not complete (any status but completed, lost tracking included) counts as a failure, "
-             f"{r.failure_penalty:g} m × (2 − t_stop/T); so an envelope p{r.percentile:g} of 1 m or more means that "
-             f"over 10 % of the envelope runs failed.", "",
+             f"{r.failure_penalty:g} m × (2 − t_stop/T); so an envelope p{r.percentile:g} of {r.failure_penalty:g} m or "
+             "more means that "
+             f"over {100 - r.percentile:g} % of the envelope runs failed.", "",
              f"Search: {r.optimiser}, {r.n_weights} weight vectors, population {r.popsize}, the same budget "
              f"({r.budget} candidate evaluations) and seed ({r.seed}; run k of the sweep seeds CMA-ES with seed + 1 + k) "
              "for every controller (why not NSGA-II: docs/robustness.md, \"Pareto fronts\"). A PID or PIDFF "
@@ -106,7 +111,8 @@ def render_markdown(records, figdir: str = "figures", level: int = 3) -> str:
              + ", ".join(f"{x.display}: {x.infeasible} of {x.evaluations} candidates"
                          for x in r.fronts if x.name in ("pid", "pidff")) + "). "
              "The knee is the front point nearest the ideal corner once each log objective is scaled by its range over "
-             "the front (at least one decade), among the points that fail on at most 10 % of the envelope. The fronts were searched on "
+             "the front (at least one decade), among the points that fail on at most "
+             f"{100 - r.percentile:g} % of the envelope. The fronts were searched on "
              f"{r.created[:10]} (hydroservo {r.versions.get('hydroservo', '?')}, cma {r.versions.get('cma', '?')}) and "
              "are read from the package data (`python3 -m hydroservo.experiments.studies.pareto --search` or "
              "`hydroservo pareto` searches them again).", "",
