@@ -85,7 +85,7 @@ def plot_pareto_fronts(fronts, path=None, *, failure_level: float = 1.0, activit
     w = "the final window" if window is None else f"the final {window:g} s"
     ax_a.set_xlabel(f"nominal accuracy: max |e| over {w}, worst nominal run [m]")
     ax_a.set_ylabel(f"envelope: 90th percentile of max |e| over {w} [m]")
-    ax_b.set_xlabel(f"control activity: total variation of u per second over {w}, worst nominal run [V/s]")
+    ax_b.set_xlabel(f"control activity: total variation of u per second, {w[4:]} [V/s]")
     ax_a.set_title("accuracy against robustness", fontsize=10)
     ax_b.set_title("control activity against robustness", fontsize=10)
     fig.legend(*ax_a.get_legend_handles_labels(), loc="outside lower center", fontsize=8, ncol=4)

@@ -162,6 +162,7 @@ class ParetoRecords:
     percentile: float
     fronts: tuple
     steady_window: float = 5.0  # the final window every metric is taken over [s]
+    nominal_noise: float = 0.0  # the largest σ_y of the nominal runs [m]
 
     def of(self, name: str) -> ControllerFront:
         for f in self.fronts:
@@ -200,7 +201,8 @@ def records_from_data(data: dict) -> ParetoRecords:
                          dict(data.get("versions", {})), str(d.get("description", "")), len(d.get("nominal", [])),
                          len(d.get("envelope", [])), float(data.get("failure_penalty", 1.0)),
                          float(data.get("activity_penalty", math.inf)), float(data.get("percentile", 90.0)),
-                         tuple(fronts), float(d["nominal"][0].get("steady_window", 5.0)) if d.get("nominal") else 5.0)
+                         tuple(fronts), float(d["nominal"][0].get("steady_window", 5.0)) if d.get("nominal") else 5.0,
+                         max((float(r.get("noise_std", 0.0)) for r in d.get("nominal", [])), default=0.0))
 
 
 def study(path=FRONTS_PATH) -> ParetoRecords:

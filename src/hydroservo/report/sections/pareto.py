@@ -16,7 +16,8 @@ __all__ = ["knee_table", "pareto_sentences", "render_markdown", "docs_block", "T
 #: The section's title (its anchor is :data:`hydroservo.report.layout.PARETO_ANCHOR`).
 TITLE = "Pareto fronts: accuracy, robustness and control activity"
 
-_NAMES = {"beta1": "β1", "gamma": "Γ", "omega0": "ω0", "tau_d": "τ_d", "kL": "kL"}
+_NAMES = {"beta1": "β1", "gamma": "Γ", "omega0": "ω0", "tau_d": "τ_d", "kL": "kL", "gamma_pe": "Γpe",
+          "pe_filter": "ω_f", "pe_reach_gate": "s_g"}
 
 
 def _g(x: float, unit: str = "") -> str:
@@ -73,8 +74,9 @@ def pareto_sentences(records, finding: ParetoFinding | None = None) -> list[str]
                            f"envelope runs (the knee: "
                            f"{r.envelope_failures} of {r.n_envelope}).")
     if len(f.noisy_activity) > 1:
-        out.append("The activity objective is noise-free; over the envelope runs, with their measurement noise, the "
-                   "knees' median TV(u)/s orders them " + " < ".join(f"{d} ({_g(x, 'V/s')})" for d, x in f.noisy_activity)
+        noise = ("noise-free" if records.nominal_noise == 0 else f"σ_y ≤ {records.nominal_noise:g} m")
+        out.append(f"The activity objective is taken on the nominal runs ({noise}); over the envelope runs, with "
+                   "their measurement noise, the knees' median TV(u)/s orders them " + " < ".join(f"{d} ({_g(x, 'V/s')})" for d, x in f.noisy_activity)
                    + ".")
     for other, rel in f.fofa_vs:
         out.append(f"FOFA's knee {rel} {other}'s.")
