@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import hydroservo as hs
-from hydroservo.controllers.pidff import feedforward_gains, pidff_init, pidff_step
+from hydroservo.controllers.pidff import STATE, feedforward_gains, pidff_init, pidff_step
 
 DT = 5e-4
 
@@ -106,7 +106,7 @@ def test_its_feedback_is_the_pid_kernel():
     import control
 
     c = hs.PIDFF(kp=11.0, ki=6000.0, kd=9.0, tau_d=2e-4, u_max=1e9)
-    st = np.zeros(4)
+    st = np.zeros(STATE.size)  # the declared size (a hard-coded 4 overran it once the pre-filter added slots)
     cp = c.to_array()
     pidff_init(st, cp, 0.0)
     n = 40

@@ -78,17 +78,20 @@ def test_paper_quotes_are_the_numbers_of_section_4():
 def test_each_paper_quantity_maps_to_a_metric_that_measures_it():
     """What the paper's words mean, computed here from a run's e = x_d − y: "max" the largest |e|
     of the run, "steady" and "about" ("maintained at about") the largest |e| of the final 5 s,
-    "final" |e| at the end, "chattering" half the peak-to-peak of e over the final 5 s. The
+    "final" ("stabilizes at") the same band, with |e| at the last sample beside it (issue 14: a
+    band, not one sample), "chattering" half the peak-to-peak of e over the final 5 s. The
     metric each quantity maps to has that value (and the meanings differ on this run, so a
     quantity mapped to another's metric fails)."""
     r = run_scenario("sine1", "fofa", "default", duration=7.0)
     e = np.asarray(r.x_ref)[:, 0] - np.asarray(r.x)[:, 0]
     tail = e[r.t >= r.t[-1] - 5.0 + 0.5 * r.dt]
     meaning = {"max": np.max(np.abs(e)), "steady": np.max(np.abs(tail)), "about": np.max(np.abs(tail)),
-               "final": abs(e[-1]), "chattering": 0.5 * (tail.max() - tail.min())}
+               "final": np.max(np.abs(tail)), "chattering": 0.5 * (tail.max() - tail.min())}
     assert set(report.QUANTITY_METRIC) == set(meaning) == {q.quantity for q in report.PAPER_QUOTES}
-    assert len({meaning[q] for q in ("max", "steady", "final", "chattering")}) == 4
+    assert len({meaning[q] for q in ("max", "steady", "chattering")}) == 3
     m = metrics(r)
+    assert m["final_abs_error"] == pytest.approx(abs(e[-1]), rel=1e-12)  # the single sample shown beside it
+    assert m["final_abs_error"] != meaning["final"]
     for quantity, value in meaning.items():
         assert m[report.QUANTITY_METRIC[quantity]] == pytest.approx(value, rel=1e-12), quantity
 
@@ -210,8 +213,8 @@ def test_stopped_cells_say_stopped_and_completed_ones_do_not(produced):
             stopped = entry[f"{conf}_status"] != "ok"
             assert ("stopped" in row[col]) == stopped, (row, conf)
             n_stopped += stopped
-            if not stopped:
-                assert row[col] == report.format_value(entry[f"ours_{conf}"])
+            if not stopped:  # the band, with the paper's single sample beside a "final" number
+                assert row[col].partition(" (last sample: ")[0] == report.format_value(entry[f"ours_{conf}"])
     assert n_stopped > 0  # the printed Γ stops FOFA and LOFC
 
 
