@@ -129,7 +129,9 @@ class DaskBackend:
         if isinstance(address, str) and address.startswith("local:"):
             n = _worker_count(address)
             self._own_cluster = LocalCluster(n_workers=0, threads_per_worker=1, processes=True,
-                                             dashboard_address=None, silence_logs=40, preload=[__name__])
+                                             dashboard_address=None, silence_logs=50, preload=[__name__])
+            # silence_logs=50 (CRITICAL): a worker that loses its scheduler while a Ctrl-C tears the cluster
+            # down logs a heartbeat traceback at ERROR; the errors of the work itself reach us through the futures
             self.client = Client(self._own_cluster)
             self._own_client = True
             with _sigint("ignore"):  # only while the worker processes are spawned: they inherit it
