@@ -166,8 +166,8 @@ def test_noise_free_points_of_the_thinned_envelope_complete_and_meet_the_bar(thi
     assert not bad
 
 
-@pytest.mark.xfail(strict=True, reason="measured: with 10 µm noise FOFA() stops on p2p at the nominal plant "
-                   "(pressure limit at 7.8 s) and reaches 7.1e-5 m on sine2, 1.2e-4 m at the all-high corner")
+@pytest.mark.xfail(strict=True, reason="measured: every thinned point completes (p2p at 10 µm noise included, which "
+                   "the previous default did not), but the 9 noisy points end at 5.6e-5 to 1.3e-4 m, above the 1e-5 bar")
 def test_every_thinned_point_completes_and_meets_the_bar(thinned_default):
     points, r = thinned_default
     assert np.all(r.ok)
@@ -186,8 +186,9 @@ def test_default_beats_the_previous_default_on_the_thinned_envelope(thinned_defa
     assert meets(r) > meets(ro)
 
 
-@pytest.mark.xfail(strict=True, reason="measured: θ1 ×1/8 (m ×2, kt ×0.5, βe ×0.5) reaches the pressure limit "
-                   "at 1.3 s on sine1, noise-free, for every design tried (robustness study)")
+@pytest.mark.xfail(strict=True, reason="measured: θ1 ×1/8 (m ×2, kt ×0.5, βe ×0.5) reaches the pressure limit at "
+                   "1.13 s on sine1, noise-free, with the selected default (the previous gains with the reaching gate, "
+                   "s_g = 20 m/s³, complete it; docs/interpretation.md, \"Sines from rest\")")
 def test_theta1_one_eighth_corner_completes():
     r = env.evaluate(hs.FOFA(), [env.nominal_point("sine1", **{"plant.m": 2.0, "plant.kt": 0.5,
                                                               "plant.beta_e": 0.5})])
