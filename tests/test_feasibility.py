@@ -218,3 +218,22 @@ def test_the_record_is_frozen():
     with pytest.raises(AttributeError):
         f.margin = 0.5  # type: ignore[misc]
     assert isinstance(f, hs.Feasibility) and f.checks == (f.velocity, f.force, f.travel)
+
+
+def test_a_sine_from_rest_is_checked_for_its_start_and_one_on_its_envelope_is_not():
+    """ẋ_d(0) = A·ω with the cylinder at rest: catching it up within the default tracking bound b
+    asks m·v0²/(2b) + B·v0 (computed here), against Ps·A with the margin."""
+    import math
+
+    from hydroservo.simulation.settings import default_tracking_bound
+
+    plant = hs.PlantParams()
+    fast = hs.Sine(0.15, 4 * math.pi, rate=math.inf)  # 1.88 m/s at t = 0
+    f = hs.feasibility(plant, fast, 8.0)
+    v0 = 0.15 * 4 * math.pi
+    b = default_tracking_bound(fast.evaluate(np.arange(16001) * 5e-4)[:, 0], plant)
+    assert f.start.need == pytest.approx(plant.m * v0**2 / (2 * b) + plant.B * v0, rel=1e-12)
+    assert not f.feasible and f.limits == ("start",) and "catch up" in f.message
+    slow = hs.feasibility(plant, hs.Sine(0.05, 4 * math.pi, rate=math.inf), 8.0)
+    assert slow.feasible and slow.start.met and slow.start.ratio < 0.5
+    assert hs.feasibility(plant, "sine2", 8.0).start is None  # the paper's envelope starts it at rest

@@ -21,23 +21,16 @@ from hydroservo.experiments.studies import family as fm
 from hydroservo.report.sections.family import family_sentence, family_table
 
 #: Measured failures of the defaults on feasible references (status and time, or final max |e|).
-_START = ("from rest, ẋ_d(0) = A·ω = 1.88 m/s: catching up within the tracking bound asks about v0²/(2·bound) "
-          "≈ 29 m/s², at the cylinder's force limit (A·Ps/m = 35 m/s²); hs.feasibility checks the reference's "
-          "own profile, not this start")
 _SLOW = "the margin-held loop (6 dB / 30°, crossover ≈ 2 rad/s) lags the reference past the tracking bound"
 XFAIL: dict = {
-    ("fofa", "sine from rest 0.15 m 2 Hz"): "pressure_limit at 0.12 s; " + _START,
-    ("lofc", "sine from rest 0.15 m 2 Hz"): "pressure_limit at 0.09 s; " + _START,
     ("pid", "sine from rest 0.05 m 0.5 Hz"): "lost_tracking at 0.79 s; " + _SLOW,
     ("pid", "sine from rest 0.05 m 2 Hz"): "lost_tracking at 0.03 s; " + _SLOW,
     ("pid", "sine from rest 0.15 m 0.5 Hz"): "lost_tracking at 0.80 s; " + _SLOW,
-    ("pid", "sine from rest 0.15 m 2 Hz"): "lost_tracking at 0.03 s; " + _SLOW,
     ("pid", "sine from rest 0.3 m 0.5 Hz"): "lost_tracking at 0.80 s; " + _SLOW,
     ("pid", "multisine"): "lost_tracking at 1.45 s; " + _SLOW,
     ("pid", "chirp 0.01 m 0.1-2 Hz"): "lost_tracking at 2.55 s; " + _SLOW,
     ("pidff", "sine from rest 0.05 m 2 Hz"): "lost_tracking at 0.04 s; feed-forward of ẋ_d(0) cannot move a "
                                              "cylinder at rest; " + _SLOW,
-    ("pidff", "sine from rest 0.15 m 2 Hz"): "lost_tracking at 0.04 s; " + _SLOW,
 }
 
 
@@ -81,7 +74,11 @@ def test_an_infeasible_reference_is_flagged_and_a_feasible_one_is_not(runs):
     fast = runs[("fofa", "sine from rest 0.3 m 2 Hz")]  # 47 m/s² at 3.8 m/s: beyond the valve under that load
     slow = runs[("fofa", "sine from rest 0.001 m 0.05 Hz")]
     assert slow.feasible and slow.limit == ""
-    assert not fast.feasible and fast.limit in ("velocity", "force", "travel")
+    assert not fast.feasible and fast.limit in ("velocity", "force", "travel", "start")
+    # 0.15 m at 2 Hz from rest: its own profile is within the plant, but catching up ẋ_d(0) = 1.88 m/s
+    # within the tracking bound asks 1.37 kN of the 1.26 kN the margin leaves (hs.feasibility's start check)
+    start = runs[("fofa", "sine from rest 0.15 m 2 Hz")]
+    assert not start.feasible and start.limit == "start"
 
 
 def test_the_report_table_and_sentence_come_from_these_runs(runs):

@@ -1,7 +1,7 @@
 """Can this cylinder follow this reference? What a reference needs against what the plant has.
 
 :func:`feasibility` samples the reference at the run's ``dt`` (t_k = k·dt, k = 0 … N, as a run
-does) and checks three limits of the valve-controlled cylinder of eqs. (1), (2), (5):
+does) and checks up to four limits of the valve-controlled cylinder of eqs. (1), (2), (5):
 
 **velocity** — the valve's flow at ``u_max`` with the load. At each sample the reference needs
 the load pressure
@@ -23,6 +23,13 @@ when asked); the limit is judged at the sample where need / v_cap is largest.
 **travel** — the reference's range about the centre, max |x_d|, against half the stroke
 (y = 0 is mid-stroke), when a stroke is known (the ``stroke`` argument, or ``plant.stroke``
 where the plant has that attribute).
+
+**start** — a reference that is already moving at t = 0 (a sine from rest: ẋ_d(0) = A·ω) while
+the cylinder stands still. Catching up the velocity v0 = |ẋ_d(0)| before the lag reaches the
+run's default tracking bound b (:func:`hydroservo.simulation.settings.default_tracking_bound`)
+asks at least the constant acceleration a = v0²/(2b) (the lag v0·t − a·t²/2 peaks at v0²/(2a)),
+so at least the force m·v0²/(2b) + B·v0 (+ F_d), against the stall force Ps·A. Checked only
+when v0 > 0; ``Feasibility.start`` is None otherwise.
 
 **Margin rule.** The reference may use at most ``1 − margin`` of the valve's speed and of the
 stall force (default margin 0.1: 10 % of the valve's authority is left to the feedback, which
@@ -58,7 +65,7 @@ __all__ = ["DEFAULT_MARGIN", "LIMITS", "Feasibility", "LimitCheck", "feasibility
 #: Share of the valve's speed and of the stall force the reference may not use (the margin rule).
 DEFAULT_MARGIN = 0.1
 #: The limits, in the order they are reported.
-LIMITS = ("velocity", "force", "travel")
+LIMITS = ("velocity", "force", "travel", "start")
 #: The paper's lumped disturbance d(t) = 2 sin t [m/s³] (Section 4).
 _PAPER_DISTURBANCE = SineDisturbance(2.0, 1.0, 0.0)
 
@@ -102,6 +109,8 @@ class LimitCheck:
             text = f"needs {need} {at}; the valve gives {cap} at u_max with the load"
         elif self.name == "force":
             text = f"needs {need} {at}; the cylinder gives {cap} at Ps·A"
+        elif self.name == "start":
+            text = f"needs {need} to catch up ẋ_d(0) from rest within the tracking bound; the cylinder gives {cap} at Ps·A"
         else:
             text = f"needs ±{need} of travel {at}; the stroke gives ±{cap} (centred)"
         if self.allowed < 1.0 and 0.0 < self.capacity < math.inf:
@@ -126,11 +135,13 @@ class Feasibility:
     duration: float
     dt: float
     disturbance: bool
+    #: The start from rest (None when the reference is at rest at t = 0).
+    start: LimitCheck | None = None
 
     @property
     def checks(self) -> tuple[LimitCheck, ...]:
         """The checks made, in the order of :data:`LIMITS`."""
-        return tuple(c for c in (self.velocity, self.force, self.travel) if c is not None)
+        return tuple(c for c in (self.velocity, self.force, self.travel, self.start) if c is not None)
 
     @property
     def feasible(self) -> bool:
@@ -150,7 +161,8 @@ class Feasibility:
             worst = failing[0]
             also = f" (also: {', '.join(c.name for c in failing[1:])})" if failing[1:] else ""
             return f"not feasible: {worst.name} {worst.sentence}{also}"
-        of = {"velocity": "of the valve's speed", "force": "of Ps·A", "travel": "of the half-stroke"}
+        of = {"velocity": "of the valve's speed", "force": "of Ps·A", "travel": "of the half-stroke",
+              "start": "of Ps·A to catch up from rest"}
         used = ", ".join(f"{c.name} {100 * c.ratio:.3g} % {of[c.name]}" for c in self.checks)
         travel = "" if self.travel is not None else "; travel not checked (no stroke)"
         return f"feasible: {used} (margin {100 * self.margin:.3g} %){travel}"
@@ -279,6 +291,14 @@ def feasibility(plant, reference, duration=None, *, stroke=None, dt: float = PAP
     velocity = _check("velocity", vel + speed_d, v_cap, t, "m/s", allowed)
     force = _check("force", force_need, plant.Ps * plant.A, t, "N", allowed)
     travel = None if half_stroke is None else _check("travel", pos, half_stroke, t, "m", 1.0)
+    start = None
+    v0 = float(vel[0])
+    if v0 > 0.0:  # moving at t = 0 while the cylinder is at rest: catch up within the tracking bound
+        from ..simulation.settings import default_tracking_bound
+
+        bound = default_tracking_bound(x[:, 0], plant)
+        need = plant.m * v0 * v0 / (2.0 * bound) + plant.B * v0 + force_d
+        start = _check("start", np.array([need]), plant.Ps * plant.A, t[:1], "N", allowed)
     name = getattr(ref, "name", type(ref).__name__)
     return Feasibility(velocity=velocity, force=force, travel=travel, margin=margin, reference=str(name),
-                       duration=duration, dt=dt, disturbance=dist is not None)
+                       duration=duration, dt=dt, disturbance=dist is not None, start=start)
