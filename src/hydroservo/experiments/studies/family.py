@@ -23,7 +23,8 @@ from ...signals.sampled import SampledReference
 from ...simulation.settings import RunSettings
 from ..scenario import Scenario, run_scenarios
 
-__all__ = ["DURATION", "WINDOW", "BAR", "CONTROLLERS", "family", "FamilyRun", "run_family"]
+__all__ = ["DURATION", "WINDOW", "BAR", "CONTROLLERS", "family", "FamilyRun", "run_family", "sine_from_rest", "move",
+           "chirp", "sampled_sine"]
 
 DURATION, WINDOW = 8.0, 3.0
 #: The issue's accuracy bar for FOFA and LOFC: final-window max |e| [m].
@@ -34,38 +35,43 @@ FREQUENCIES = (0.05, 0.5, 2.0)  # [Hz]
 MOVES = (0.002, 0.02, 0.1, 0.3)  # [m]
 
 
-def _sampled_sine(amplitude: float = 0.02, hz: float = 0.3) -> SampledReference:
+def sine_from_rest(amplitude: float, hz: float, duration: float = DURATION) -> Sine:
+    """``amplitude·sin(2π·hz·t)`` from t = 0, with no ramp (ẋ_d(0) = amplitude·ω)."""
+    name = f"sine from rest {amplitude:g} m {hz:g} Hz"
+    return Sine(amplitude, 2 * math.pi * hz, rate=math.inf, name=name, default_duration=duration)
+
+
+def move(height: float, back_at: float = 4.0, duration: float = DURATION) -> PointToPoint:
+    """A point-to-point move to ``height`` at 1 s and back to 0 at ``back_at``."""
+    return PointToPoint(waypoints=((1.0, height), (back_at, 0.0)), name=f"p2p {height:g} m", default_duration=duration)
+
+
+def _fade(t: np.ndarray) -> np.ndarray:
+    """The quintic fade-in 10s³ − 15s⁴ + 6s⁵ over the first second (s = min(t, 1))."""
+    s = np.minimum(t, 1.0)
+    return s ** 3 * (10 - 15 * s + 6 * s ** 2)
+
+
+def sampled_sine(amplitude: float = 0.02, hz: float = 0.3, duration: float = DURATION) -> SampledReference:
     """A sine given as 2 ms samples, faded in over 1 s (the path of ``--reference-csv``)."""
-    t = np.arange(0.0, DURATION + 1e-9, 2e-3)
-    s = np.minimum(t, 1.0)
-    fade = s ** 3 * (10 - 15 * s + 6 * s ** 2)
-    return SampledReference(t, amplitude * fade * np.sin(2 * math.pi * hz * t), name=f"samples {amplitude:g} m {hz:g} Hz")
+    t = np.arange(0.0, duration + 1e-9, 2e-3)
+    return SampledReference(t, amplitude * _fade(t) * np.sin(2 * math.pi * hz * t),
+                            name=f"samples {amplitude:g} m {hz:g} Hz")
 
 
-def _chirp(amplitude: float = 0.01, f0: float = 0.1, f1: float = 2.0) -> SampledReference:
-    t = np.arange(0.0, DURATION + 1e-9, 1e-3)
-    s = np.minimum(t, 1.0)
-    fade = s ** 3 * (10 - 15 * s + 6 * s ** 2)
-    phase = 2 * math.pi * (f0 * t + 0.5 * (f1 - f0) * t * t / DURATION)
-    return SampledReference(t, amplitude * fade * np.sin(phase), name=f"chirp {amplitude:g} m {f0:g}-{f1:g} Hz")
+def chirp(amplitude: float = 0.01, f0: float = 0.1, f1: float = 2.0, duration: float = DURATION) -> SampledReference:
+    """A linear chirp f0 → f1 over ``duration``, faded in over 1 s, given as 1 ms samples (its
+    derivatives come from the smoothing spline, as a CSV reference's do)."""
+    t = np.arange(0.0, duration + 1e-9, 1e-3)
+    phase = 2 * math.pi * (f0 * t + 0.5 * (f1 - f0) * t * t / duration)
+    return SampledReference(t, amplitude * _fade(t) * np.sin(phase), name=f"chirp {amplitude:g} m {f0:g}-{f1:g} Hz")
 
 
 def family() -> dict:
     """{name: reference} of the family, in the order of the report's table."""
-    out = {}
-    for a in AMPLITUDES:
-        for f in FREQUENCIES:
-            name = f"sine from rest {a:g} m {f:g} Hz"
-            out[name] = Sine(a, 2 * math.pi * f, rate=math.inf, name=name, default_duration=DURATION)
-    for h in MOVES:
-        out[f"p2p {h:g} m"] = PointToPoint(waypoints=((1.0, h), (4.0, 0.0)), name=f"p2p {h:g} m",
-                                           default_duration=DURATION)
-    out["multisine"] = MultiSine(name="multisine", default_duration=DURATION)
-    chirp = _chirp()
-    out[chirp.name] = chirp
-    samples = _sampled_sine()
-    out[samples.name] = samples
-    return out
+    refs = [sine_from_rest(a, f) for a in AMPLITUDES for f in FREQUENCIES] + [move(h) for h in MOVES]
+    refs += [MultiSine(name="multisine", default_duration=DURATION), chirp(), sampled_sine()]
+    return {r.name: r for r in refs}
 
 
 @dataclass(frozen=True)

@@ -28,7 +28,6 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
-import math
 import sys
 import time
 from datetime import datetime, timezone
@@ -41,10 +40,10 @@ from ..._version import __version__
 from ...plants.cylinder import PlantParams
 from ...plants.servo_valve import ServoValvePlantParams
 from ...plants.two_chamber import TwoChamberPlantParams
-from ...signals.references import MultiSine, PointToPoint, Sine
-from ...signals.sampled import SampledReference
+from ...signals.references import MultiSine
 from ...simulation.settings import RunSettings
 from .. import envelope as env
+from .family import DURATION, WINDOW, chirp, move, sine_from_rest
 from ..scenario import Scenario, run_scenarios
 
 __all__ = ["CONTROLLERS", "design_references", "design_set", "design_objective", "held_out_scenarios",
@@ -55,7 +54,6 @@ SELECTION_PATH = Path(__file__).with_name("selection.json")
 CONTROLLERS = ("fofa", "lofc", "pid", "pidff")
 #: The same for every controller: evaluations, seed of the search, run length and window.
 BUDGET, SEED = 200, 0
-DURATION, WINDOW = 8.0, 3.0
 #: Envelope sample per design reference (seed 0) and per held-out reference (seed 1).
 N_DESIGN_ENVELOPE, DESIGN_ENVELOPE_SEED = 4, 0
 N_HELD_OUT_ENVELOPE, HELD_OUT_ENVELOPE_SEED = 2, 1
@@ -66,27 +64,9 @@ DESIGN_NOISE_SEED, HELD_OUT_NOISE_SEEDS = 1, (101, 102)
 PLANT_MODELS = ("paper", "two_chamber")
 
 
-def _sine_from_rest(amplitude: float, hz: float) -> Sine:
-    return Sine(amplitude, 2.0 * math.pi * hz, rate=math.inf, name=f"sine from rest {amplitude:g} m {hz:g} Hz",
-                default_duration=DURATION)
-
-
-def _move(height: float) -> PointToPoint:
-    return PointToPoint(waypoints=((1.0, height), (4.5, 0.0)), name=f"p2p {height:g} m", default_duration=DURATION)
-
-
 def design_references() -> tuple:
     """The design set's references: the paper's sine2 and p2p, two sines from rest and a 2 cm move."""
-    return ("sine2", "p2p", _sine_from_rest(0.05, 0.5), _sine_from_rest(0.01, 2.0), _move(0.02))
-
-
-def _chirp(amplitude: float = 0.02, f0: float = 0.1, f1: float = 3.0, duration: float = DURATION) -> SampledReference:
-    """A linear chirp f0 → f1 over ``duration``, faded in over 1 s, given as 1 ms samples (the
-    path of a CSV reference: its derivatives come from the smoothing spline)."""
-    t = np.arange(0.0, duration + 1e-9, 1e-3)
-    phase = 2.0 * math.pi * (f0 * t + 0.5 * (f1 - f0) * t * t / duration)
-    fade = np.minimum(t, 1.0) ** 3 * (10 - 15 * np.minimum(t, 1.0) + 6 * np.minimum(t, 1.0) ** 2)
-    return SampledReference(t, amplitude * fade * np.sin(phase), name=f"chirp {f0:g}-{f1:g} Hz")
+    return ("sine2", "p2p", sine_from_rest(0.05, 0.5), sine_from_rest(0.01, 2.0), move(0.02, back_at=4.5))
 
 
 def reference_names(refs) -> list[str]:
@@ -96,8 +76,9 @@ def reference_names(refs) -> list[str]:
 
 def held_out_references() -> tuple:
     """References the design never saw."""
-    return ("sine1", MultiSine(name="multisine"), _sine_from_rest(0.001, 0.05), _sine_from_rest(0.2, 0.25),
-            _sine_from_rest(0.02, 1.0), _move(0.1), _move(0.3), _chirp())
+    return ("sine1", MultiSine(name="multisine"), sine_from_rest(0.001, 0.05), sine_from_rest(0.2, 0.25),
+            sine_from_rest(0.02, 1.0), move(0.1, back_at=4.5), move(0.3, back_at=4.5),
+            chirp(0.02, 0.1, 3.0))
 
 
 def design_set() -> list:
@@ -146,7 +127,7 @@ def held_out_cases() -> list[tuple]:
             cases.append((f"{name}: σ_y = 1 µm, seed {s}", PlantParams(), ref, _settings(noise_std=NOISE_STD), s, 0.0))
     for p in env.sample(N_HELD_OUT_ENVELOPE, HELD_OUT_ENVELOPE_SEED, cases=held_out_references()):
         cases.append((p.label(), p.plant(), p.reference(), _settings(p), p.seed, 0.0))
-    for ref in ("sine2", _sine_from_rest(0.05, 0.5)):
+    for ref in ("sine2", sine_from_rest(0.05, 0.5)):
         name = ref if isinstance(ref, str) else ref.name
         for tau in (0.5e-3, 1e-3, 2e-3):
             cases.append((f"{name}: spool lag {tau * 1e3:g} ms", PlantParams(), ref, _settings(), 0, tau))
