@@ -61,10 +61,10 @@ def test_a_long_metrics_only_run_allocates_about_its_reference_and_table(monkeyp
     (n × 4 floats) and its one disturbance table, not their time grids nor copies: its peak is
     within the estimate. (Arrays this large are not remembered across calls; the cap is lowered
     so that a short run behaves as a 20 M-sample one.)"""
-    from hydroservo.simulation import execute
+    from hydroservo.simulation import inputs
     from hydroservo.simulation.batch import simulate_batch
 
-    monkeypatch.setattr(execute, "_CACHE_MAX_BYTES", 0)
+    monkeypatch.setattr(inputs, "_CACHE_MAX_BYTES", 0)
     dt, duration = 1e-6, 0.5
     simulate_batch(hs.PlantParams(), hs.PID.paper_literal(), "sine2", duration=0.01, dt=dt)  # compile first
     tracemalloc.start()

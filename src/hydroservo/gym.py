@@ -61,7 +61,8 @@ from .registry import entry_for_plant
 from .signals.disturbances import as_disturbance
 from .simulation.digital import DigitalController, _fast
 from .simulation.dispatch import plant_check, plant_outputs, plant_sample
-from .simulation.execute import as_reference, evaluate_reference, initial_state, tables
+from .simulation.execute import as_reference, initial_state
+from .simulation.inputs import evaluate_reference, tables
 from .simulation.settings import PAPER_DT, check_run_value
 from .status import Status
 

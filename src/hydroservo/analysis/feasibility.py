@@ -58,7 +58,7 @@ from ..plants.cylinder import PlantParams
 from ..signals.disturbances import SineDisturbance
 from ..simulation.execute import as_reference
 from ..simulation.memory import check_memory
-from ..simulation.settings import PAPER_DT
+from ..simulation.settings import PAPER_DT, default_tracking_bound
 
 __all__ = ["DEFAULT_MARGIN", "LIMITS", "Feasibility", "LimitCheck", "feasibility"]
 
@@ -294,8 +294,6 @@ def feasibility(plant, reference, duration=None, *, stroke=None, dt: float = PAP
     start = None
     v0 = float(vel[0])
     if v0 > 0.0:  # moving at t = 0 while the cylinder is at rest: catch up within the tracking bound
-        from ..simulation.settings import default_tracking_bound
-
         bound = default_tracking_bound(x[:, 0], plant)
         need = plant.m * v0 * v0 / (2.0 * bound) + plant.B * v0 + force_d
         start = _check("start", np.array([need]), plant.Ps * plant.A, t[:1], "N", allowed)

@@ -96,8 +96,7 @@ class Sine:
         object.__setattr__(self, "amplitude", v.real("Sine.amplitude", self.amplitude))
         object.__setattr__(self, "omega", v.positive("Sine.omega", self.omega))
         rate = self.rate
-        if not (isinstance(rate, (int, float, np.floating, np.integer)) and not isinstance(rate, bool)
-                and rate == math.inf):
+        if not (isinstance(rate, (float, np.floating)) and rate == math.inf):  # ∞: a sine from rest
             rate = v.real("Sine.rate", rate)
             if rate <= 0.0:
                 raise ParameterError("Sine.rate", self.rate, "a number > 0, or math.inf for a sine from rest "

@@ -15,8 +15,10 @@ from .. import _validate as v
 from ..signals.disturbances import Disturbance
 from ..errors import ParameterError, ParameterTypeError
 from .kernel import loop_for
-from ..signals.references import (CallableReference, MultiSine, PointToPoint, Sine, reference as named_reference)
+from ..signals.references import CallableReference, reference as named_reference
 from ..registry import ControllerEntry, PlantEntry, entry_for_controller, entry_for_plant
+from .inputs import (EVAL_CHUNK, PURE_REFERENCES, STREAM_SAMPLES, evaluate_reference, reference_rows, reference_span,
+                     table_rows, tables)
 from .memory import check_memory, estimate_bytes
 from .stack import params_size
 from .settings import default_tracking_bound
@@ -137,87 +139,6 @@ class Raw:
             rate = np.gradient(fine, self.dt_stage)[::stride] if fine.size > 1 else zeros
         flow = qscale[i] * qtabs[qidx[i]][::stride] if qscale[i] != 0.0 else zeros
         return force, rate, flow
-
-
-_CACHE_SIZE = 8
-_reference_cache: dict = {}
-_table_cache: dict = {}
-#: Arrays larger than this are not remembered (a 20 s run at 1 µs would keep ~1 GB alive).
-_CACHE_MAX_BYTES = 64 * 2**20
-#: Samples per slice when an analytic input is evaluated slice by slice (element-wise
-#: functions: the values are those of one call on the whole grid, without its full-size
-#: time grid and temporaries).
-EVAL_CHUNK = 2**18
-
-
-def _cached(cache: dict, key, make):
-    """``make()``, remembered under ``key`` (a few recent entries; unhashable keys and arrays
-    over :data:`_CACHE_MAX_BYTES` are not kept). The arrays are read-only: callers share them."""
-    try:
-        hit = cache.get(key)
-    except TypeError:
-        return make()
-    if hit is None:
-        hit = make()
-        if hit.nbytes > _CACHE_MAX_BYTES:
-            return hit
-        hit.setflags(write=False)
-        if len(cache) >= _CACHE_SIZE:
-            cache.pop(next(iter(cache)))
-        cache[key] = hit
-    return hit
-
-
-#: The package's analytic references: pure functions of their (frozen) fields, so their samples
-#: can be remembered across calls. A user's callable or samples are evaluated every time.
-_PURE_REFERENCES = (Sine, MultiSine, PointToPoint)
-#: Samples per segment of a streamed run (a multiple of :data:`EVAL_CHUNK`): a metrics-only call
-#: of more samples, whose inputs are all element-wise analytic functions of time, is computed
-#: segment by segment, with one segment's reference and input tables in memory at a time
-#: (:func:`_execute_streamed`); a run may then be as long as its user likes.
-STREAM_SAMPLES = 4 * EVAL_CHUNK
-
-
-def sample_times(n: int, dt: float, start: int = 0, stop: int | None = None) -> np.ndarray:
-    """``t_k = k·dt`` for ``k`` in ``start … stop−1`` (default ``n``): each value that of
-    ``np.arange(n) * dt``."""
-    return np.arange(start, n if stop is None else stop) * dt
-
-
-def evaluate_reference(ref, t: np.ndarray | None = None, *, n: int | None = None, dt: float | None = None) -> np.ndarray:
-    """The reference (x, ẋ, ẍ, x⃛) at ``t = k·dt``, checked; remembered for the package's
-    analytic references (given ``n`` and ``dt`` instead of ``t``, those are evaluated slice by
-    slice, without the full time grid)."""
-    if t is not None:
-        if type(ref) not in _PURE_REFERENCES:
-            return _evaluate_reference(ref, t)
-        return _cached(_reference_cache, (ref, t.size, float(t[1] - t[0]) if t.size > 1 else 0.0),
-                       lambda: _evaluate_reference(ref, t))
-    if type(ref) not in _PURE_REFERENCES:
-        return _evaluate_reference(ref, sample_times(n, dt))
-    return _cached(_reference_cache, (ref, n, float(dt)), lambda: _evaluate_pure(ref, n, dt))
-
-
-def _evaluate_pure(ref, n: int, dt: float) -> np.ndarray:
-    """An analytic reference (element-wise in t), slice by slice into one (n, 4) array."""
-    if n <= EVAL_CHUNK:
-        return _evaluate_reference(ref, sample_times(n, dt))
-    out = np.empty((n, 4))
-    for a in range(0, n, EVAL_CHUNK):
-        b = min(n, a + EVAL_CHUNK)
-        out[a:b] = _evaluate_reference(ref, sample_times(n, dt, a, b))
-    return out
-
-
-def _evaluate_reference(ref, t: np.ndarray) -> np.ndarray:
-    x_ref = np.ascontiguousarray(ref.evaluate(t), dtype=float)
-    n = t.size
-    if x_ref.shape != (n, 4):
-        raise ParameterError("reference", f"evaluate() returned shape {x_ref.shape}", f"shape ({n}, 4)")
-    if not np.all(np.isfinite(x_ref)):
-        bad = t[np.argmax(~np.all(np.isfinite(x_ref), axis=1))]
-        raise ParameterError("reference", f"NaN/inf at t = {bad} s", "finite values (x, ẋ, ẍ, x⃛) at every sample")
-    return x_ref
 
 
 @contextlib.contextmanager
@@ -370,50 +291,6 @@ class _Group:
         return dict(zip(SERIES, logs)) if keep_series else None
 
 
-def tables(specs: list, n: int, dt: float, nsub: int):
-    """Shared input tables on the half-sub-step grid t = j·dt/(2·nsub) of samples 0 … n−1,
-    one per distinct key, with each run's table index and scale (0: no input)."""
-    from ..signals.disturbances import evaluate_signal
-
-    keys: dict = {}
-    rows: list[np.ndarray] = []
-    index = np.zeros(len(specs), dtype=np.int64)
-    scale = np.zeros(len(specs))
-    size, h = 2 * (n - 1) * nsub + 1, dt / (2 * nsub)
-    t_grid = None
-    for i, spec in enumerate(specs):
-        if spec is None:
-            continue
-        key, func, sc, name = spec
-        if key not in keys:
-            keys[key] = len(rows)
-            if key[0] == "sine":  # a pure, element-wise function of the grid: remembered across calls
-                rows.append(_cached(_table_cache, (key, n, dt, nsub),
-                                    lambda: _evaluate_signal_sliced(name, func, size, h)))
-            else:
-                if t_grid is None:
-                    t_grid = sample_times(size, h)
-                rows.append(evaluate_signal(name, func, t_grid))
-        index[i], scale[i] = keys[key], sc
-    # one table (a long run's case): a view, not a copy
-    tabs = (rows[0][np.newaxis] if len(rows) == 1 and rows[0].flags.writeable
-            else np.stack(rows) if rows else np.zeros((1, 0)))
-    return tabs, index, scale
-
-
-def _evaluate_signal_sliced(name: str, func, size: int, h: float) -> np.ndarray:
-    """An element-wise signal on ``t_j = j·h``, ``j < size``, slice by slice into one array."""
-    from ..signals.disturbances import evaluate_signal
-
-    if size <= EVAL_CHUNK:
-        return evaluate_signal(name, func, sample_times(size, h))
-    out = np.empty(size)
-    for a in range(0, size, EVAL_CHUNK):
-        b = min(size, a + EVAL_CHUNK)
-        out[a:b] = evaluate_signal(name, func, sample_times(size, h, a, b))
-    return out
-
-
 def _theta1_floor(ctrl) -> float:
     """θ̂1 at or below which the estimate counts as pinned at its lower bound: −inf for a
     controller that declares no θ̂ (its state declaration) or has no ``theta_min``."""
@@ -434,60 +311,10 @@ def _streamable(runs, specs, n: int, keep_series: bool) -> bool:
     segments of a run may execute on different threads)."""
     if keep_series or n <= STREAM_SAMPLES:
         return False
-    if any(type(r.reference) not in _PURE_REFERENCES or r.noise_std > 0.0 or r.pressure_noise_std > 0.0
+    if any(type(r.reference) not in PURE_REFERENCES or r.noise_std > 0.0 or r.pressure_noise_std > 0.0
            for r in runs):
         return False
     return all(s is None or s[0][0] == "sine" for pair in specs for s in pair)
-
-
-def _chunks(evaluate, total: int, a: int, b: int) -> np.ndarray:
-    """Entries ``a … b−1`` of an element-wise evaluation of ``total`` entries that is done in
-    :data:`EVAL_CHUNK` slices from 0 (``evaluate(c0, c1)``: entries c0 … c1−1): the same slices
-    as the whole evaluation makes, so the same values bit for bit."""
-    parts = []
-    for c0 in range(a - a % EVAL_CHUNK, b, EVAL_CHUNK):
-        part = evaluate(c0, min(total, c0 + EVAL_CHUNK))
-        parts.append(part[max(a - c0, 0):b - c0])
-    return parts[0] if len(parts) == 1 else np.concatenate(parts)
-
-
-def _reference_rows(ref, n: int, dt: float, a: int, b: int) -> np.ndarray:
-    """Rows ``a … b−1`` of :func:`evaluate_reference` (``ref, n=n, dt=dt``), of an analytic reference."""
-    return _chunks(lambda c0, c1: _evaluate_reference(ref, sample_times(n, dt, c0, c1)), n, a, b)
-
-
-def _reference_span(ref, n: int, dt: float) -> tuple[float, float, float]:
-    """(x_d(0), min x_d, max x_d) over the ``n`` samples, a slice at a time."""
-    lo, hi, first = np.inf, -np.inf, None
-    for a in range(0, n, STREAM_SAMPLES):
-        x = _reference_rows(ref, n, dt, a, min(n, a + STREAM_SAMPLES))[:, 0]
-        first = float(x[0]) if first is None else first
-        lo, hi = min(lo, float(x.min())), max(hi, float(x.max()))
-    return first, lo, hi
-
-
-def _table_rows(specs: list, n: int, dt: float, nsub: int, a: int, b: int):
-    """:func:`tables` restricted to the grid points of samples ``a … b−1`` and the step after
-    the last of them (sine tables only): (tables, index, scale)."""
-    from ..signals.disturbances import evaluate_signal
-
-    keys: dict = {}
-    rows: list[np.ndarray] = []
-    index = np.zeros(len(specs), dtype=np.int64)
-    scale = np.zeros(len(specs))
-    size, h = 2 * (n - 1) * nsub + 1, dt / (2 * nsub)
-    g0, g1 = 2 * a * nsub, min(size, 2 * b * nsub + 1)
-    for i, spec in enumerate(specs):
-        if spec is None:
-            continue
-        key, func, sc, name = spec
-        if key not in keys:
-            keys[key] = len(rows)
-            rows.append(_chunks(lambda c0, c1: evaluate_signal(name, func, sample_times(size, h, c0, c1)),
-                                size, g0, g1))
-        index[i], scale[i] = keys[key], sc
-    tabs = np.stack(rows) if rows else np.zeros((1, 0))
-    return tabs, index, scale
 
 
 def _execute_streamed(runs, specs, n: int, dt: float, nsub: int, position_limit: float, steady_window: float,
@@ -507,7 +334,7 @@ def _execute_streamed(runs, specs, n: int, dt: float, nsub: int, position_limit:
             distinct[key] = len(ref_objs)
             ref_objs.append(r.reference)
         ref_index[i] = distinct[key]
-    spans = [_reference_span(ref, n, dt) for ref in ref_objs]
+    spans = [reference_span(ref, n, dt) for ref in ref_objs]
     bounds = np.array([r.tracking_bound if r.tracking_bound is not None
                        else default_tracking_bound(np.array(spans[ref_index[i]][1:]), r.plant,
                                                    spans[ref_index[i]][0] - r.x0[0])
@@ -522,9 +349,9 @@ def _execute_streamed(runs, specs, n: int, dt: float, nsub: int, position_limit:
     with thread_count(threads):
         for a in range(0, n, STREAM_SAMPLES):
             b = min(n, a + STREAM_SAMPLES)
-            refs = np.stack([_reference_rows(ref, n, dt, a, b) for ref in ref_objs])
-            inputs = (*_table_rows([f for f, _ in specs], n, dt, nsub, a, b),
-                      *_table_rows([q for _, q in specs], n, dt, nsub, a, b))
+            refs = np.stack([reference_rows(ref, n, dt, a, b) for ref in ref_objs])
+            inputs = (*table_rows([f for f, _ in specs], n, dt, nsub, a, b),
+                      *table_rows([q for _, q in specs], n, dt, nsub, a, b))
             for key, idx in groups.items():
                 part = live[key]
                 if part.size == 0:

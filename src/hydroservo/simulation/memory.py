@@ -9,7 +9,7 @@ that estimate with the memory this machine has available and refuses, with the f
 ways out, a call that would take more than :data:`SAFE_SHARE` of it, so that a run never fills
 the machine and gets killed without a word. A long metrics-only call of the package's analytic
 references and sine inputs, noise-free, is computed segment by segment
-(:data:`hydroservo.simulation.execute.STREAM_SAMPLES`): its estimate is one segment's.
+(:data:`hydroservo.simulation.inputs.STREAM_SAMPLES`): its estimate is one segment's.
 """
 
 from __future__ import annotations

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 from datetime import datetime, timezone
 from pathlib import Path
 
@@ -49,7 +50,7 @@ def cylinder_runs(plants: dict) -> list[dict]:
         err = o.metrics.get("steady_max_abs_error")
         out.append({**sc.tags, "status": str(o.status), "t_stop": float(o.t_stop),
                     "steady_max_abs_error": float(err) if o.ok and err is not None else None,
-                    "f_h": float(sc.plant.hydraulic_natural_frequency / (2 * 3.141592653589793)),
+                    "f_h": float(sc.plant.hydraulic_natural_frequency / math.tau),
                     "m": float(sc.plant.m)})
     return out
 

@@ -36,6 +36,7 @@ from .plan import (CASES, CONFIGURATIONS, CONTROLLERS, CONVERGED_REL_ERROR, DELA
                    GAMMA_SUBJECT, NO_ADAPTATION, NOISE_CONTROLLERS, NOISE_LEVELS, OMEGA_SCAN, PAPER_PLANT, PID_DT_RANGE,
                    SCAN_EXPONENTS, SCAN_NOISE, STEADY_WINDOW, VALVE_TAUS, X4_SMOOTHING, RunSpec, adaptive_controllers,
                    display, duration_of, gamma_subject, omega_scan, plan)
+from .family import run_family
 from .records import (BatchCall, ConvergenceRecord, DefaultDifference, DelayRecord, DiscretisationRecord,
                       DisturbanceEstimateRecord, ExcitationRecord, GammaDefault, GammaScanRecord, LoopMarginsRecord,
                       LoopMarginsRow, MainRecord, NoiseRecord, NotPrintedValues, OmegaRecord, PidStabilityRecord, Studies, TheoremRecord,
@@ -277,13 +278,6 @@ def compute(outcomes: list[Outcome], calls=(), duration_scale: float = 1.0, robu
         theta1_min_fofa_default=float(default.theta_min[0]), loop_margins=loop_margins_study(),
         selection=_stored_selection(), family=tuple(run_family()), cylinders=_stored_cylinders(),
         pareto=pareto)
-
-
-def run_family():
-    """The reference family on the nominal plant (:mod:`.family`)."""
-    from .family import run_family as run
-
-    return run()
 
 
 def _stored_cylinders() -> dict | None:
