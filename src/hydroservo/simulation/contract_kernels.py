@@ -69,6 +69,14 @@ def _guarded(size: int, fill: float):
     return buf, st
 
 
+def _padded(cp: np.ndarray) -> np.ndarray:
+    """``cp`` as a view of a buffer with :data:`GUARD` zeros after it: a compiled kernel that reads
+    past the parameters (numba does not check bounds) then reads a defined 0 instead of whatever
+    memory follows, so the checks before "array bounds" do not depend on it; that check names
+    the read."""
+    return np.concatenate([cp, np.zeros(GUARD)])[:cp.size]
+
+
 def _inputs():
     """The nominal inputs: sine1's first samples, y on the reference, P_L = 0."""
     from ..signals.references import reference
@@ -83,6 +91,7 @@ def _init(c: _Checks, entry, cp, state) -> bool:
     if problem:
         return c.add(name, False, problem)
     _, st = _guarded(state.size, np.nan)
+    cp = _padded(cp)
     try:
         entry.init(st, cp, float(_inputs()[0, 0]))
     except Exception as exc:  # noqa: BLE001
@@ -102,6 +111,7 @@ def _step(c: _Checks, entry, cp, state) -> bool:
         return c.add(name, False, problem)
     ref = _inputs()
     _, st = _guarded(state.size, 0.0)
+    cp = _padded(cp)
     entry.init(st, cp, float(ref[0, 0]))
     for k in range(ref.shape[0]):
         try:
@@ -130,9 +140,10 @@ def _bounds(c: _Checks, entry, cp, state) -> bool:
     ref = _inputs()
     advice = "compiled, it reads or overwrites other memory"
     buf, st = _guarded(state.size, 0.0)  # compiled, with guard slots: writes past the end
-    entry.init(st, cp, float(ref[0, 0]))
+    padded = _padded(cp)
+    entry.init(st, padded, float(ref[0, 0]))
     for k in range(ref.shape[0]):
-        entry.step(st, cp, float(ref[k, 0]), 0.0, *(float(x) for x in ref[k]), CHECK_DT)
+        entry.step(st, padded, float(ref[k, 0]), 0.0, *(float(x) for x in ref[k]), CHECK_DT)
     written = np.flatnonzero(buf[state.size:] != _SENTINEL)
     if written.size:
         return c.add(name, False, f"init or step writes st[{state.size + int(written[0])}], past the declared "
