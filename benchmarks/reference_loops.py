@@ -269,9 +269,10 @@ class FofaLaw(_AdaptiveLaw):
     n_extra = 1
 
     def __init__(self, ctrl, plant: hs.PlantParams):
-        if ctrl.adaptation != "paper" or ctrl.reach_time > 0.0:
-            raise ValueError(f"FofaLaw re-implements law (A14) only: adaptation = {ctrl.adaptation!r}, "
-                             f"reach_time = {ctrl.reach_time!r}; use hs.FOFA.scaled_paper_law()")
+        if ctrl.adaptation != "paper" or ctrl.reach_time > 0.0 or ctrl.st_discretisation != "explicit":
+            raise ValueError(f"FofaLaw re-implements law (A14), explicitly sampled, only: adaptation = "
+                             f"{ctrl.adaptation!r}, reach_time = {ctrl.reach_time!r}, st_discretisation = "
+                             f"{ctrl.st_discretisation!r}; use hs.FOFA.scaled_paper_law()")
         super().__init__(ctrl, plant)
 
     def step(self, state, ref, y, p_meas, dt):

@@ -68,6 +68,8 @@ def test_python_control_loop_agrees(ctrl):
     _check(_ours(ctrl, 0.2), rl.control_loop(ctrl, hs.PlantParams(), "sine2", 0.2, DT))
 
 
-def test_fofa_law_refuses_the_composite_default():
-    with pytest.raises(ValueError, match="law \\(A14\\) only"):
+def test_fofa_law_refuses_the_composite_default_and_the_implicit_sampling():
+    with pytest.raises(ValueError, match="law \\(A14\\), explicitly sampled, only"):
         rl.make_law(hs.FOFA(), hs.PlantParams())
+    with pytest.raises(ValueError, match="st_discretisation = 'implicit'"):
+        rl.make_law(hs.FOFA.scaled_paper_law(st_discretisation="implicit"), hs.PlantParams())

@@ -39,6 +39,7 @@ PRINTED_FOFA = SimpleNamespace(
     k1=120.0, k2=700.0, gamma=(8.0, 1e8, 1e7), L=5000.0, beta1=10.0, eps=1e-4, lam=1e-3,
     theta0=(0.1, 200.0, 1.0), theta_max=(10.0, 1e4, 100.0), theta_min=(-1.0, 100.0, -10.0),
     c1=0.0, c2=0.0, beta2=None, v=(3.0, 2.0, 1.5, 1.1), discretisation="euler", adaptation="paper", reach_time=0.0,
+    st_discretisation="explicit",
 )
 
 

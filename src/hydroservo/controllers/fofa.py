@@ -56,6 +56,11 @@ PAPER_BETA1 = 10.0
 #: Adaptation laws: the printed (A14) and the project's robust composite law.
 ADAPTATIONS = ("paper", "composite")
 ADAPT_PAPER, ADAPT_COMPOSITE = 0, 1
+#: Discretisations of the super-twisting term of eq. (21): explicit (as printed, sampled) and
+#: implicit (Brogliato, Polyakov & Efimov 2020; docs/interpretation.md, "Super-twisting
+#: discretisation").
+ST_DISCRETISATIONS = ("explicit", "implicit")
+ST_EXPLICIT, ST_IMPLICIT = 0, 1
 
 
 @paramset
@@ -96,6 +101,12 @@ class FOFA(ModelBasedParams):
     beta1: float = param(915.5535467540554, "positive", doc="Super-twisting gain of eq. (21). Paper: \"β = 10\", read as β1.")
     beta2: float | None = param(None, "positive", optional=True, pack="beta2_effective",
                                 doc="Integral super-twisting gain; None means Theorem 1's β2 = 2εβ1.")
+    st_discretisation: str = param("explicit", "choice", choices=ST_DISCRETISATIONS,
+                                   doc="How the super-twisting term of eq. (21) is sampled: \"explicit\" "
+                                       "evaluates −β1|s|^½ sign(s) + u_n at the sample's s (as printed); "
+                                       "\"implicit\" at the s it predicts for the next sample, which removes "
+                                       "the discretisation chattering (:func:`implicit_super_twisting`; "
+                                       "docs/interpretation.md, \"Super-twisting discretisation\").")
     eps: float = param(1e-4, "positive", doc="ε of Theorem 1 and eq. (A5). Paper: 1e-4.")
     lam: float = param(1e-3, "positive", doc="λ of Theorem 1 and eq. (A5). Paper: 1e-3.")
     v: tuple = param(LEVANT_GAINS, "positive", size=4,
@@ -200,7 +211,8 @@ class FOFA(ModelBasedParams):
         return cls(gamma=PAPER_GAMMA, theta0=PAPER_THETA0, theta_min=PAPER_THETA_MIN, theta_max=PAPER_THETA_MAX,
                    allow_nonpositive_theta1=True, discretisation="euler", beta1=PAPER_BETA1, adaptation="paper",
                    k1=PAPER_K1, k2=PAPER_K2,
-                   gamma_pe=(0.0, 0.0, 0.0), s_dead_zone=0.0, pe_dead_zone=0.0, sigma=0.0, reach_time=0.0)
+                   gamma_pe=(0.0, 0.0, 0.0), s_dead_zone=0.0, pe_dead_zone=0.0, sigma=0.0, reach_time=0.0,
+                   st_discretisation="explicit")
 
 
 S = FOFA.SLOTS
@@ -211,7 +223,8 @@ SCALED_GAMMA_FACTOR = 1e-4
 #: defaults, which the paper law does not read: gamma_pe, pe_*, s_dead_zone, sigma).
 SCALED_PAPER_LAW = dict(adaptation="paper", gamma=tuple(g * SCALED_GAMMA_FACTOR for g in PAPER_GAMMA),
                         theta0=PAPER_THETA0, theta_min=(0.01, 100.0, -10.0), theta_max=PAPER_THETA_MAX,
-                        k1=PAPER_K1, k2=PAPER_K2, beta1=PAPER_BETA1, gamma_pe=(0.0, 0.0, 0.0), reach_time=0.0)
+                        k1=PAPER_K1, k2=PAPER_K2, beta1=PAPER_BETA1, gamma_pe=(0.0, 0.0, 0.0), reach_time=0.0,
+                        st_discretisation="explicit")
 
 
 class FOFATag(NamedTuple):
@@ -267,8 +280,15 @@ def fofa_step(st, cp, y, p_meas, xd, xd1, xd2, xd3, dt):
     s = c1 * e1 + c2 * e2 + e3  # eq. (20)
     root_s = spow_half(s)
 
-    # eq. (21), first line: numerator of u
-    num = th2 * x2h + th3 * x3h - x4h - c1 * de1 - c2 * de2 + dx5eq + un - cp[S.beta1] * root_s
+    # eq. (21), first line: numerator of u, its super-twisting term sampled as chosen
+    num = th2 * x2h + th3 * x3h - x4h - c1 * de1 - c2 * de2 + dx5eq
+    implicit = int(cp[S.st_discretisation]) == ST_IMPLICIT
+    un_next = un
+    if implicit:
+        u_st, un_next = implicit_super_twisting(s, un, cp[S.beta1], 0.5 * cp[S.beta2], dt)
+        num = num + u_st
+    else:
+        num = num + un - cp[S.beta1] * root_s
     if th1 <= 0.0:
         return 0.0, s, 0.0, status.THETA1_NONPOSITIVE
     root = controller_root(num, p_meas, cp[S.Ps])
@@ -292,8 +312,37 @@ def fofa_step(st, cp, y, p_meas, xd, xd1, xd2, xd3, dt):
     projected_euler_kernel(  # eqs. (13)-(14)
         st[S_TH:S_TH + 3], rate, cp[S.theta_min:S.theta_min + 3], cp[S.theta_max:S.theta_max + 3], dt
     )
-    st[S_UN] = un - dt * cp[S.beta2] * sign(s) / 2.0  # eq. (21), second line
+    if implicit:
+        st[S_UN] = un_next
+    else:
+        st[S_UN] = un - dt * cp[S.beta2] * sign(s) / 2.0  # eq. (21), second line
     return u, s, root, status.OK
+
+
+@njit(cache=True)
+def implicit_super_twisting(s, un, b1, b2, h):
+    """The super-twisting term of eq. (21), ``−b1·|s|^½·sign(s) + u_n`` with
+    ``u̇_n = −b2·sign(s)``, discretised implicitly (Brogliato, Polyakov & Efimov 2020).
+
+    On the nominal sliding dynamics ṡ = u_st (eq. 21 substituted in the observer's ė3), the
+    term is evaluated at the *next* sample's s: s⁺ = s + h·u_st, u_st = −b1|s⁺|^½ ξ + u_n⁺,
+    u_n⁺ = u_n − h·b2·ξ, ξ ∈ Sgn(s⁺) (the set-valued sign). With σ = s + h·u_n this has one
+    solution: if |σ| ≤ h²·b2, s⁺ = 0 and u_st = −s/h (the term lands on the surface without
+    overshoot: no discretisation chattering); otherwise ξ = sign(σ) and r = |s⁺|^½ is the
+    positive root of r² + h·b1·r = |σ| − h²·b2. Returns (u_st, u_n⁺). The explicit sampling
+    instead has an effective gain b1/|s|^½, above 2/h for |s| < (h·b1/2)², where the sampled
+    loop oscillates (docs/interpretation.md, "Super-twisting discretisation").
+    """
+    sigma = s + h * un
+    floor = h * h * b2
+    if abs(sigma) <= floor:  # s⁺ = 0: ξ = σ / (h²·b2) inside [−1, 1]
+        return -s / h, un - sigma / h
+    xi = 1.0 if sigma > 0.0 else -1.0
+    hb = h * b1
+    c = abs(sigma) - floor
+    r = 2.0 * c / (math.sqrt(hb * hb + 4.0 * c) + hb)  # the positive root, without cancellation
+    un_next = un - h * b2 * xi  # eq. (21), second line, at s⁺
+    return un_next - b1 * r * xi, un_next  # eq. (21), first line's term, at s⁺
 
 
 @njit(cache=True)

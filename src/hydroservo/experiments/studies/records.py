@@ -289,6 +289,8 @@ class Studies:
     cylinders: dict | None = field(default=None, repr=False, compare=False)
     #: :class:`hydroservo.experiments.studies.pareto.ParetoRecords` (the stored fronts, read, not re-run)
     pareto: object = field(default=None, repr=False, compare=False)
+    #: the stored super-twisting study (:mod:`hydroservo.experiments.studies.super_twisting`)
+    super_twisting: dict | None = field(default=None, repr=False, compare=False)
 
     @property
     def valve_taus(self) -> tuple:

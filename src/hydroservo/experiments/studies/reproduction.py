@@ -276,7 +276,7 @@ def compute(outcomes: list[Outcome], calls=(), duration_scale: float = 1.0, robu
         n_runs=len(outcomes), batch_calls=tuple(calls), duration_scale=float(duration_scale),
         outcomes=tuple(outcomes), robustness=robustness, fairness=fairness,
         theta1_min_fofa_default=float(default.theta_min[0]), loop_margins=loop_margins_study(),
-        selection=_stored_selection(), family=tuple(run_family()), cylinders=_stored_cylinders(),
+        selection=_stored_selection(), super_twisting=_stored_super_twisting(), family=tuple(run_family()), cylinders=_stored_cylinders(),
         pareto=pareto)
 
 
@@ -292,6 +292,13 @@ def _stored_selection() -> dict | None:
     from .selection import SELECTION_PATH, load_selection
 
     return load_selection() if SELECTION_PATH.exists() else None
+
+
+def _stored_super_twisting() -> dict | None:
+    """The stored super-twisting study (:mod:`.super_twisting`), if the package holds one."""
+    from .super_twisting import STUDY_PATH, load_study
+
+    return load_study() if STUDY_PATH.exists() else None
 
 
 def run_studies(*, duration_scale: float = 1.0, progress: bool = False, threads: int | None = None) -> Studies:
