@@ -312,3 +312,39 @@ def test_the_docs_block_is_the_stored_records():
     page = (Path(__file__).resolve().parents[1] / "docs" / "robustness.md").read_text(encoding="utf-8")
     block = page.split("<!-- pareto-knees:start -->", 1)[1].split("<!-- pareto-knees:end -->", 1)[0]
     assert block.strip() == docs_block(study.study()).strip(), "run scripts/update_docs_pareto.py"
+
+
+def test_the_judged_points_are_the_knee_and_each_objectives_best():
+    rec = study.study()
+    for f in rec.fronts:
+        picks = study.judged_points(f)
+        assert f.knee in picks and picks[f.knee].startswith("knee")
+        for k, attr in enumerate(("nominal_error", "envelope_p90", "activity")):
+            best = min(p.objectives[k] for p in f.points)
+            assert any(f.points[i].objectives[k] == best for i in picks), attr
+
+
+def test_the_held_out_judgement_is_stored_for_every_judged_point_and_a_rerun_reproduces_one():
+    from hydroservo.experiments.studies import selection as sel
+
+    rec = study.study()
+    stored = {(j.controller, j.index): j for j in rec.held_out}
+    assert set(stored) == {(f.name, i) for f in rec.fronts for i in study.judged_points(f)}
+    data = study.load_fronts()
+    lofc = rec.of("lofc")
+    ctrl = study.front_controller(data, "lofc", lofc.knee)
+    assert ctrl.as_dict()["theta0"] == tuple(data["controllers"]["lofc"]["base_overrides"]["theta0"])
+    row = sel.ranking(sel.run_held_out({"lofc": ctrl}, models=("paper",))["paper"])[0]
+    want = stored[("lofc", lofc.knee)].rows["paper"]
+    assert (row["completed"], row["runs"]) == (want["completed"], want["runs"])
+    assert row["p90_error"] == pytest.approx(want["p90_error"], rel=1e-9)
+
+
+def test_the_report_and_the_docs_carry_the_held_out_table():
+    from hydroservo.report.sections.pareto import docs_block, held_out_sentence, held_out_table
+
+    rec = study.study()
+    assert held_out_table(rec) in render_markdown(rec) and held_out_table(rec) in docs_block(rec)
+    knees = [j for j in rec.held_out if j.label.startswith("knee")]
+    first = min(knees, key=lambda j: (-j.rows["paper"]["completed"], j.rows["paper"]["p90_error"]))
+    assert f"rank on the load-pressure model, {rec.of(first.controller).display} (" in held_out_sentence(rec)

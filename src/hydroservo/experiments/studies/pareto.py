@@ -10,6 +10,11 @@ Two steps, because they cost very different amounts of time:
 * :func:`study` (milliseconds; what ``hydroservo reproduce`` runs) reads that file into a
   :class:`ParetoRecords`. Nothing is re-run.
 
+* :func:`run_held_out` (``--held-out``, about a minute) judges points of each stored front on the
+  selection study's held-out set (:mod:`.selection`: cases no design run saw, on both plant
+  models): the knee and the best point of each objective (:func:`judged_points`), written to
+  :data:`HELD_OUT_PATH`; :func:`study` attaches them to the records.
+
 The report words the records (:mod:`hydroservo.report.sections.pareto`) and draws them
 (:func:`hydroservo.plotting.plot_pareto_fronts`).
 """
@@ -25,11 +30,13 @@ from pathlib import Path
 from ...errors import ParameterError, ParameterTypeError
 from ...registry import controller_entry
 
-__all__ = ["FRONTS_PATH", "PARETO_BUDGET", "PARETO_SEED", "CONTROLLERS", "FrontPoint", "ControllerFront",
+__all__ = ["FRONTS_PATH", "HELD_OUT_PATH", "judged_points", "run_held_out", "HeldOutJudgement", "PARETO_BUDGET", "PARETO_SEED", "CONTROLLERS", "FrontPoint", "ControllerFront",
            "ParetoRecords", "shared_design_set", "run_search", "load_fronts", "records_from_data", "study", "main"]
 
 #: Where the fronts live (committed data; :func:`run_search` rewrites it).
 FRONTS_PATH = Path(__file__).with_name("pareto_fronts.json")
+#: The front points judged on the held-out set (:func:`run_held_out`).
+HELD_OUT_PATH = Path(__file__).with_name("pareto_held_out.json")
 #: Candidate evaluations per controller (1 start + 7 weights × 16 generations × 8) and the seed.
 PARETO_BUDGET = 897
 PARETO_SEED = 0
@@ -163,6 +170,7 @@ class ParetoRecords:
     fronts: tuple
     steady_window: float = 5.0  # the final window every metric is taken over [s]
     nominal_noise: float = 0.0  # the largest σ_y of the nominal runs [m]
+    held_out: tuple = ()  # HeldOutJudgement of judged front points (:func:`run_held_out`), if stored
 
     def of(self, name: str) -> ControllerFront:
         for f in self.fronts:
@@ -205,9 +213,91 @@ def records_from_data(data: dict) -> ParetoRecords:
                          max((float(r.get("noise_std", 0.0)) for r in d.get("nominal", [])), default=0.0))
 
 
-def study(path=FRONTS_PATH) -> ParetoRecords:
-    """The stored fronts as records (no run)."""
-    return records_from_data(load_fronts(path))
+@dataclass(frozen=True)
+class HeldOutJudgement:
+    """One front point judged on the held-out set: which point, and its ranking row on each model
+    (completed, runs, p90 of the final-window max |e| with failures at ∞, median u TV)."""
+
+    controller: str
+    label: str  # "knee", "best nominal", "best envelope", "least activity" (joined where one point is several)
+    index: int
+    rows: dict  # {model: {"completed", "runs", "p90_error", "median_u_tv", "failed"}}
+
+
+def judged_points(front: ControllerFront) -> dict:
+    """``{index: label}``: the knee and the point best in each objective (one point may be several)."""
+    pts = front.points
+    picks = [("knee", front.knee),
+             ("best nominal", min(range(len(pts)), key=lambda i: pts[i].nominal_error)),
+             ("best envelope", min(range(len(pts)), key=lambda i: pts[i].envelope_p90)),
+             ("least activity", min(range(len(pts)), key=lambda i: pts[i].activity))]
+    out: dict = {}
+    for label, i in picks:
+        out[i] = f"{out[i]}, {label}" if i in out else label
+    return out
+
+
+def front_controller(data: dict, name: str, index: int):
+    """The controller of front point ``index`` of ``name`` in the stored data: the search's base
+    (the class defaults with its base overrides) with the point's fields."""
+    rec = data["controllers"][name]
+    fields = {k: tuple(v) if isinstance(v, list) else v
+              for k, v in {**rec.get("base_overrides", {}), **rec["front"][index]["fields"]}.items()}
+    return controller_entry(name).make("default", **fields)
+
+
+def run_held_out(fronts_path=FRONTS_PATH, path=HELD_OUT_PATH, progress: bool = True) -> dict:
+    """Run :func:`judged_points` of every stored front on the selection study's held-out set, on
+    both plant models, and write (``path`` not None) and return the data."""
+    from ...outcomes.results import json_safe
+    from . import selection as sel
+
+    data = load_fronts(fronts_path)
+    rec = records_from_data(data)
+    ctrls, meta = {}, {}
+    for f in rec.fronts:
+        for i, label in judged_points(f).items():
+            key = f"{f.name}#{i}"
+            ctrls[key] = front_controller(data, f.name, i)
+            meta[key] = {"controller": f.name, "label": label, "index": i}
+    if progress:
+        print(f"pareto: {len(ctrls)} front points on the held-out set", flush=True)
+    held = sel.run_held_out(ctrls, progress=progress)
+    points = []
+    for key, m in meta.items():
+        rows = {}
+        for model, records in held.items():
+            r = next(x for x in sel.ranking({key: records[key]}))
+            rows[model] = {k: r[k] for k in ("completed", "runs", "p90_error", "median_u_tv", "failed")}
+        points.append({**m, "held_out": rows})
+    out = json_safe({"created": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+                     "versions": _versions(), "fronts_created": data.get("created"),
+                     "held_out_cases": len(sel.held_out_cases()), "points": points})
+    if path is not None:
+        Path(path).write_text(json.dumps(out, indent=1) + "\n", encoding="utf-8")
+    return out
+
+
+def held_out_from_data(data: dict) -> tuple:
+    """The :class:`HeldOutJudgement` records of the data written by :func:`run_held_out`."""
+    out = []
+    for p in data["points"]:
+        rows = {m: {**r, "p90_error": math.inf if r["p90_error"] is None else float(r["p90_error"])}
+                for m, r in p["held_out"].items()}
+        out.append(HeldOutJudgement(str(p["controller"]), str(p["label"]), int(p["index"]), rows))
+    return tuple(out)
+
+
+def study(path=FRONTS_PATH, held_out_path=HELD_OUT_PATH) -> ParetoRecords:
+    """The stored fronts as records (no run), with the held-out judgement of their points where
+    it is stored."""
+    import dataclasses
+
+    rec = records_from_data(load_fronts(path))
+    hp = Path(held_out_path) if held_out_path is not None else None
+    if hp is not None and hp.is_file():
+        rec = dataclasses.replace(rec, held_out=held_out_from_data(json.loads(hp.read_text(encoding="utf-8"))))
+    return rec
 
 
 def main(argv=None) -> int:
@@ -223,9 +313,13 @@ def main(argv=None) -> int:
     ap.add_argument("--seed", type=int, default=PARETO_SEED)
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--data", default=str(FRONTS_PATH), help="the fronts file")
+    ap.add_argument("--held-out", action="store_true",
+                    help="judge the knee and each objective's best point of every front on the held-out set")
     args = ap.parse_args(argv)
     if args.search:
         run_search(args.budget, args.seed, args.data, threads=args.threads)
+    if args.held_out:
+        run_held_out(args.data)
     rec = study(args.data)
     for f in rec.fronts:
         k = f.knee_point

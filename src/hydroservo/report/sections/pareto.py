@@ -11,7 +11,7 @@ from ..findings.pareto import ParetoFinding, pareto_finding
 from ..layout import PARETO_FIGURES
 from .cells import and_list, fig, row, rule
 
-__all__ = ["knee_table", "pareto_sentences", "render_markdown", "docs_block", "TITLE"]
+__all__ = ["knee_table", "held_out_table", "held_out_sentence", "pareto_sentences", "render_markdown", "docs_block", "TITLE"]
 
 #: The section's title (its anchor is :data:`hydroservo.report.layout.PARETO_ANCHOR`).
 TITLE = "Pareto fronts: accuracy, robustness and control activity"
@@ -49,6 +49,46 @@ def knee_table(records, finding: ParetoFinding | None = None) -> str:
                           "—" if r.activity >= records.activity_penalty else _g(r.activity),
                           _g(r.chattering), _g(r.envelope_activity_median), _gains(r.params, r.scaled)]))
     return "\n".join(lines)
+
+
+_MODELS = {"paper": "load-pressure model", "two_chamber": "two-chamber model"}
+
+
+def _p(x: float) -> str:
+    return "∞" if x == math.inf else f"{x:.3g}"
+
+
+def held_out_table(records) -> str:
+    """The judged front points (knee, best of each objective) on the held-out set, beside their design figures."""
+    models = list(records.held_out[0].rows) if records.held_out else []
+    head = ["controller", "front point", f"design: nominal [m], envelope p{records.percentile:g} [m], TV(u)/s [V/s]"]
+    for m in models:
+        head += [f"held-out, {_MODELS.get(m, m)}: completed, p90 [m], median TV(u)/s [V/s]"]
+    lines = [row(head), rule(len(head))]
+    for j in records.held_out:
+        pt = records.of(j.controller).points[j.index]
+        cells = [records.of(j.controller).display, j.label,
+                 f"{_g(pt.nominal_error)}, {_g(pt.envelope_p90)}, {_g(pt.activity)}"]
+        for m in models:
+            r = j.rows[m]
+            cells.append(f"{r['completed']}/{r['runs']}, {_p(r['p90_error'])}, "
+                         f"{'—' if r['median_u_tv'] is None else _g(r['median_u_tv'])}")
+        lines.append(row(cells))
+    return "\n".join(lines)
+
+
+def held_out_sentence(records) -> str:
+    """Which knee ranks first on the held-out set (completion first, then p90), on each model."""
+    parts = []
+    for m in (records.held_out[0].rows if records.held_out else {}):
+        knees = [j for j in records.held_out if j.label.startswith("knee")]
+        ranked = sorted(knees, key=lambda j: (-j.rows[m]["completed"], j.rows[m]["p90_error"]))
+        parts.append(f"on the {_MODELS.get(m, m)}, "
+                     + ", ".join(f"{records.of(j.controller).display} ({j.rows[m]['completed']}/{j.rows[m]['runs']}, "
+                                 f"p90 {_p(j.rows[m]['p90_error'])}" + ("" if j.rows[m]["p90_error"] == math.inf else " m") + ")"
+                                 for j in ranked))
+    return ("Judged on the selection study's held-out set, which no search saw, the knees rank " + "; ".join(parts)
+            + " (completion first, then the p90).") if parts else ""
 
 
 def pareto_sentences(records, finding: ParetoFinding | None = None) -> list[str]:
@@ -120,6 +160,11 @@ def render_markdown(records, figdir: str = "figures", level: int = 3) -> str:
              "`hydroservo pareto` searches them again).", "",
              knee_table(r, f), ""]
     lines += [" ".join(pareto_sentences(r, f)), ""]
+    if r.held_out:
+        lines += ["The knee and the best point of each objective of every front, run on the selection study's held-out "
+                  "cases (other references, plants, seeds, spool lags, delay and offsets, on both plant models; "
+                  "`python3 -m hydroservo.experiments.studies.pareto --held-out`):", "", held_out_table(r), "",
+                  held_out_sentence(r), ""]
     lines.append(fig(PARETO_FIGURES[0], "Pareto fronts: nominal accuracy (left) and control activity (right) against "
                      "the envelope percentile, every controller on the same axes; stars: knee points; grey: failures."))
     return "\n".join(lines)
@@ -131,4 +176,5 @@ def docs_block(records, figure: str = "figures/pareto_fronts.png") -> str:
     return "\n".join([
         f"Searched {r.created[:10]} (hydroservo {r.versions.get('hydroservo', '?')}, cma {r.versions.get('cma', '?')}): "
         f"{r.optimiser}, budget {r.budget} per controller, seed {r.seed}; {r.n_nominal} nominal and {r.n_envelope} "
-        "envelope runs.", "", knee_table(r), "", " ".join(pareto_sentences(r)), "", f"![Pareto fronts]({figure})"])
+        "envelope runs.", "", knee_table(r), "", " ".join(pareto_sentences(r)), "",
+        *([held_out_table(r), "", held_out_sentence(r), ""] if r.held_out else []), f"![Pareto fronts]({figure})"])
