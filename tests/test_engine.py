@@ -217,6 +217,28 @@ def test_the_controller_uses_its_own_supply_pressure_not_the_plants():
     assert not np.array_equal(same_design.u, other_design.u)
 
 
+@pytest.mark.parametrize("y0", [0.013, -0.007, 0.0, -0.0])
+def test_the_prefilter_past_its_blend_is_the_blend_formula_bit_for_bit(y0):
+    """offset_blend stops evaluating blend7 once τ = k·dt/T reaches 1 (its counter becomes −1):
+    every sample, before and after, is the formula x_d + δ0·(1 − b0), ẋ_d − δ0·b1/T, … of the
+    reference pre-filter with b = blend7(k·dt/T), bit for bit (signed zeros included)."""
+    from hydroservo.controllers.prefilter import offset_blend
+    from hydroservo.signals.references import blend7
+
+    dt, t_reach, n = 5e-4, 0.01, 60  # the blend ends at sample 20
+    st = np.zeros(2)
+    rng = np.random.default_rng(0)
+    for k in range(n):
+        ref = rng.normal(size=4) if k % 3 else np.array([-0.0, 0.0, -0.0, 0.0])
+        got = np.array(offset_blend(st, 0, y0 if k == 0 else 1.0, *ref, t_reach, dt))
+        d0 = y0 - ref[0] if k == 0 else d0  # δ0, taken at the first sample
+        b0, b1, b2, b3 = blend7(k * dt / t_reach)
+        want = np.array([ref[0] + d0 * (1.0 - b0), ref[1] - d0 * b1 / t_reach,
+                         ref[2] - d0 * b2 / (t_reach * t_reach), ref[3] - d0 * b3 / (t_reach * t_reach * t_reach)])
+        np.testing.assert_array_equal(got.view(np.uint64), want.view(np.uint64), err_msg=f"sample {k}")
+    assert st[0] == -1.0 and st[1] == d0
+
+
 # --------------------------------------------------------------------------- the servo-valve plant
 
 
