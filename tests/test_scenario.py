@@ -88,3 +88,18 @@ def test_scenario_rejects_what_is_not_registered():
         hs.Scenario(object(), hs.FOFA())
     with pytest.raises(hs.ParameterTypeError, match="settings"):
         hs.Scenario(hs.PlantParams(), hs.FOFA(), "sine2", {"dt": 1e-3})
+
+
+def test_a_runs_result_does_not_depend_on_the_runs_it_is_batched_with():
+    """Substeps are derived per scenario: a nominal run batched with a stiff plant (βe × 10: 3 RK4
+    steps per sample against the nominal plant's 1) is the nominal run alone, bit for bit."""
+    from hydroservo.simulation.settings import RunSettings
+
+    settings = RunSettings(duration=1.0)
+    nominal = hs.Scenario(hs.PlantParams(), hs.FOFA(), "sine2", settings)
+    stiff = hs.Scenario(hs.PlantParams(beta_e=2e9), hs.FOFA(), "sine2", settings)
+    assert stiff.plant.substeps_for(settings.dt) > nominal.plant.substeps_for(settings.dt)
+    alone = hs.run_scenarios([nominal], keep="series")[0].result
+    together = hs.run_scenarios([stiff, nominal], keep="series")[1].result
+    np.testing.assert_array_equal(alone.x, together.x)
+    np.testing.assert_array_equal(alone.u, together.u)

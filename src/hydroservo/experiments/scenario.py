@@ -127,8 +127,13 @@ class ScenarioOutcome:
 
 
 def _group_key(sc: Scenario) -> tuple:
+    """What one batch shares. Substeps are resolved per scenario (its own plant's fastest mode,
+    where not given): a batch derives one count from its stiffest plant, so without this a run's
+    result would depend on the runs it happened to be batched with."""
     s = sc.settings
-    return (s.dt, sc.duration, s.substeps, s.position_limit, s.steady_window, s.tracking_bound)
+    derive = getattr(sc.plant, "substeps_for", None)  # a registered plant model may not declare it
+    substeps = s.substeps if s.substeps is not None or derive is None else derive(s.dt)
+    return (s.dt, sc.duration, substeps, s.position_limit, s.steady_window, s.tracking_bound)
 
 
 def _batch(scenarios: list[Scenario], keep: str, threads: int | None):
@@ -139,7 +144,7 @@ def _batch(scenarios: list[Scenario], keep: str, threads: int | None):
         noise_std=[sc.settings.noise_std for sc in scenarios],
         pressure_noise_std=[sc.settings.pressure_noise_std for sc in scenarios],
         delay_samples=[sc.settings.delay_samples for sc in scenarios], x0=[sc.x0() for sc in scenarios],
-        disturbance=[sc.settings.disturbance_arg for sc in scenarios], substeps=first.substeps,
+        disturbance=[sc.settings.disturbance_arg for sc in scenarios], substeps=_group_key(scenarios[0])[2],
         position_limit=first.position_limit, steady_window=first.steady_window,
         tracking_bound=first.tracking_bound, keep=keep, threads=threads)
 

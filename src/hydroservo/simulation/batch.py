@@ -204,7 +204,10 @@ def simulate_batch(
         As for :func:`hydroservo.simulate`, one value or one per run.
     substeps, position_limit, steady_window, tracking_bound :
         As for :func:`hydroservo.simulate`, shared by all runs (a ``tracking_bound`` of None
-        applies the default rule to each run's own reference and plant).
+        applies the default rule to each run's own reference and plant). ``substeps=None`` derives
+        one count from the stiffest plant of the batch, so a run batched with a stiffer plant is
+        integrated more finely than alone; :func:`hydroservo.run_scenarios` (and every study and
+        sweep, which use it) batches runs by their own derived count instead.
     keep : {"metrics", "series"}
         ``"metrics"`` (default) keeps per-run metrics only, so memory grows with the number of
         runs, not runs × samples; ``"series"`` keeps the time series too (``batch[i]``).
