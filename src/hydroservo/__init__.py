@@ -1,6 +1,13 @@
 """hydroservo: finite-time output-feedback control with parameter adaptation (FOFA) for
 electro-hydraulic servo systems, with its LOFC and PID baselines (Machines 2021, 9(10), 214)."""
 
+import os as _os
+
+from . import _kernel_cache
+
+if _os.environ.get("HYDROSERVO_KEEP_KERNEL_CACHE") != "1":  # cached kernels compiled from other sources go
+    _kernel_cache.ensure_consistent()
+
 from . import registry
 from . import plants, controllers  # noqa: F401  (each module registers its plant model / controller)
 from .simulation.contract import ContractReport, ControllerContractError, check_controller

@@ -1,0 +1,87 @@
+"""Keep numba's on-disk cache of hydroservo's kernels consistent with the package's sources.
+
+numba keys a cached function on the stamp of its *own* source file only. The compiled loop
+(:mod:`hydroservo.simulation.kernel`) inlines the kernels of the controllers, plants, signals and
+metrics from other files, so after an edit of, say, ``controllers/fofa.py`` (or an upgrade that
+leaves old cache files behind) the loop's cache still holds the old inlined code, and nothing
+says so: a new field shifts the parameter slots and the runs read the wrong numbers.
+
+:func:`ensure_consistent` runs once at ``import hydroservo``: it hashes every source file of the
+package, and wherever a cache directory of the package's kernels holds a stamp of other sources
+(or none), it removes the cached kernels there (``*.nbi``, ``*.nbc``: they compile again on first
+use) and writes the stamp of these sources. Only numba's files in the package's own cache
+directories are touched (numba's in-tree ``__pycache__``, ``NUMBA_CACHE_DIR`` and its user-wide
+directory, which mirror the package's folders). ``HYDROSERVO_KEEP_KERNEL_CACHE=1`` skips the check.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+from pathlib import Path
+
+__all__ = ["PACKAGE_ROOT", "STAMP_NAME", "source_digest", "cache_dirs", "ensure_consistent"]
+
+PACKAGE_ROOT = Path(__file__).resolve().parent
+#: The stamp file written into each cache directory.
+STAMP_NAME = "hydroservo-sources.sha256"
+_CACHE_SUFFIXES = (".nbi", ".nbc")
+
+
+def source_digest(root: Path = PACKAGE_ROOT) -> str:
+    """SHA-256 over the relative path and the bytes of every ``*.py`` file under ``root``."""
+    h = hashlib.sha256()
+    for p in sorted(Path(root).rglob("*.py")):
+        h.update(p.relative_to(root).as_posix().encode())
+        h.update(b"\0")
+        h.update(p.read_bytes())
+        h.update(b"\0")
+    return h.hexdigest()
+
+
+def cache_dirs(root: Path = PACKAGE_ROOT) -> list[Path]:
+    """Every directory where numba may cache a kernel defined under ``root``: for each source
+    folder, its ``__pycache__``, its mirror under ``NUMBA_CACHE_DIR`` (if set) and under numba's
+    user-wide cache directory (numba's own locators, :mod:`numba.core.caching`)."""
+    from numba.core import caching, config
+    from numba.misc.appdirs import AppDirs
+
+    user_wide = Path(AppDirs(appname="numba", appauthor=False).user_cache_dir)
+    out = set()
+    for folder in {p.parent for p in Path(root).rglob("*.py")}:
+        sub = caching._CacheLocator.get_suitable_cache_subpath(str(folder / "__init__.py"))
+        out.add(folder / "__pycache__")
+        out.add(user_wide / sub)
+        if config.CACHE_DIR:
+            out.add(Path(config.CACHE_DIR) / sub)
+    return sorted(out)
+
+
+def _write_stamp(folder: Path, digest: str) -> None:
+    tmp = folder / f".{STAMP_NAME}.{os.getpid()}"
+    tmp.write_text(digest + "\n", encoding="utf-8")
+    os.replace(tmp, folder / STAMP_NAME)  # atomic: another process reads the old or the new stamp
+
+
+def ensure_consistent(root: Path = PACKAGE_ROOT) -> int:
+    """Remove cached kernels compiled from other sources than ``root``'s; returns how many files
+    were removed. Directories that cannot be read or written are left alone."""
+    digest = source_digest(root)
+    removed = 0
+    for folder in cache_dirs(root):
+        try:
+            if folder.name == "__pycache__" and folder.parent.is_dir():  # in-tree: numba's first choice
+                folder.mkdir(exist_ok=True)
+            if not folder.is_dir():
+                continue
+            stamp = folder / STAMP_NAME
+            if stamp.is_file() and stamp.read_text(encoding="utf-8").strip() == digest:
+                continue
+            for f in folder.iterdir():
+                if f.suffix in _CACHE_SUFFIXES:
+                    f.unlink(missing_ok=True)
+                    removed += 1
+            _write_stamp(folder, digest)
+        except OSError:
+            continue
+    return removed
