@@ -237,3 +237,39 @@ def test_a_sine_from_rest_is_checked_for_its_start_and_one_on_its_envelope_is_no
     slow = hs.feasibility(plant, hs.Sine(0.05, 4 * math.pi, rate=math.inf), 8.0)
     assert slow.feasible and slow.start.met and slow.start.ratio < 0.5
     assert hs.feasibility(plant, "sine2", 8.0).start is None  # the paper's envelope starts it at rest
+
+
+# --- the rule the studies share: a run's feasibility -------------------------------------------
+
+
+def test_a_scenarios_feasibility_is_hs_feasibility_with_the_runs_dt_duration_and_disturbance():
+    """Scenario.feasibility (what sweeps, the tuner and the studies ask) is hs.feasibility of the
+    run's true plant at its dt over its duration, with its disturbance; the nominal plant the
+    controller was designed for plays no part."""
+    from hydroservo.analysis.feasibility import run_feasibility
+
+    weak = hs.PlantParams(kt=hs.PlantParams().kt / 100.0)  # a valve 100× smaller: sine2 asks too much flow
+    settings = hs.RunSettings(dt=1e-3, duration=6.0)
+    sc = hs.Scenario(weak, hs.LOFC(), "sine2", settings, nominal=hs.PlantParams())
+    f = sc.feasibility()
+    same = hs.feasibility(weak, "sine2", 6.0, dt=1e-3, disturbance="paper")
+    assert (f.feasible, f.limits, f.velocity.ratio, f.dt, f.duration, f.disturbance) == \
+        (False, ("velocity",), same.velocity.ratio, 1e-3, 6.0, True)
+    assert f.reason == "velocity" and same.reason == "velocity"
+    ok = hs.Scenario(hs.PlantParams(), hs.LOFC(), "sine2", settings.replace(disturbance="none")).feasibility()
+    assert ok.feasible and ok.reason == "" and not ok.disturbance
+    # the duration: the settings', else the reference's own
+    assert run_feasibility(hs.PlantParams(), "p2p", hs.RunSettings()).duration == hs.reference("p2p").default_duration
+    with pytest.raises(hs.ParameterTypeError, match="settings"):
+        run_feasibility(hs.PlantParams(), "sine2", {"dt": 1e-3})
+
+
+def test_an_envelope_points_feasibility_reads_its_plant_relative_to_the_base():
+    from hydroservo.experiments.envelope import nominal_point
+
+    p = nominal_point("sine2", **{"plant.kt": 1 / 40})
+    f = p.feasibility()
+    assert not f.feasible and f.limits == ("velocity",) and f.dt == p.dt
+    assert nominal_point("sine2").feasibility().feasible
+    short = hs.PlantParams(stroke=0.5)  # sine2 travels ±0.31 m in its 20 s: beyond ±0.25 m
+    assert nominal_point("sine2").feasibility(short).limits == ("travel",)

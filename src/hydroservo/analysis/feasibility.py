@@ -58,9 +58,9 @@ from ..plants.cylinder import PlantParams
 from ..signals.disturbances import SineDisturbance
 from ..simulation.execute import as_reference
 from ..simulation.memory import check_memory
-from ..simulation.settings import PAPER_DT, default_tracking_bound
+from ..simulation.settings import PAPER_DT, RunSettings, default_tracking_bound
 
-__all__ = ["DEFAULT_MARGIN", "LIMITS", "Feasibility", "LimitCheck", "feasibility"]
+__all__ = ["DEFAULT_MARGIN", "LIMITS", "Feasibility", "LimitCheck", "feasibility", "run_feasibility"]
 
 #: Share of the valve's speed and of the stall force the reference may not use (the margin rule).
 DEFAULT_MARGIN = 0.1
@@ -152,6 +152,12 @@ class Feasibility:
     def limits(self) -> tuple[str, ...]:
         """The names of the limits that are not met (empty when feasible)."""
         return tuple(c.name for c in self.checks if not c.met)
+
+    @property
+    def reason(self) -> str:
+        """Why the reference is infeasible, as stored by studies and sweeps: the names of the
+        limits not met, comma-separated in the order of :data:`LIMITS` (``""`` when feasible)."""
+        return ",".join(self.limits)
 
     @property
     def message(self) -> str:
@@ -300,3 +306,42 @@ def feasibility(plant, reference, duration=None, *, stroke=None, dt: float = PAP
     name = getattr(ref, "name", type(ref).__name__)
     return Feasibility(velocity=velocity, force=force, travel=travel, margin=margin, reference=str(name),
                        duration=duration, dt=dt, disturbance=dist is not None, start=start)
+
+
+def run_feasibility(plant, reference, settings: RunSettings, duration: float | None = None, *,
+                    margin: float = DEFAULT_MARGIN) -> Feasibility:
+    """:func:`feasibility` of one run, as every study asks it before it judges a controller.
+
+    The one rule the sweeps, the tuner's objective and the report's studies share (through
+    :meth:`hydroservo.Scenario.feasibility` and :meth:`hydroservo.experiments.envelope.EnvelopePoint.feasibility`):
+    the reference against the run's *true* plant (what the cylinder has, whatever the controller
+    was designed for), sampled at the run's ``dt`` over its duration, with the run's disturbance
+    counted as :func:`feasibility` counts it (``hydroservo run`` checks the same). A run whose
+    reference is infeasible is kept apart: no controller is blamed for it.
+
+    Parameters
+    ----------
+    plant : PlantParams
+        The run's true plant.
+    reference : str, reference object or callable
+        As for :func:`feasibility`.
+    settings : RunSettings
+        The run's settings: ``dt``, ``duration`` and ``disturbance`` are read.
+    duration : float, optional
+        The run's duration [s] where ``settings.duration`` is None (default: the reference's own).
+    margin : float
+        As for :func:`feasibility`.
+
+    Returns
+    -------
+    Feasibility
+
+    Raises
+    ------
+    ParameterTypeError
+        ``settings`` is not a :class:`~hydroservo.RunSettings`; the errors of :func:`feasibility`.
+    """
+    if not isinstance(settings, RunSettings):
+        raise ParameterTypeError("settings", settings, "a hydroservo.RunSettings")
+    dur = settings.duration if settings.duration is not None else duration
+    return feasibility(plant, reference, dur, dt=settings.dt, margin=margin, disturbance=settings.disturbance_arg)

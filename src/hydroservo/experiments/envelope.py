@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .. import _validate as v
+from ..analysis.feasibility import Feasibility, run_feasibility
 from ..simulation.settings import RunSettings
 from .scenario import Scenario, metric_arrays, run_scenarios
 from ..errors import ParameterError
@@ -152,6 +153,17 @@ class EnvelopePoint:
         """The point as a :class:`~hydroservo.Scenario` for ``controller``."""
         return Scenario(self.plant(nominal), controller, self.reference(),
                         self.settings(duration, steady_window), self.seed, nominal=nominal, label=self.label())
+
+    def feasibility(self, nominal: PlantParams | None = None, duration: float | None = None) -> Feasibility:
+        """Whether the point's reference is within what the point's plant (relative to ``nominal``)
+        can give at the point's Ts over ``duration``: :meth:`hydroservo.Scenario.feasibility` of
+        the point, without a controller (the answer does not depend on one).
+
+        Returns
+        -------
+        hydroservo.Feasibility
+        """
+        return run_feasibility(self.plant(nominal), self.reference(), self.settings(duration))
 
     def reference(self):
         """The point's reference: ``case`` itself, or the named reference it names."""

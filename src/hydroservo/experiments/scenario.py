@@ -21,6 +21,7 @@ import numpy as np
 
 from .. import registry
 from ..errors import ParameterError, ParameterTypeError
+from ..analysis.feasibility import Feasibility, run_feasibility
 from ..outcomes.verdict import metrics as run_metrics
 from ..plants.cylinder import PlantParams
 from ..signals.references import REFERENCE_NAMES, reference as named_reference
@@ -99,6 +100,18 @@ class Scenario:
         """The initial state (y, ẏ, P_L): at rest, ``x0_offset`` away from the reference's start."""
         y0 = float(self.reference.evaluate(np.zeros(1))[0, 0]) + self.settings.x0_offset
         return (y0, 0.0, 0.0)
+
+    def feasibility(self) -> Feasibility:
+        """Whether this scenario's reference is within what its true plant can give, and if not
+        which limit it breaks (:func:`hydroservo.analysis.feasibility.run_feasibility`: the run's
+        dt, duration and disturbance). The rule every study applies before it judges a
+        controller: an infeasible scenario is kept apart, and no controller is blamed for it.
+
+        Returns
+        -------
+        hydroservo.Feasibility
+        """
+        return run_feasibility(self.plant, self.reference, self.settings, self.duration)
 
     def simulate(self):
         """This scenario as one :func:`hydroservo.simulate` call (its full time series)."""

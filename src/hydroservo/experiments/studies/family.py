@@ -16,7 +16,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from ... import registry
-from ...analysis.feasibility import feasibility
 from ...plants.cylinder import PlantParams
 from ...signals.references import MultiSine, PointToPoint, Sine
 from ...signals.sampled import SampledReference
@@ -93,13 +92,12 @@ def run_family(plant: PlantParams | None = None, controllers=CONTROLLERS) -> lis
     plant = PlantParams() if plant is None else plant
     refs = family()
     settings = RunSettings(duration=DURATION, steady_window=WINDOW)
-    feas = {}
-    for name, ref in refs.items():
-        f = feasibility(plant, ref, DURATION)
-        broken = [c.name for c in f.checks if not c.met]
-        feas[name] = (bool(f.feasible), broken[0] if broken else "")
     scen = [Scenario(plant, registry.controller_entry(c).cls(), ref, settings, 0, label=name, tags={"controller": c})
             for c in controllers for name, ref in refs.items()]
+    feas = {}
+    for sc in scen[:len(refs)]:  # the same plant, reference and settings for every controller
+        f = sc.feasibility()  # the rule every study shares
+        feas[sc.label] = (bool(f.feasible), f.limits[0] if f.limits else "")
     out = []
     for sc, o in zip(scen, run_scenarios(scen, on_error="record")):
         err = o.metrics.get("steady_max_abs_error")

@@ -155,10 +155,9 @@ def held_out_scenarios(controllers: dict, model: str = "paper") -> list[Scenario
 
 def _feasible(sc: Scenario) -> bool:
     """Whether the scenario's reference is within what its plant can give
-    (:func:`hydroservo.feasibility`): an infeasible run is kept apart, no controller blamed."""
-    from ...analysis.feasibility import feasibility
-
-    return bool(feasibility(sc.plant, sc.reference, sc.settings.duration, dt=sc.settings.dt).feasible)
+    (:meth:`hydroservo.Scenario.feasibility`, the rule every study shares): an infeasible run is
+    kept apart, no controller blamed."""
+    return bool(sc.feasibility().feasible)
 
 
 def _record(o) -> dict:
