@@ -414,3 +414,104 @@ def test_a_sweep_over_another_plant_model_varies_its_own_keys(tmp_path):
         parse_sweep(text.replace('plant_model = "servo_valve"\n', ""), "ideal.toml")
     with pytest.raises(hs.ConfigError, match="plant_model"):
         parse_sweep(text.replace('"servo_valve"', '"hydrostatic"'), "bad.toml")
+
+
+# --------------------------------------------------------------------------- feasibility
+
+FEAS = """\
+[sweep]
+name = "feas"
+cases = ["sine1", "p2p"]
+controllers = ["fofa", "lofc"]
+duration = 3.0
+steady_window = 1.0
+seeds = 1
+seed = 3
+
+[grid]
+"plant.Ps" = [7e6, 2e5]
+"""
+
+
+def test_an_infeasible_point_is_flagged_and_not_counted_as_a_controller_failure(tmp_path):
+    """Point 1's true supply is 0.2 MPa (the controllers keep their 7 MPa): the references ask
+    more force and flow than the cylinder has. Its runs are stored with feasible = 0 and the
+    limits, and the summary, the comparisons and the CLI line keep them apart; point 0's runs
+    are feasible and judged as before."""
+    from hydroservo.experiments.sweep.report import (
+        conclusion,
+        feasibility_sentence,
+        markdown_table,
+        summary_table,
+        winners,
+    )
+
+    sweep_file = tmp_path / "feas.toml"
+    sweep_file.write_text(FEAS, encoding="utf-8")
+    store = tmp_path / "feas.sqlite"
+    proc = _cli("sweep", str(sweep_file), "--store", str(store))
+    assert proc.returncode == 0, proc.stderr
+    df = hs.load_sweep(store)
+    bad, good = df[df["point"] == 1], df[df["point"] == 0]
+    assert (bad["feasible"] == 0).all() and set(bad["infeasible_limits"]) == {"velocity,force"}
+    assert (good["feasible"] == 1).all() and good["infeasible_limits"].isna().all()
+    assert (good["status"] == "ok").all()
+    failed_apart = int((bad["status"] != "ok").sum())
+    assert failed_apart >= 1  # a run that did not complete ... which no controller is blamed for
+    assert f"{len(bad)} infeasible, not counted" in proc.stdout and f"({len(good)} ok;" in proc.stdout
+
+    summary = summary_table(df)
+    for r in summary.to_dict("records"):
+        assert (r["runs"], r["infeasible"], r["ok"], r["diverged"], r["errors"]) == (2, 1, 1, 0, 0)
+    assert len(winners(df)) == len(good) // 2  # the feasible comparisons only
+    assert "infeasible (not counted)" in markdown_table(summary)
+    assert "does not complete 0 of its 2 feasible runs (0.0 %)" in conclusion(df, summary)
+    assert feasibility_sentence(df).startswith(f"{len(bad)} run(s) (2 point × case) ask more than their plant")
+
+    proc = _cli("sweep-report", str(store), "--out", str(tmp_path / "rep"))
+    assert proc.returncode == 0, proc.stderr
+    assert "kept apart, not counted" in (tmp_path / "rep" / "SUMMARY.md").read_text(encoding="utf-8")
+
+
+def test_a_feasible_sweep_flags_nothing(reference_rows):
+    from hydroservo.experiments.sweep.report import (
+        feasibility_sentence,
+        markdown_table,
+        summary_table,
+    )
+
+    assert (reference_rows["feasible"] == 1).all() and reference_rows["infeasible_limits"].isna().all()
+    summary = summary_table(reference_rows)
+    assert (summary["infeasible"] == 0).all() and "infeasible" not in markdown_table(summary)
+    assert feasibility_sentence(reference_rows).startswith("Every run's reference is feasible")
+
+
+def _as_version_1(path: Path, keep: int) -> None:
+    """Make a store what a version-1 hydroservo wrote: no feasibility columns, the first ``keep`` runs."""
+    with sqlite3.connect(path) as conn:
+        conn.execute("DELETE FROM runs WHERE id >= ?", (keep,))
+        conn.execute('ALTER TABLE runs DROP COLUMN "feasible"')
+        conn.execute('ALTER TABLE runs DROP COLUMN "infeasible_limits"')
+        conn.execute("UPDATE meta SET value = '1' WHERE key = 'schema_version'")
+
+
+def test_a_store_from_before_the_feasibility_columns_resumes_and_is_completed(tmp_path, small, reference_rows):
+    """A version-1 store (no feasible column) is still read and reported (feasibility: not
+    recorded, every run counted) and still resumes: the columns are added, filled for the runs
+    it held, and the rows are those of a fresh sweep."""
+    from hydroservo.experiments.store import SweepStore
+    from hydroservo.experiments.sweep.report import feasibility_sentence, summary_table
+
+    store = tmp_path / "old.sqlite"
+    hs.run_sweep(small, store)
+    _as_version_1(store, keep=10)
+    old = hs.load_sweep(store)
+    assert "feasible" not in old and len(old) == 10
+    assert (summary_table(old)["infeasible"] == 0).all()
+    assert feasibility_sentence(old).startswith("Feasibility was not recorded")
+    outcome = hs.run_sweep(small, store, resume=True)
+    assert outcome.ran == small.n_runs - 10
+    with SweepStore.open(store) as db:
+        assert db.has_feasibility and db.meta()["schema_version"] == "2"
+    df = hs.load_sweep(store)
+    _same(reference_rows, df)  # the added columns hold what a fresh sweep stores

@@ -9,8 +9,15 @@ Tables
     One row per run: ``id`` (PRIMARY KEY), ``point``, ``case``, ``controller``, ``seed_index``,
     ``noise_seed``, one column per factor (named by its dotted key, e.g. ``"plant.m"``),
     ``status`` (``ok``, a :class:`~hydroservo.Status` value for a run that diverged, or
-    ``error``), ``t_stop``, ``message`` and the metrics of
-    :data:`hydroservo.simulation.batch.SCALAR_METRICS` (NULL where undefined).
+    ``error``), ``t_stop``, ``message``, ``feasible`` and ``infeasible_limits``, and the
+    metrics of :data:`hydroservo.simulation.batch.SCALAR_METRICS` (NULL where undefined).
+
+``feasible`` is 1 when the run's reference is within what its true plant can give
+(:meth:`hydroservo.Scenario.feasibility`), 0 when it is not, NULL when it could not be
+checked (a run that could not be built); ``infeasible_limits`` names the limits not met
+(``"velocity"``, ``"force,travel"``, ...; NULL otherwise). A store written before these two
+columns existed (schema version 1) is completed on ``--resume``: the columns are added and
+filled for the runs it holds, in one transaction (:meth:`SweepStore.add_feasibility`).
 
 Each finished chunk is inserted in one transaction, so a crash (even SIGKILL) leaves the
 committed chunks whole and nothing of the others: no partial row, and the primary key makes a
@@ -29,14 +36,17 @@ import numpy as np
 from ..simulation.batch import SCALAR_METRICS
 from ..errors import ConfigError
 
-__all__ = ["SweepStore", "FIXED_COLUMNS", "METRIC_COLUMNS", "load_sweep"]
+__all__ = ["SweepStore", "FIXED_COLUMNS", "FEASIBILITY_COLUMNS", "METRIC_COLUMNS", "load_sweep"]
 
 #: Columns every row has before its factor columns.
 FIXED_COLUMNS = ("id", "point", "case", "controller", "seed_index", "noise_seed")
 #: How a run ended, after the factor columns.
 OUTCOME_COLUMNS = ("status", "t_stop", "message")
+#: Whether the run's reference is feasible for its plant, and which limits it breaks if not.
+FEASIBILITY_COLUMNS = ("feasible", "infeasible_limits")
 METRIC_COLUMNS = SCALAR_METRICS
-SCHEMA_VERSION = "1"
+#: 2: the feasibility columns (a version-1 store has none; :meth:`SweepStore.add_feasibility`).
+SCHEMA_VERSION = "2"
 
 
 def _q(name: str) -> str:
@@ -88,6 +98,7 @@ class SweepStore:
                 f"{_q('noise_seed')} INTEGER NOT NULL"]
         cols += [_q(k) for k in sweep.factor_keys]  # no declared type: numbers stay numbers, text stays text
         cols += [f"{_q('status')} TEXT NOT NULL", f"{_q('t_stop')} REAL", f"{_q('message')} TEXT"]
+        cols += [f"{_q('feasible')} INTEGER", f"{_q('infeasible_limits')} TEXT"]
         cols += [f"{_q(m)} REAL" for m in METRIC_COLUMNS]
         meta = {"schema_version": SCHEMA_VERSION, "name": sweep.name, "sweep_text": sweep.text,
                 "source": sweep.source, "hydroservo_version": version, "n_runs": str(sweep.n_runs),
@@ -136,6 +147,11 @@ class SweepStore:
     def factor_keys(self) -> list[str]:
         return json.loads(self.meta()["factor_keys"])
 
+    @property
+    def has_feasibility(self) -> bool:
+        """Whether the runs table has the feasibility columns (a schema-version-1 store has not)."""
+        return set(FEASIBILITY_COLUMNS) <= set(self.columns)
+
     def count(self) -> int:
         return int(self.conn.execute("SELECT COUNT(*) FROM runs").fetchone()[0])
 
@@ -165,6 +181,38 @@ class SweepStore:
         values = [tuple(_sql_value(r.get(c)) for c in cols) for r in rows]
         with _transaction(self.conn):
             self.conn.executemany(sql, values)
+
+    def add_feasibility(self, check) -> int:
+        """Complete a store written before the feasibility columns: add them and fill them for
+        every stored run, in one transaction (all or nothing), and record schema version 2.
+
+        Parameters
+        ----------
+        check : callable
+            ``check(point, case) -> (feasible, limits)``: ``feasible`` True, False or None (not
+            checked), ``limits`` the names of the limits not met, comma-separated, or None.
+            Called once per stored (point, case): feasibility does not depend on the controller
+            or the noise seed.
+
+        Returns
+        -------
+        int
+            The number of (point, case) pairs checked (0 if the store had the columns already).
+        """
+        if self.has_feasibility:
+            return 0
+        pairs = list(self.conn.execute(f"SELECT DISTINCT {_q('point')}, {_q('case')} FROM runs ORDER BY 1, 2"))
+        values = []
+        for point, case in pairs:
+            feasible, limits = check(int(point), str(case))
+            values.append((None if feasible is None else int(bool(feasible)), limits or None, point, case))
+        with _transaction(self.conn):
+            self.conn.execute(f"ALTER TABLE runs ADD COLUMN {_q('feasible')} INTEGER")
+            self.conn.execute(f"ALTER TABLE runs ADD COLUMN {_q('infeasible_limits')} TEXT")
+            self.conn.executemany(f"UPDATE runs SET {_q('feasible')} = ?, {_q('infeasible_limits')} = ? "
+                                  f"WHERE {_q('point')} = ? AND {_q('case')} = ?", values)
+            self.conn.execute("INSERT OR REPLACE INTO meta VALUES ('schema_version', ?)", (SCHEMA_VERSION,))
+        return len(pairs)
 
     # ----------------------------------------------------------------- export
     def dataframe(self):
@@ -208,8 +256,9 @@ def load_sweep(path):
     """The runs of a sweep store as a pandas DataFrame, one row per run sorted by id.
 
     Columns: ``id, point, case, controller, seed_index, noise_seed``, one per factor (its
-    dotted key), ``status, t_stop, message`` and the metrics (NaN where undefined). The
-    provenance is in ``df.attrs`` (``sweep_text``, ``hydroservo_version``, ...).
+    dotted key), ``status, t_stop, message``, ``feasible, infeasible_limits`` (absent from a
+    store written before them that was never resumed) and the metrics (NaN where undefined).
+    The provenance is in ``df.attrs`` (``sweep_text``, ``hydroservo_version``, ...).
     """
     with SweepStore.open(path) as store:
         df = store.dataframe()

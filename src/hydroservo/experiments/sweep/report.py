@@ -1,9 +1,12 @@
 """The summary of a sweep store: tables computed from the rows, figures drawn from them, and a
 Markdown summary that only formats what was computed.
 
-* :func:`summary_table` — per case and controller: runs, completed, diverged, errors, the
-  median, 95th percentile and worst steady error (max |e| over the final window) of the
-  completed runs, and the share of comparisons it wins.
+* :func:`summary_table` — per case and controller: runs, infeasible, completed, diverged,
+  errors, the median, 95th percentile and worst steady error (max |e| over the final window)
+  of the completed runs, and the share of comparisons it wins.
+* A run whose reference is infeasible for its plant (:meth:`hydroservo.Scenario.feasibility`,
+  the store's ``feasible`` column) is kept apart: counted as infeasible and in nothing else, so
+  no controller is blamed for it (:func:`feasibility_sentence` says how many).
 * A *comparison* is one point × case × noise seed with a row for every controller of the
   sweep; the controller with the smallest steady error wins it (a run that diverged or raised
   counts as infinitely bad; a comparison no controller completes has no winner).
@@ -25,11 +28,11 @@ import numpy as np
 
 from ... import registry
 from .figures import log_factors, plot_error_distribution, plot_error_vs_factors, plot_failure_map, plot_win_map
-from .tables import STEADY, _display, _failed, _numeric_factors, choose_factors, summary_table, winners
+from .tables import (STEADY, _display, _failed, _numeric_factors, choose_factors, infeasible, judged, summary_table,
+                     winners)
 
 __all__ = ["summary_table", "winners", "markdown_table", "conclusion", "claim_sentence", "choose_factors",
-           "write_report",
-           "readme_block", "STEADY"]
+           "feasibility_sentence", "write_report", "readme_block", "STEADY", "infeasible", "judged"]
 
 def _fmt(x, kind: str = "e") -> str:
     if x is None or (isinstance(x, float) and not np.isfinite(x)):
@@ -38,14 +41,40 @@ def _fmt(x, kind: str = "e") -> str:
 
 
 def markdown_table(summary) -> str:
-    """The summary as a Markdown table."""
-    lines = ["| case | controller | runs | diverged | errors | median steady \\|e\\| [m] | 95th pct [m] "
-             "| worst completed [m] | best in |",
-             "|---|---|---:|---:|---:|---:|---:|---:|---:|"]
+    """The summary as a Markdown table (with an ``infeasible`` column where a run is infeasible)."""
+    apart = "infeasible" in summary and bool((summary["infeasible"] > 0).any())
+    lines = ["| case | controller | runs |" + (" infeasible (not counted) |" if apart else "")
+             + " diverged | errors | median steady \\|e\\| [m] | 95th pct [m] | worst completed [m] | best in |",
+             "|---|---|---:|" + ("---:|" if apart else "") + "---:|---:|---:|---:|---:|---:|"]
     for r in summary.to_dict("records"):
-        lines.append(f"| {r['case']} | {_display(r['controller'])} | {r['runs']} | {r['diverged']} | {r['errors']} "
+        lines.append(f"| {r['case']} | {_display(r['controller'])} | {r['runs']} |"
+                     + (f" {r['infeasible']} |" if apart else "") + f" {r['diverged']} | {r['errors']} "
                      f"| {_fmt(r['median'])} | {_fmt(r['p95'])} | {_fmt(r['worst'])} | {_fmt(r['best_share'], '%')} |")
     return "\n".join(lines)
+
+
+def _counted(summary):
+    """``summary`` with an ``infeasible`` column (0 where a table built without one has none)."""
+    return summary if "infeasible" in summary else summary.assign(infeasible=0)
+
+
+def feasibility_sentence(df) -> str:
+    """How many runs are infeasible for their plant and kept apart, computed from the rows;
+    says so when the store predates the ``feasible`` column."""
+    if "feasible" not in df:
+        return ("Feasibility was not recorded (a store written before the `feasible` column; `--resume` adds it): "
+                "every run is counted.")
+    bad = df[infeasible(df)]
+    if bad.empty:
+        unchecked = int(df["feasible"].isna().sum())
+        return ("Every run's reference is feasible for its plant (`hs.feasibility`)"
+                + (f", {unchecked} run(s) that could not be built unchecked" if unchecked else "") + ".")
+    pairs = bad[["point", "case"]].drop_duplicates()
+    limits = bad.drop_duplicates(["point", "case"])["infeasible_limits"].fillna("").str.split(",").explode()
+    by_limit = limits[limits != ""].value_counts()
+    return (f"{len(bad)} run(s) ({len(pairs)} point × case) ask more than their plant can give (`hs.feasibility`: "
+            + ", ".join(f"{k} {n}" for k, n in by_limit.items()) + "): they are kept apart, not counted for or "
+            "against any controller.")
 
 
 def conclusion(df, summary) -> str:
@@ -63,11 +92,15 @@ def conclusion(df, summary) -> str:
                          + "".join(f", {_display(c)} in {100 * n / total:.0f} %" for c, n in shares.iloc[1:].items())
                          + (f"; no controller completes {int(w['winner'].isna().sum())}" if w["winner"].isna().any()
                             else "") + ".")
-    by_ctrl = summary.groupby("controller")[["runs", "diverged", "errors"]].sum()
+    by_ctrl = _counted(summary).groupby("controller")[["runs", "infeasible", "diverged", "errors"]].sum()
     for ctrl in [c for c in registry.controllers() if c in by_ctrl.index]:
         r = by_ctrl.loc[ctrl]
+        n = int(r["runs"] - r["infeasible"])
+        if n == 0:
+            parts.append(f"{_display(ctrl)} has no feasible run.")
+            continue
         parts.append(f"{_display(ctrl)} does not complete {int(r['diverged'] + r['errors'])} of its "
-                     f"{int(r['runs'])} runs ({100 * (r['diverged'] + r['errors']) / r['runs']:.1f} %).")
+                     f"{n} {'feasible ' if r['infeasible'] else ''}runs ({100 * (r['diverged'] + r['errors']) / n:.1f} %).")
     return " ".join(parts)
 
 
@@ -79,8 +112,8 @@ def claim_sentence(df, summary, factors) -> str:
     if not len(w) or w["winner"].dropna().empty:
         return ""
     best = w["winner"].value_counts().index[0]
-    fail = summary.groupby("controller")[["runs", "diverged", "errors"]].sum()
-    rate = (fail["diverged"] + fail["errors"]) / fail["runs"]
+    fail = _counted(summary).groupby("controller")[["runs", "infeasible", "diverged", "errors"]].sum()
+    rate = (fail["diverged"] + fail["errors"]) / (fail["runs"] - fail["infeasible"])  # of the feasible runs
     others = [c for c in rate.index if c != best]
     def versus(c) -> str:  # each comparison said as it is
         word = "more often than" if rate[best] > rate[c] else "less often than" if rate[best] < rate[c] \
@@ -90,6 +123,7 @@ def claim_sentence(df, summary, factors) -> str:
     lead = "yet it fails" if any(rate[best] > rate[c] for c in others) else "and it fails"
     text = (f"On the claim of robustness: {_display(best)} wins the most comparisons over this envelope, "
             f"{lead} to complete {100 * rate[best]:.1f} % of its runs, " + " and ".join(versus(c) for c in others) + ".")
+    df = judged(df)
     g = df[(df["controller"] == best) & _failed(df)]
     num = [k for k in factors if k in _numeric_factors(df, factors)]
     if len(g) and num:
@@ -115,14 +149,16 @@ def write_report(store, out, failure_factors=None) -> Path:
                                   + ", ".join(_numeric_factors(df, keys)))
     pair = tuple(failure_factors) if failure_factors else choose_factors(df, keys)
     summary = summary_table(df)
+    shown = judged(df)  # the figures show the runs a controller is judged on
+    shown.attrs.update(df.attrs)
     figures = [("error_distribution.png", "Steady-error distribution per controller")]
-    plot_error_distribution(df, out / figures[0][0])
-    if plot_error_vs_factors(df, keys, out / "error_vs_factors.png"):
+    plot_error_distribution(shown, out / figures[0][0])
+    if plot_error_vs_factors(shown, keys, out / "error_vs_factors.png"):
         figures.append(("error_vs_factors.png", "Steady error against each factor"))
     if len(pair) == 2:
         logs = log_factors(df, keys)
-        plot_failure_map(df, *pair, out / "failure_map.png", log=logs)
-        plot_win_map(df, *pair, out / "win_map.png", log=logs)
+        plot_failure_map(shown, *pair, out / "failure_map.png", log=logs)
+        plot_win_map(shown, *pair, out / "win_map.png", log=logs)
         figures += [("failure_map.png", f"Failures over {pair[0]} and {pair[1]}"),
                     ("win_map.png", f"Which controller wins where ({pair[0]} × {pair[1]})")]
     n_total = int(df.attrs.get("n_runs", len(df)))
@@ -130,7 +166,8 @@ def write_report(store, out, failure_factors=None) -> Path:
              f"{len(df)} of {n_total} runs stored (hydroservo {df.attrs.get('hydroservo_version')}, sweep file "
              f"{df.attrs.get('source')}). Steady error = max |e| over the final "
              f"window of each completed run; a run that diverged or raised is counted apart.", "",
-             markdown_table(summary), "", conclusion(df, summary), "", claim_sentence(df, summary, pair), ""]
+             markdown_table(summary), "", feasibility_sentence(df), "", conclusion(df, summary), "",
+             claim_sentence(df, summary, pair), ""]
     for name, caption in figures:
         lines += [f"## {caption}", "", f"![{caption}]({name})", ""]
     lines += ["## Sweep file", "", "```toml", df.attrs.get("sweep_text", "").rstrip(), "```", ""]
@@ -150,7 +187,8 @@ def readme_block(store, figure: str | None = None) -> str:
     summary = summary_table(df)
     pair = choose_factors(df, json.loads(df.attrs["factor_keys"]))
     text = [f"Sweep `{df.attrs.get('name')}` ({len(df)} runs, hydroservo {df.attrs.get('hydroservo_version')}):", "",
-            markdown_table(summary), "", conclusion(df, summary), "", claim_sentence(df, summary, pair)]
+            markdown_table(summary), "", feasibility_sentence(df), "", conclusion(df, summary), "",
+            claim_sentence(df, summary, pair)]
     if figure:
         text += ["", f"![steady-error distribution]({figure})"]
     return "\n".join(text) + "\n"

@@ -1,6 +1,12 @@
 """The tables of a sweep summary, computed from the stored rows: per case and controller the
 runs, completions and steady-error percentiles (:func:`summary_table`), who wins each comparison
-(:func:`winners`), and which two factors a map is drawn over (:func:`choose_factors`)."""
+(:func:`winners`), and which two factors a map is drawn over (:func:`choose_factors`).
+
+A run whose reference is infeasible for its plant (``feasible = 0``,
+:meth:`hydroservo.Scenario.feasibility`) is kept apart: it is counted in ``infeasible``, and in
+nothing else: not as a completion, a divergence or an error, not in the percentiles, not in any
+comparison. :func:`judged` is the rows that are judged.
+"""
 
 from __future__ import annotations
 
@@ -9,11 +15,26 @@ import numpy as np
 from ... import registry
 from ...status import Status
 
-__all__ = ["STEADY", "summary_table", "winners", "choose_factors"]
+__all__ = ["STEADY", "summary_table", "winners", "choose_factors", "infeasible", "judged"]
 
 #: The metric the summary ranks by.
 STEADY = "steady_max_abs_error"
 _KEYS = ("point", "case", "seed_index")
+
+
+def infeasible(df):
+    """Boolean Series: the rows whose reference is infeasible for their plant (none in a store
+    written before the ``feasible`` column, where the check was not made)."""
+    import pandas as pd
+
+    if "feasible" not in df:
+        return pd.Series(False, index=df.index)
+    return pd.to_numeric(df["feasible"], errors="coerce") == 0
+
+
+def judged(df):
+    """The rows a controller is judged on: every row but the infeasible ones."""
+    return df[~infeasible(df)]
 
 
 def _failed(df):
@@ -29,10 +50,12 @@ def _score(df):
 
 def winners(df):
     """One row per comparison (point, case, seed_index) in which every controller has a row:
-    the winning controller (None if none completed) and the factor values."""
+    the winning controller (None if none completed) and the factor values. A comparison whose
+    reference is infeasible (for every controller alike: the plant is the point's) is none."""
     import pandas as pd
 
     n_ctrl = df["controller"].nunique()
+    df = judged(df)
     d = df.assign(_score=_score(df))
     counts = d.groupby(list(_KEYS))["controller"].transform("size")
     d = d[counts == n_ctrl]
@@ -46,8 +69,9 @@ def winners(df):
 
 
 def summary_table(df):
-    """Per (case, controller): runs, ok, diverged, errors, median / p95 / worst steady error of
-    the completed runs, and best share (comparisons won / comparisons)."""
+    """Per (case, controller): runs, infeasible (kept apart), ok, diverged, errors (of the
+    feasible runs: ok + diverged + errors = runs − infeasible), median / p95 / worst steady
+    error of the completed feasible runs, and best share (comparisons won / comparisons)."""
     import pandas as pd
 
     w = winners(df)
@@ -57,12 +81,14 @@ def summary_table(df):
             sorted(set(df["case"]) - {"sine1", "sine2", "p2p"}):
         wc = w[w["case"] == case]
         for ctrl in order:
-            g = df[(df["case"] == case) & (df["controller"] == ctrl)]
-            if g.empty:
+            g_all = df[(df["case"] == case) & (df["controller"] == ctrl)]
+            if g_all.empty:
                 continue
+            g = judged(g_all)
             ok = g[~_failed(g)][STEADY].astype(float).dropna()
             rows.append({
-                "case": case, "controller": ctrl, "runs": len(g), "ok": int((~_failed(g)).sum()),
+                "case": case, "controller": ctrl, "runs": len(g_all), "infeasible": len(g_all) - len(g),
+                "ok": int((~_failed(g)).sum()),
                 "diverged": int((_failed(g) & (g["status"] != "error")).sum()),
                 "errors": int((g["status"] == "error").sum()),
                 "median": float(ok.median()) if len(ok) else np.nan,
@@ -91,10 +117,12 @@ def _numeric_factors(df, keys) -> list[str]:
 
 def choose_factors(df, keys) -> tuple[str, ...]:
     """The two numeric factors that best separate failed from completed runs (largest
-    Kolmogorov-Smirnov statistic between the two groups); the first two if none failed."""
+    Kolmogorov-Smirnov statistic between the two groups, infeasible runs left out); the first
+    two if none failed."""
     from scipy.stats import ks_2samp
 
     num = _numeric_factors(df, keys)
+    df = judged(df)
     fail = _failed(df).to_numpy()
     if len(num) <= 2 or fail.all() or not fail.any():
         return tuple(num[:2])
