@@ -113,6 +113,50 @@ def test_stopped_runs_score_the_penalty():
     assert values.shape == (2, 1)
 
 
+def test_the_objective_skips_an_infeasible_point_and_charges_no_candidate_for_it():
+    """A point whose valve is 10⁴× too small for sine2 (hs.feasibility: velocity) is moved to
+    ``skipped``: the candidates' scores are those of the objective without it, although run on
+    it they would have scored far worse; the point is named in the objective's text and record."""
+    from hydroservo.experiments import envelope as env
+
+    bad = env.nominal_point("sine2", **{"plant.kt": 1e-4})
+    obj, plain = _fast_objective(points=[bad]), _fast_objective()
+    assert len(obj.points) == len(plain.points) == 1 and len(obj.skipped) == 1
+    sp = obj.skipped[0]
+    assert sp.point is bad and sp.limits == ("velocity",) and sp.message.startswith("not feasible: velocity")
+    assert "1 infeasible point skipped, not charged: sine2: kt=0.0001× (velocity)" in obj.text()
+    assert obj.to_dict()["skipped"] == [{"label": "sine2: kt=0.0001×", "limits": ["velocity"], "message": sp.message}]
+    cands = [hs.LOFC(), PID()]
+    scores, values = evaluate_candidates(cands, obj)
+    np.testing.assert_array_equal(scores, evaluate_candidates(cands, plain)[0])
+    assert values.shape == (2, 1)
+    # charged, the point would have changed the worst-case score: the cylinder cannot follow
+    charged = env.evaluate(cands[0], [bad], duration=FAST["duration"], steady_window=FAST["steady_window"])
+    err = charged.metrics["steady_max_abs_error"][0] if charged.ok[0] else obj.penalty
+    assert err > 10 * scores[0]
+    # the skipped point's plant is still a loop the constraints check (stability needs no reference)
+    from hydroservo.experiments.tuning.constraints import _loops
+
+    assert any(pl == bad.plant() for pl, _, _ in _loops(obj))
+
+
+def test_an_objective_with_no_feasible_point_is_refused_naming_each_case():
+    tiny = PlantParams(kt=1e-11)
+    with pytest.raises(ParameterError, match="objective.points") as info:
+        Objective.build(cases=("sine2", "p2p"), **FAST, plant=tiny)
+    assert "sine2: nominal: not feasible: velocity" in str(info.value) and "p2p: nominal" in str(info.value)
+
+
+def test_cli_tune_refuses_an_objective_its_plant_cannot_follow(tmp_path, capsys):
+    cfg = tmp_path / "tiny.toml"
+    cfg.write_text("[plant]\nkt = 1e-11\n", encoding="utf-8")
+    code = main(["tune", "--controller", "pid", "--config", str(cfg), "--budget", "8", "--duration", "1.5",
+                 "--steady-window", "0.5", "--out", str(tmp_path / "out")])
+    err = capsys.readouterr().err
+    assert code == 2 and "--case" in err and "sine2: nominal: not feasible: velocity" in err
+    assert not (tmp_path / "out").exists()
+
+
 def test_fofa_reports_theorem1():
     rep = constraint_report(FOFA.scaled_paper_law())  # law (A14), which Theorem 1 is about
     assert rep["kind"] == "Theorem 1" and rep["ok"]

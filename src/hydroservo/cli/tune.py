@@ -16,7 +16,8 @@ __all__ = ["add_parsers", "cmd_tune", "default_out"]
 
 _OBJECTIVE_FLAGS = {"objective": "--objective", "objective.duration": "--duration",
                     "objective.envelope_samples": "--envelope-samples", "objective.seeds": "--noise-seeds",
-                    "objective.noise_std": "--noise", "objective.steady_window": "--steady-window"}
+                    "objective.noise_std": "--noise", "objective.steady_window": "--steady-window",
+                    "objective.points": "--case"}
 _SEARCH_FLAGS = {"budget": "--budget", "popsize": "--popsize", "seed": "--seed",
                  "stability_margin": "--stability-margin"}
 DEFAULT_OBJECTIVE = "max:steady_max_abs_error"

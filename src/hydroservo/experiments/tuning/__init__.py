@@ -11,7 +11,8 @@ A tuning problem has three parts, each stated and recorded with the result:
   max |e|, ``steady_max_abs_error``) over a list of envelope points (:mod:`hydroservo.experiments.envelope`:
   cases, plants, noise levels and seeds, Ts, delay, initial offset), aggregated (default: the
   worst). A run that stops early scores ``penalty`` (1 m) × (2 − t_stop/T): large, and worse the
-  earlier it stops.
+  earlier it stops. A point whose reference its plant cannot follow (:func:`hydroservo.feasibility`)
+  is skipped, named in the objective's text and charged to no candidate (:mod:`.objective`).
 * **constraints**: for a PID, the linearised sampled loop (python-control, through
   :func:`hydroservo.analysis.linear.analyze_pid_loop`) is stable with a stated margin, spectral radius
   ≤ 1 − ``stability_margin``, on every distinct (plant, Ts, delay) of the objective and on the
@@ -30,13 +31,13 @@ accuracy, an envelope percentile and control activity on a :class:`DesignSet` (:
 """
 
 from .constraints import DEFAULT_STABILITY_LOOPS, MIN_GAIN_MARGIN_DB, MIN_PHASE_MARGIN_DEG, constraint_report
-from .objective import AGGREGATES, Objective, evaluate_candidates
+from .objective import AGGREGATES, Objective, SkippedPoint, evaluate_candidates
 from .pareto import ParetoResult, evaluate_design, pareto_search
 from .pareto_design import DesignRun, DesignSet, default_design_set
 from .search import TuneResult, toml_text, tune, write_outputs
 from .space import DEFAULT_SPACES, Dimension, SearchSpace, register_search_space, search_space
 
 __all__ = ["Dimension", "SearchSpace", "DEFAULT_SPACES", "register_search_space", "search_space", "Objective",
-           "AGGREGATES", "TuneResult", "tune", "evaluate_candidates", "constraint_report", "write_outputs",
+           "SkippedPoint", "AGGREGATES", "TuneResult", "tune", "evaluate_candidates", "constraint_report", "write_outputs",
            "toml_text", "DEFAULT_STABILITY_LOOPS", "MIN_GAIN_MARGIN_DB", "MIN_PHASE_MARGIN_DEG", "pareto_search",
            "ParetoResult", "evaluate_design", "DesignRun", "DesignSet", "default_design_set"]

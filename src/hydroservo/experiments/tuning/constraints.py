@@ -39,12 +39,15 @@ DEFAULT_STABILITY_LOOPS = ((None, PAPER_DT, 0), (None, PAPER_DT, 1))
 
 
 def _loops(objective: Objective | None, extra=DEFAULT_STABILITY_LOOPS) -> list[tuple]:
-    """Distinct (plant, dt, delay): ``extra`` (plant None = nominal), then the objective's."""
+    """Distinct (plant, dt, delay): ``extra`` (plant None = nominal), then the objective's,
+    the points it skips as infeasible included (a loop's stability does not depend on the
+    reference: their plants are still plants the controller must hold)."""
     seen, out = set(), []
     base = getattr(objective, "plant", None) or PlantParams()  # the objective's base plant
     items = [(base if pl is None else pl, dt, d) for pl, dt, d in extra]
     if objective is not None:
-        items += [(p.plant(base), p.dt, p.delay_samples) for p in objective.points]
+        points = tuple(objective.points) + tuple(sp.point for sp in getattr(objective, "skipped", ()))
+        items += [(p.plant(base), p.dt, p.delay_samples) for p in points]
     for plant, dt, delay in items:
         key = (plant.to_array().tobytes() if hasattr(plant, "to_array") else repr(plant), dt, delay)
         if key not in seen:

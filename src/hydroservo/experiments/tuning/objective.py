@@ -1,8 +1,23 @@
 """The objective of a tuning problem: a metric of every run over envelope points, aggregated
-(:class:`Objective`), and the evaluation of candidates as scenarios."""
+(:class:`Objective`), and the evaluation of candidates as scenarios.
+
+**Infeasible points are skipped.** A point whose reference asks more than the point's plant
+has (:meth:`~hydroservo.experiments.envelope.EnvelopePoint.feasibility`, the rule every study
+shares) is taken out of ``points`` when the objective is built and kept in ``skipped``
+(:class:`SkippedPoint`: the point, the limits it breaks, the figures); no candidate is run on it
+and no score is charged for it. An objective left with no point is refused (ParameterError
+naming every case and limit). Skipped rather than refused because (1) random envelope samples
+(``Objective.build(envelope_samples=n)``) can land beyond the plant through no fault of the
+user's, and refusing would make an objective the library drew itself unusable; (2) charged, such
+a point gives every candidate the same failure, which under ``max`` flattens the objective (every
+candidate at the penalty or above: nothing to choose between) and under ``fails+p90`` only
+adds a constant; (3) nothing is hidden: the skipped points are named in :meth:`Objective.text`,
+:meth:`Objective.to_dict`, and so in the tuner's TUNING.md, tuning.json and tuned.toml.
+"""
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -27,11 +42,45 @@ AGGREGATES = ("max", "mean", "rms", "fails+p90")
 
 
 @dataclass(frozen=True)
+class SkippedPoint:
+    """An envelope point an objective does not run: its reference is infeasible for its plant.
+
+    Parameters
+    ----------
+    point : EnvelopePoint
+        The point.
+    limits : tuple of str
+        The limits its reference breaks (:data:`hydroservo.analysis.feasibility.LIMITS` names).
+    message : str
+        :attr:`hydroservo.Feasibility.message`: the worst limit with its figures.
+    """
+
+    point: EnvelopePoint
+    limits: tuple
+    message: str
+
+    @property
+    def label(self) -> str:
+        return self.point.label()
+
+    def to_dict(self) -> dict:
+        return {"label": self.label, "limits": list(self.limits), "message": self.message}
+
+
+@dataclass(frozen=True)
 class Objective:
     """What a tuning minimises: ``aggregate`` over ``points`` of each run's ``metric``.
 
     Build one with :meth:`build` (cases, noise levels, seeds, envelope samples) or give the
-    envelope points directly.
+    envelope points directly. A point whose reference its plant cannot follow (relative to
+    ``plant``, over ``duration``) is moved from ``points`` to ``skipped`` when the objective is
+    built: no candidate is charged for it (why skipped and not refused: the module's docstring).
+
+    Raises
+    ------
+    ParameterError
+        Naming the field (``objective.metric``, ``objective.points``, ...); ``objective.points``
+        also when every point is infeasible, with each case and the limit it breaks.
     """
 
     points: tuple
@@ -42,6 +91,8 @@ class Objective:
     penalty: float = 1.0
     description: str = ""
     plant: object = None  # the base plant the points are relative to (None: PlantParams())
+    #: Points taken out because their reference is infeasible (filled when the objective is built).
+    skipped: tuple = ()
 
     def __post_init__(self) -> None:
         if self.metric not in SCALAR_METRICS:
@@ -61,6 +112,22 @@ class Objective:
                                      "a shorter steady_window allows shorter runs)")
             object.__setattr__(self, "duration", dur)
         object.__setattr__(self, "penalty", v.positive("objective.penalty", self.penalty))
+        skipped = tuple(self.skipped)
+        if not all(isinstance(sp, SkippedPoint) for sp in skipped):
+            raise ParameterError("objective.skipped", self.skipped, "a tuple of SkippedPoint (filled by the objective)")
+        kept = []
+        for p in pts:
+            f = p.feasibility(self.plant, self.duration)
+            if f.feasible:
+                kept.append(p)
+            else:
+                skipped += (SkippedPoint(p, f.limits, f.message),)
+        if not kept:
+            raise ParameterError("objective.points", [sp.label for sp in skipped],
+                                 "at least one point whose reference its plant can follow; every one is infeasible "
+                                 "(hs.feasibility): " + "; ".join(f"{sp.label}: {sp.message}" for sp in skipped))
+        object.__setattr__(self, "points", tuple(kept))
+        object.__setattr__(self, "skipped", skipped)
 
     @classmethod
     def parse_name(cls, text: str) -> tuple[str, str]:
@@ -105,21 +172,27 @@ class Objective:
         if n_env:
             pts += sample(n_env, envelope_seed, cases=cases, envelope=env)
         pts += list(points)
+        built = cls(tuple(pts), metric, agg, duration, steady_window, penalty, "", plant)  # infeasible points out
         where = "nominal plant" if plant is None else "the configuration's plant"
-        desc = (f"{agg} over {len(pts)} runs of {metric} (cases {', '.join(cases)}; {where} at noise "
+        desc = (f"{agg} over {len(built.points)} runs of {metric} (cases {', '.join(cases)}; {where} at noise "
                 f"σ_y ∈ {{{', '.join(f'{s:g}' for s in noise)}}} m, seeds {list(seeds)}"
                 + (f"; {n_env} envelope samples per case, seed {envelope_seed}" if n_env else "")
                 + (f"; {len(points)} extra points" if points else "")
                 + (f"; duration {duration:g} s" if duration else "; each case's own duration") + ")")
-        return cls(tuple(pts), metric, agg, duration, steady_window, penalty, desc, plant)
+        return dataclasses.replace(built, description=desc)
 
     def text(self) -> str:
-        return self.description or f"{self.aggregate} over {len(self.points)} runs of {self.metric}"
+        """One line: what is aggregated over which runs, and the points skipped as infeasible."""
+        text = self.description or f"{self.aggregate} over {len(self.points)} runs of {self.metric}"
+        if self.skipped:
+            text += (f"; {len(self.skipped)} infeasible point{'s' if len(self.skipped) != 1 else ''} skipped, not "
+                     "charged: " + ", ".join(f"{sp.label} ({', '.join(sp.limits)})" for sp in self.skipped))
+        return text
 
     def to_dict(self) -> dict:
         return {"metric": self.metric, "aggregate": self.aggregate, "runs": len(self.points),
                 "duration": self.duration, "steady_window": self.steady_window, "penalty": self.penalty,
-                "description": self.text()}
+                "description": self.text(), "skipped": [sp.to_dict() for sp in self.skipped]}
 
 
 def evaluate_candidates(candidates, objective: Objective, *, threads: int | None = None):
