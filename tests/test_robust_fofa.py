@@ -279,3 +279,33 @@ def test_quick_study_renders_its_records(tmp_path):
         assert f"{case}: {val:.2g} m" in md
     paths = write_robustness_figures(study, tmp_path)
     assert len(paths) == 2 and all(Path(p).stat().st_size > 1000 for p in paths)
+
+
+def test_an_infeasible_envelope_point_is_kept_apart_in_the_counts_and_the_section():
+    """A constructed point whose valve is 10⁴× too small for sine2 (hs.feasibility: velocity):
+    FOFA cannot complete it, yet the record counts it in no completion, stop or worst case, and
+    the section says it is kept apart; without the feasibility column the same runs would blame
+    FOFA for a stop."""
+    import dataclasses
+
+    from hydroservo.report.findings import robust_finding
+
+    points = [rb.env.nominal_point("sine2"), rb.env.nominal_point("sine2", **{"plant.kt": 1e-4})]
+    assert rb.point_feasibility(points, 6.0) == ("", "velocity")
+    rec = rb._envelope_record(rb.DESIGN_DEFAULT, hs.FOFA(), points, 6.0)
+    assert rec.infeasible == ("", "velocity") and rec.status[1] != "ok"  # it did stop ...
+    assert (rec.n, rec.n_judged, rec.infeasible_points, rec.stopped, rec.n_ok) == (2, 1, [1], [], 1)  # ... unblamed
+    assert rec.n_meeting_bar + len(rec.over_bar) == 1 and rec.worst()[1] == rec.labels[0]
+    blamed = dataclasses.replace(rec, infeasible=())
+    assert blamed.stopped == [1] and blamed.worst() == (math.inf, rec.labels[1])
+
+    reach = tuple(rb.ReachRecord(n, (0.05,), ("sine2",), (1e-6,), 0.1, b) for n, b in (("with", True), ("without", False)))
+    study = rb.RobustnessStudy(rb.theta_range(), (rec,), reach, {"sine2": 1e-6}, (), "", True, (), True, 6.0)
+    finding = robust_finding(study)
+    assert finding.n_points == 2 and finding.n_infeasible == 1 and finding.default.n == 1
+    md = robust_section.render_markdown(study)
+    assert "1 of the 2 points ask more than their plant can give" in md and "kt=0.0001× (velocity)" in md
+    assert f"| {rec.name} | 1/1 |" in md and "**stopped**" not in md
+    feasible_only = dataclasses.replace(study, envelope=(dataclasses.replace(rec, infeasible=("", "")),))
+    assert "Every one of the 2 points' references is within what its plant can give" in \
+        robust_section.render_markdown(feasible_only)

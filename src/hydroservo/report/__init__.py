@@ -166,9 +166,11 @@ def reproduce(out_dir="results", progress: bool = True, *, duration_scale: float
         "robustness": None if st.robustness is None else {
             "quick": st.robustness.quick, "steady_bar": fs.robust.bar, "reach_bar": fs.robust.reach_bar,
             "reach_by": fs.robust.reach_by,
-            "designs": [dict(name=r.name, n=r.n, completed=r.n_ok, meeting_bar=r.n_meeting_bar,
-                             points=[dict(label=lab, case=c, status=s, steady_max_abs_error=e)
-                                     for lab, c, s, e in zip(r.labels, r.cases, r.status, r.steady)])
+            "designs": [dict(name=r.name, n=r.n_judged, infeasible=r.n_infeasible, completed=r.n_ok,
+                             meeting_bar=r.n_meeting_bar,
+                             points=[dict(label=lab, case=c, status=s, steady_max_abs_error=e,
+                                          infeasible=r.infeasible[k] if r.infeasible else "")
+                                     for k, (lab, c, s, e) in enumerate(zip(r.labels, r.cases, r.status, r.steady))])
                         for r in st.robustness.envelope],
             "nominal": st.robustness.nominal,
             "reach": [dict(name=r.name, worst_after=r.worst, blend=r.blend) for r in st.robustness.reach]},

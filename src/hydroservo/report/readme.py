@@ -62,7 +62,8 @@ def readme_block(data: dict, *, figure: str | None = None) -> str:
     if rob:
         d = rob["designs"]
         best = max(d, key=lambda x: (x["meeting_bar"], x["completed"]))
-        lines.append(f"- **Robustness envelope** ({d[0]['n']} points{', quick' if rob['quick'] else ''}; bar: final-5 s "
+        apart = f", {d[0]['infeasible']} infeasible kept apart" if d[0].get("infeasible") else ""
+        lines.append(f"- **Robustness envelope** ({d[0]['n']} points{apart}{', quick' if rob['quick'] else ''}; bar: final-5 s "
                      f"max |e| ≤ {rob['steady_bar']:.0e} m): " + "; ".join(
                          f"{x['name']} meets it at {x['meeting_bar']} and completes {x['completed']}" for x in d[:2])
                      + f". Most points meeting it: {best['name']}; "

@@ -6,6 +6,10 @@ converges on a reference with enough excitation.
 words them (:mod:`hydroservo.report.findings.robustness`, :mod:`hydroservo.report.sections.robustness`)
 and draws them (:func:`hydroservo.report.figures.write_robustness_figures`). The full study runs in
 well under a minute on two cores.
+
+A point whose reference its plant cannot follow (:func:`hydroservo.feasibility`, the rule every
+study shares) is run but kept apart: :class:`EnvelopeRecord` counts it in no completion, bar or
+worst case, so no design is blamed for it; the report says how many there are, from the records.
 """
 
 from __future__ import annotations
@@ -26,6 +30,7 @@ from .. import envelope as env
 
 __all__ = ["STEADY_BAR", "NOMINAL_BAR", "REACH_BAR", "REACH_BY", "ThetaRange", "EnvelopeRecord", "ReachRecord",
            "ConvergenceRecord", "RobustnessStudy", "theta_range", "candidates", "study_points", "run_study",
+           "point_feasibility",
            "CONVERGENCE_TOL", "DESIGN_DEFAULT", "DESIGN_A14", "DESIGN_G0_PAPER_K", "DESIGN_G0_ROBUST_K",
            "DESIGN_THETA0_NOMINAL"]
 
@@ -66,7 +71,15 @@ class ThetaRange:
 
 @dataclass(frozen=True)
 class EnvelopeRecord:
-    """One controller on the study's envelope points."""
+    """One controller on the study's envelope points.
+
+    ``infeasible`` holds, per point, the limits its reference breaks on the point's plant
+    (:meth:`hydroservo.experiments.envelope.EnvelopePoint.feasibility`, comma-separated; ``""``
+    for a feasible point; empty tuple: every point feasible). An infeasible point is run and
+    listed, but kept apart: it is in :attr:`n` and :attr:`infeasible_points` and in no count
+    that judges the controller (:attr:`n_judged`, :attr:`n_ok`, :attr:`over_bar`,
+    :attr:`stopped`, :attr:`n_meeting_bar`, :meth:`worst`, :meth:`worst_completed`).
+    """
 
     name: str
     controller: FOFA
@@ -76,38 +89,68 @@ class EnvelopeRecord:
     steady: tuple  # final-5 s max |e| [m]; NaN where the run stopped
     t_stop: tuple
     one_at_a_time: dict = field(default_factory=dict)  # factor label -> indices of its points
+    infeasible: tuple = ()  # per point: the limits its reference breaks ("" if feasible)
 
     @property
     def n(self) -> int:
+        """Every point of the study, infeasible ones included."""
         return len(self.labels)
 
     @property
+    def infeasible_points(self) -> list[int]:
+        """Indices of the points whose reference the point's plant cannot follow."""
+        return [i for i, lim in enumerate(self.infeasible) if lim]
+
+    @property
+    def n_infeasible(self) -> int:
+        return len(self.infeasible_points)
+
+    def _judged(self) -> list[int]:
+        apart = set(self.infeasible_points)
+        return [i for i in range(self.n) if i not in apart]
+
+    @property
+    def n_judged(self) -> int:
+        """The points the controller is judged on: every feasible one."""
+        return self.n - self.n_infeasible
+
+    @property
     def n_ok(self) -> int:
-        return sum(s == "ok" for s in self.status)
+        return sum(self.status[i] == "ok" for i in self._judged())
 
     @property
     def over_bar(self) -> list[int]:
-        """Indices of completed runs above :data:`STEADY_BAR`."""
-        return [i for i, (s, e) in enumerate(zip(self.status, self.steady)) if s == "ok" and e > STEADY_BAR]
+        """Indices of completed runs above :data:`STEADY_BAR` (feasible points only)."""
+        return [i for i in self._judged() if self.status[i] == "ok" and self.steady[i] > STEADY_BAR]
 
     @property
     def stopped(self) -> list[int]:
-        return [i for i, s in enumerate(self.status) if s != "ok"]
+        """Indices of the runs that stopped (feasible points only)."""
+        return [i for i in self._judged() if self.status[i] != "ok"]
 
     @property
     def n_meeting_bar(self) -> int:
-        return self.n - len(self.over_bar) - len(self.stopped)
+        return self.n_judged - len(self.over_bar) - len(self.stopped)
 
     def worst(self) -> tuple[float, str]:
-        """(value, label) of the worst point, stopped runs counting as inf (the first stop)."""
-        vals = [math.inf if s != "ok" or not math.isfinite(e) else e for s, e in zip(self.status, self.steady)]
-        i = int(np.argmax(vals))
-        return vals[i], self.labels[i]
+        """(value, label) of the worst feasible point, stopped runs counting as inf (the first
+        stop); (NaN, "") when no point is feasible."""
+        judged = self._judged()
+        if not judged:
+            return math.nan, ""
+        vals = [math.inf if self.status[i] != "ok" or not math.isfinite(self.steady[i]) else self.steady[i]
+                for i in judged]
+        k = int(np.argmax(vals))
+        return vals[k], self.labels[judged[k]]
 
     def worst_completed(self) -> tuple[float, str]:
-        vals = [e if s == "ok" else -1.0 for s, e in zip(self.status, self.steady)]
-        i = int(np.argmax(vals))
-        return vals[i], self.labels[i]
+        """(value, label) of the worst completed feasible point (-1 where none completed)."""
+        judged = self._judged()
+        if not judged:
+            return math.nan, ""
+        vals = [self.steady[i] if self.status[i] == "ok" else -1.0 for i in judged]
+        k = int(np.argmax(vals))
+        return vals[k], self.labels[judged[k]]
 
 
 @dataclass(frozen=True)
@@ -226,11 +269,19 @@ def _one_at_a_time(points) -> dict:
     return out
 
 
-def _envelope_record(name, ctrl, points, duration) -> EnvelopeRecord:
+def point_feasibility(points, duration=None) -> tuple:
+    """Per point, the limits its reference breaks on the point's plant over ``duration``
+    (:meth:`hydroservo.experiments.envelope.EnvelopePoint.feasibility`; ``""`` when feasible):
+    what :class:`EnvelopeRecord` keeps apart."""
+    return tuple(p.feasibility(None, duration).reason for p in points)
+
+
+def _envelope_record(name, ctrl, points, duration, infeasible=None) -> EnvelopeRecord:
     r = env.evaluate(ctrl, points, duration=duration)
     return EnvelopeRecord(name, ctrl, tuple(p.label() for p in points), tuple(p.case for p in points),
                           tuple(str(s) for s in r.status), tuple(float(x) for x in r.metrics["steady_max_abs_error"]),
-                          tuple(float(x) for x in r.t_stop), _one_at_a_time(points))
+                          tuple(float(x) for x in r.t_stop), _one_at_a_time(points),
+                          point_feasibility(points, duration) if infeasible is None else tuple(infeasible))
 
 
 def _reach_record(name, ctrl, cases, offsets=(-0.05, 0.05), duration=3.0) -> ReachRecord:
@@ -265,7 +316,8 @@ def run_study(quick: bool = False) -> RobustnessStudy:
     cands = candidates()
     if quick:
         cands = dict(list(cands.items())[:2])
-    records = tuple(_envelope_record(name, c, points, duration) for name, c in cands.items())
+    infeasible = point_feasibility(points, duration)  # the same for every design: it is the plant's
+    records = tuple(_envelope_record(name, c, points, duration, infeasible) for name, c in cands.items())
     default = FOFA()
     cases = ("sine2",) if quick else env.CASES
     reach = (_reach_record("robust", default, cases),

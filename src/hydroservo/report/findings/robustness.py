@@ -14,7 +14,7 @@ __all__ = ["RobustDesign", "RobustFinding", "robust", "robust_finding"]
 @dataclass(frozen=True)
 class RobustDesign:
     name: str
-    n: int
+    n: int  # the points judged: the feasible ones (infeasible points are kept apart)
     n_ok: int
     n_meeting_bar: int
 
@@ -43,6 +43,7 @@ class RobustFinding:
     reaching_estimate: float  # 2√|s0|/β1 without the blend [s]
     nominal_bar: float
     convergence_tol: float  # relative error of θ̂ counted as converged
+    n_infeasible: int = 0  # points whose reference their plant cannot follow, kept apart
 
 
 def robust(st: Studies) -> RobustFinding | None:
@@ -54,7 +55,7 @@ def robust_finding(s: rb.RobustnessStudy) -> RobustFinding:
 
     def des(name):
         r = s.design(name)
-        return None if r is None else RobustDesign(r.name, r.n, r.n_ok, r.n_meeting_bar)
+        return None if r is None else RobustDesign(r.name, r.n_judged, r.n_ok, r.n_meeting_bar)
 
     d = s.design(rb.DESIGN_DEFAULT).controller  # the project default FOFA()
     tr = s.theta_range
@@ -65,4 +66,4 @@ def robust_finding(s: rb.RobustnessStudy) -> RobustFinding:
     return RobustFinding(s.quick, s.envelope[0].n, rb.STEADY_BAR, des(rb.DESIGN_DEFAULT), des(rb.DESIGN_A14),
                          des(rb.DESIGN_G0_PAPER_K), des(rb.DESIGN_G0_ROBUST_K), des(rb.DESIGN_THETA0_NOMINAL), best,
                          tr.low, tr.high, holds, with_blend.worst, without.worst, rb.REACH_BAR, rb.REACH_BY,
-                         without.reaching_estimate, rb.NOMINAL_BAR, rb.CONVERGENCE_TOL)
+                         without.reaching_estimate, rb.NOMINAL_BAR, rb.CONVERGENCE_TOL, s.envelope[0].n_infeasible)

@@ -20,7 +20,8 @@ def _robust_evidence(r, field: str) -> str | None:
     """The robustness study's evidence for a FOFA field it chose (None: not one of them)."""
     if r is None:
         return None
-    head = f"Envelope ({r.n_points} points{', quick' if r.quick else ''}), meeting the bar {r.bar:.0e} m: "
+    apart = f", {r.n_infeasible} infeasible kept apart" if r.n_infeasible else ""
+    head = f"Envelope ({r.n_points} points{apart}{', quick' if r.quick else ''}), meeting the bar {r.bar:.0e} m: "
     if field in ("adaptation", "gamma", "gamma_pe"):
         return (head + f"the default {_design(r.default)}; law A14 with Γ = printed × 1e-4 {_design(r.a14)}; "
                 f"no adaptation (Γ = 0, θ0 nominal, same k) {_design(r.gamma0_robust_k)}.")

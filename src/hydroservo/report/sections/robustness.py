@@ -29,6 +29,7 @@ def robustness_section(study, r, figure_names=ROBUST_FIGURES,
                  "along the scale of θ1, each noise-free, with 10 µm noise, with 10 µm noise at Ts = 1 ms and one "
                  "sample of delay, and from a 5 cm offset. Bar: final-5 s max |e| ≤ "
                  f"{r.bar:.0e} m." + (" (Quick run: sines 10 s.)" if study.quick else ""))
+    lines += ["", _feasibility_sentence(d)]
     lines += ["", f"θ over the envelope: θ1 {tr.low[0]:.3g}…{tr.high[0]:.3g} (nominal {tr.nominal[0]:.3g}), "
               f"θ2 {tr.low[1]:.3g}…{tr.high[1]:.3g} ({tr.nominal[1]:.3g}), θ3 {tr.low[2]:.3g}…{tr.high[2]:.3g} "
               f"({tr.nominal[2]:.3g}): θ1 spans a factor {tr.high[0] / tr.low[0]:.0f}.", ""]
@@ -37,12 +38,12 @@ def robustness_section(study, r, figure_names=ROBUST_FIGURES,
     for e in study.envelope:
         wc, wcl = e.worst_completed()
         w, wl = e.worst()
-        lines.append(f"| {e.name} | {e.n_ok}/{e.n} | {e.n_meeting_bar} | {len(e.over_bar)} | {len(e.stopped)} | "
+        lines.append(f"| {e.name} | {e.n_ok}/{e.n_judged} | {e.n_meeting_bar} | {len(e.over_bar)} | {len(e.stopped)} | "
                      f"{fmt_len(wc)} ({wcl}) | {fmt_len(w)}: {wl} |")
     best = next(e for e in study.envelope if e.name == r.best)
-    lines += ["", f"Most points meeting the bar: **{best.name}** ({best.n_meeting_bar} of {best.n}). "
-              + ("No design tried meets the bar on every point." if best.n_meeting_bar < best.n
-                 else "It meets the bar on every point.")]
+    lines += ["", f"Most points meeting the bar: **{best.name}** ({best.n_meeting_bar} of {best.n_judged}). "
+              + ("No design tried meets the bar on every point." if best.n_meeting_bar < best.n_judged
+                 else f"It meets the bar on every {'feasible ' if best.n_infeasible else ''}point.")]
     if d.stopped or d.over_bar:
         lines += ["", "Where the robust set misses the bar:", ""]
         for i in d.stopped:
@@ -84,6 +85,17 @@ def robustness_section(study, r, figure_names=ROBUST_FIGURES,
         lines += ["", text + "."]
     lines += ["", *[f"![{n}]({figdir}/{n})" for n in figure_names], ""]
     return "\n".join(lines)
+
+
+def _feasibility_sentence(d) -> str:
+    """How many of the study's points are infeasible for their plant, from the record ``d``."""
+    if not d.n_infeasible:
+        return (f"Every one of the {d.n} points' references is within what its plant can give (`hs.feasibility`: "
+                "velocity, force, travel, start), so every point judges the designs.")
+    listed = "; ".join(f"{d.labels[i]} ({d.infeasible[i]})" for i in d.infeasible_points)
+    return (f"{d.n_infeasible} of the {d.n} points ask more than their plant can give (`hs.feasibility`): {listed}. "
+            f"They are run but kept apart: the counts below are over the other {d.n_judged}, and no design is "
+            "blamed for them.")
 
 
 def render_markdown(study, figure_names=ROBUST_FIGURES, figdir: str = "figures",
