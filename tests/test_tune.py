@@ -126,6 +126,7 @@ def test_the_objective_skips_an_infeasible_point_and_charges_no_candidate_for_it
     assert sp.point is bad and sp.limits == ("velocity",) and sp.message.startswith("not feasible: velocity")
     assert "1 infeasible point skipped, not charged: sine2: kt=0.0001× (velocity)" in obj.text()
     assert obj.to_dict()["skipped"] == [{"label": "sine2: kt=0.0001×", "limits": ["velocity"], "message": sp.message}]
+    assert "skipped" not in plain.to_dict() and "infeasible" not in plain.text()  # a feasible objective: as before
     cands = [hs.LOFC(), PID()]
     scores, values = evaluate_candidates(cands, obj)
     np.testing.assert_array_equal(scores, evaluate_candidates(cands, plain)[0])

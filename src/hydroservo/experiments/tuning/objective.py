@@ -190,9 +190,15 @@ class Objective:
         return text
 
     def to_dict(self) -> dict:
-        return {"metric": self.metric, "aggregate": self.aggregate, "runs": len(self.points),
-                "duration": self.duration, "steady_window": self.steady_window, "penalty": self.penalty,
-                "description": self.text(), "skipped": [sp.to_dict() for sp in self.skipped]}
+        """The objective as a record; ``skipped`` (the infeasible points) only where there are
+        some, so that the record of an objective without any is what it always was (the stored
+        studies' provenance compares equal)."""
+        out = {"metric": self.metric, "aggregate": self.aggregate, "runs": len(self.points),
+               "duration": self.duration, "steady_window": self.steady_window, "penalty": self.penalty,
+               "description": self.text()}
+        if self.skipped:
+            out["skipped"] = [sp.to_dict() for sp in self.skipped]
+        return out
 
 
 def evaluate_candidates(candidates, objective: Objective, *, threads: int | None = None):
