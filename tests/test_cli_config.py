@@ -56,7 +56,12 @@ def test_tune_config_runs_the_objective_on_the_config_plant_from_the_config_cont
 
 def test_an_objective_around_another_plant_keeps_that_plant_at_its_nominal_point():
     plant = hs.PlantParams(**HEAVY)
-    obj = Objective.build(cases=("sine2",), plant=plant, envelope_samples=2)
+    # over 1.5 s (sine2 still in its ramp): over its own 20 s, sine2's ±0.31 m is beyond this
+    # cylinder's 0.25 m stroke, and an objective with no feasible point is refused
+    with pytest.raises(hs.ParameterError, match="travel"):
+        Objective.build(cases=("sine2",), plant=plant, envelope_samples=2)
+    obj = Objective.build(cases=("sine2",), plant=plant, envelope_samples=2, **FAST)
+    assert not obj.skipped
     assert obj.points[0].plant(plant) == plant  # B = 300 kept, not the paper's absolute 100
     for p in obj.points[1:]:
         assert 0.0 <= p.plant(plant).B <= 5.0 * plant.B

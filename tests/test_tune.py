@@ -158,6 +158,22 @@ def test_cli_tune_refuses_an_objective_its_plant_cannot_follow(tmp_path, capsys)
     assert not (tmp_path / "out").exists()
 
 
+def test_size_to_plant_makes_the_papers_cases_feasible_on_a_short_stroke():
+    """On the README's cylinder (examples/cylinders/esposito_ex17_2.toml, a 0.25 m stroke) sine2's
+    0.5 m is infeasible and the objective is refused; sized to the plant (as hydroservo run
+    --size-to-plant sizes it) every point, envelope samples included, is feasible."""
+    from pathlib import Path
+
+    plant = load_config(Path(__file__).resolve().parents[1] / "examples" / "cylinders" / "esposito_ex17_2.toml").plant
+    with pytest.raises(ParameterError, match="travel"):
+        Objective.build(cases=("sine2",), plant=plant)
+    obj = Objective.build(cases=("sine2", "p2p"), plant=plant, envelope_samples=4, size_to_plant=True)
+    assert len(obj.points) == 10 and not obj.skipped and "cases sine2, p2p sized to the plant" in obj.text()
+    assert obj.points[0].reference().amplitude == hs.reference("sine2", plant=plant).amplitude < 0.5
+    with pytest.raises(ParameterTypeError, match="size_to_plant"):
+        Objective.build(size_to_plant="yes")
+
+
 def test_fofa_reports_theorem1():
     rep = constraint_report(FOFA.scaled_paper_law())  # law (A14), which Theorem 1 is about
     assert rep["kind"] == "Theorem 1" and rep["ok"]

@@ -46,7 +46,7 @@ def _settings(args, cases, noise) -> dict:
             "noise": list(noise), "noise_seeds": args.noise_seeds, "envelope_samples": args.envelope_samples,
             "envelope_seed": args.envelope_seed, "duration": args.duration, "steady_window": args.steady_window,
             "stability_margin": args.stability_margin, "popsize": args.popsize, "budget": args.budget,
-            "seed": args.seed}
+            "seed": args.seed, **({"size_to_plant": True} if args.size_to_plant else {})}
 
 
 def default_out(settings: dict) -> Path:
@@ -56,6 +56,8 @@ def default_out(settings: dict) -> Path:
     parts = [f"tune-{settings['controller']}", "+".join(settings["cases"])]
     if settings.get("config_file"):
         parts.append(Path(settings["config_file"]).stem)
+    if settings.get("size_to_plant"):
+        parts.append("sized")
     for key, default, pattern in _NAME_PARTS:
         value = settings[key]
         if key == "noise":
@@ -97,7 +99,7 @@ def cmd_tune(args) -> int:
         objective = Objective.build(
             cases=cases, noise_std=noise, seeds=tuple(range(args.noise_seeds)),
             envelope_samples=args.envelope_samples, envelope_seed=args.envelope_seed, objective=args.objective,
-            duration=args.duration, steady_window=args.steady_window, plant=plant)
+            duration=args.duration, steady_window=args.steady_window, plant=plant, size_to_plant=args.size_to_plant)
     except (ParameterError, ParameterTypeError) as err:
         raise flag_error(_OBJECTIVE_FLAGS.get(str(err.field), f"--{err.field}"), err) from None
     settings = _settings(args, cases, noise)
@@ -158,8 +160,8 @@ def add_parsers(sub) -> None:
             "      --noise-seeds 2 --budget 400 --out tuned-lofc\n"
             "\n"
             "output folder (without --out):\n"
-            "  results/tune-CONTROLLER-CASES[-CONFIGSTEM][-SETTINGS], CASES joined by '+', CONFIGSTEM\n"
-            "  the --config file's name without .toml and SETTINGS the\n"
+            "  results/tune-CONTROLLER-CASES[-CONFIGSTEM][-sized][-SETTINGS], CASES joined by '+',\n"
+            "  CONFIGSTEM the --config file's name without .toml, sized with --size-to-plant, SETTINGS the\n"
             "  options that differ from their defaults (objective, noiseS+S, seedsN, envN, envseedN,\n"
             "  TS, wS, marginM, popN, bN = budget, seedN), e.g. results/tune-pid-sine2-b400-seed1.\n"
             "  Tunings that differ in these do not share a folder; one that would overwrite a\n"
@@ -175,6 +177,11 @@ def add_parsers(sub) -> None:
     p.add_argument("--case", action="append", choices=REFERENCE_NAMES + EXTRA_REFERENCE_NAMES, default=None,
                    help="case of the objective: the paper's sine1, sine2, p2p or the project's multisine "
                         "(repeat for several; default sine2)")
+    p.add_argument("--size-to-plant", action="store_true",
+                   help="size each case for the plant (stroke, valve speed at u_max, force at Ps·A; as "
+                        "'hydroservo run --size-to-plant') instead of the paper's 0.5 m. A point whose "
+                        "reference the plant cannot follow is skipped, not charged; with none left the "
+                        "tuning is refused")
     p.add_argument("--budget", type=int, metavar="N", default=200,
                    help="number of candidate evaluations (default 200; at least two generations)")
     p.add_argument("--seed", type=int, metavar="N", default=0, help="seed of the search (default 0)")

@@ -23,8 +23,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from ... import _validate as v
-from ...errors import ParameterError
-from ...signals.references import EXTRA_REFERENCE_NAMES, REFERENCE_NAMES
+from ...errors import ParameterError, ParameterTypeError
+from ...plants.cylinder import PlantParams
+from ...signals.references import EXTRA_REFERENCE_NAMES, REFERENCE_NAMES, reference
 from ...simulation.batch import SCALAR_METRICS
 from ..envelope import ENVELOPE, ENVELOPE_RELATIVE, EnvelopePoint, nominal_point, sample
 from ..scenario import metric_arrays, run_scenarios
@@ -125,7 +126,9 @@ class Objective:
         if not kept:
             raise ParameterError("objective.points", [sp.label for sp in skipped],
                                  "at least one point whose reference its plant can follow; every one is infeasible "
-                                 "(hs.feasibility): " + "; ".join(f"{sp.label}: {sp.message}" for sp in skipped))
+                                 "(hs.feasibility): " + "; ".join(f"{sp.label}: {sp.message}" for sp in skipped)
+                                 + ". Sized to the plant (Objective.build(size_to_plant=True), hydroservo tune "
+                                 "--size-to-plant) the named cases fit its stroke, valve and force")
         object.__setattr__(self, "points", tuple(kept))
         object.__setattr__(self, "skipped", skipped)
 
@@ -146,11 +149,16 @@ class Objective:
     def build(cls, cases=("sine2",), noise_std=(0.0,), seeds=(0,), envelope_samples: int = 0,
               envelope_seed: int = 0, points=(), objective: str = "max:steady_max_abs_error",
               duration: float | None = None, steady_window: float = 5.0, penalty: float = 1.0,
-              plant=None) -> "Objective":
+              plant=None, size_to_plant: bool = False) -> "Objective":
         """The objective over each case's base ``plant`` (None: ``PlantParams()``; envelope points
         are relative to it, :meth:`EnvelopePoint.plant`) at each noise level × seed, plus
         ``envelope_samples`` random envelope points per case (:func:`hydroservo.experiments.envelope.sample`,
-        each with its own noise, seed, plant, Ts, delay and offset), plus any extra ``points``."""
+        each with its own noise, seed, plant, Ts, delay and offset), plus any extra ``points``.
+
+        ``size_to_plant``: each case sized for the base plant (``hs.reference(case, plant=...)``,
+        as ``hydroservo run --size-to-plant``) instead of the paper's 0.5 m, which a cylinder with
+        a shorter stroke or a smaller valve cannot follow (such points would be skipped, and an
+        objective left with none refused)."""
         cases = tuple(cases)
         if not cases:
             raise ParameterError("objective.cases", cases, f"at least one of {', '.join(OBJECTIVE_CASES)}")
@@ -163,6 +171,11 @@ class Objective:
             raise ParameterError("objective", (noise, seeds), "at least one noise level and one seed")
         n_env = v.integer("objective.envelope_samples", envelope_samples, 0)
         agg, metric = cls.parse_name(objective)
+        if not isinstance(size_to_plant, bool):
+            raise ParameterTypeError("objective.size_to_plant", size_to_plant, "True or False")
+        names = cases
+        if size_to_plant:
+            cases = tuple(reference(c, plant=PlantParams() if plant is None else plant) for c in cases)
         pts = []
         env = ENVELOPE if plant is None else ENVELOPE_RELATIVE  # around another plant: every factor relative
         for case in cases:
@@ -174,7 +187,8 @@ class Objective:
         pts += list(points)
         built = cls(tuple(pts), metric, agg, duration, steady_window, penalty, "", plant)  # infeasible points out
         where = "nominal plant" if plant is None else "the configuration's plant"
-        desc = (f"{agg} over {len(built.points)} runs of {metric} (cases {', '.join(cases)}; {where} at noise "
+        sized = " sized to the plant" if size_to_plant else ""
+        desc = (f"{agg} over {len(built.points)} runs of {metric} (cases {', '.join(names)}{sized}; {where} at noise "
                 f"σ_y ∈ {{{', '.join(f'{s:g}' for s in noise)}}} m, seeds {list(seeds)}"
                 + (f"; {n_env} envelope samples per case, seed {envelope_seed}" if n_env else "")
                 + (f"; {len(points)} extra points" if points else "")
