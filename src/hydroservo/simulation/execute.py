@@ -279,7 +279,7 @@ class _Group:
         x, carry, acc = self.x[p], self.carry[p], self.acc[p]  # copies where part is given: written back
         n_valid, status = self.n_valid[p], self.status[p]
         force_tabs, force_index, force_scale, flow_tabs, flow_index, flow_scale = inputs
-        run_many = loop_for(ce, pe)
+        run_many = loop_for(ce, pe, g == 1 or numba.get_num_threads() == 1)  # serial: no thread pool for one run
         run_many(ce.tag(), self.cps[p], pe.tag(), self.pps[p], x, refs, ref_index[p],
                  force_tabs, force_index[p], force_scale[p], flow_tabs, flow_index[p], flow_scale[p],
                  self.noise_y[p], self.noise_p[p], self.seeds[p], self.dt, self.nsub, self.delays[p],

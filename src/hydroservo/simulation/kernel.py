@@ -230,9 +230,19 @@ def run_many(ctag, cps, ptag, pps, x0s, refs, ref_index, force_tabs, force_index
         status[i] = code
 
 
-def _rebind(func, **names):
-    """``func`` with some of its globals replaced (the same code, other callees)."""
-    return types.FunctionType(func.__code__, {**func.__globals__, **names}, func.__name__, func.__defaults__)
+def _rebind(func, name=None, **names):
+    """``func`` with some of its globals replaced (the same code, other callees); ``name``: under
+    another name (numba's on-disk cache names a function's files by its qualified name)."""
+    out = types.FunctionType(func.__code__, {**func.__globals__, **names}, name or func.__name__, func.__defaults__)
+    out.__qualname__ = name or func.__qualname__
+    return out
+
+
+#: :func:`run_many` compiled without ``parallel`` (``prange`` is then ``range``): the same code,
+#: run on the calling thread. What a group of one run, or a call on one thread, uses: starting
+#: the thread pool for it costs more than a short run (with other processes on the cores,
+#: milliseconds: a 1 s ``simulate`` on 2 threads took 16 ms, on this loop 0.5 ms).
+run_many_serial = njit(cache=True)(_rebind(run_many.py_func, "run_many_serial"))
 
 
 #: The same loops compiled without the on-disk cache, for controllers and plant models
@@ -241,8 +251,12 @@ def _rebind(func, **names):
 #: user's module could not be unpickled by a process that does not import that module.
 run_one_uncached = njit(_rebind(run_one.py_func))
 run_many_uncached = njit(parallel=True)(_rebind(run_many.py_func, run_one=run_one_uncached))
+run_many_serial_uncached = njit(_rebind(run_many.py_func, "run_many_serial_uncached", run_one=run_one_uncached))
 
 
-def loop_for(controller_entry, plant_entry):
-    """The batch loop to call for a (controller, plant model) pair."""
-    return run_many if controller_entry.builtin and plant_entry.builtin else run_many_uncached
+def loop_for(controller_entry, plant_entry, serial: bool = False):
+    """The batch loop to call for a (controller, plant model) pair: :func:`run_many`, or with
+    ``serial`` its one-thread compilation :data:`run_many_serial`."""
+    if controller_entry.builtin and plant_entry.builtin:
+        return run_many_serial if serial else run_many
+    return run_many_serial_uncached if serial else run_many_uncached
