@@ -120,6 +120,44 @@ def test_batch_run_i_is_bit_identical_to_simulate():
         assert batch.metrics["steady_max_abs_error"][i] == hs.metrics(solo)["steady_max_abs_error"]
 
 
+def test_the_one_thread_loop_is_the_parallel_loop_bit_for_bit():
+    """A group of one run, or a call on one thread, runs the loop compiled without ``parallel``
+    (no thread pool to start): the same runs as the parallel loop, bit for bit."""
+    kw = dict(duration=0.5, seeds=range(3), noise_std=1e-6, keep="series", x0=[(0.0, 0.0, 0.0), (0.003, 0.0, 0.0),
+                                                                                (-0.002, 0.0, 0.0)])
+    one = hs.simulate_batch(hs.PlantParams(), hs.FOFA(), "sine2", threads=1, **kw)
+    two = hs.simulate_batch(hs.PlantParams(), hs.FOFA(), "sine2", threads=2, **kw)
+    for i in range(3):
+        _assert_same_run(one[i], two[i])
+        assert one.metrics_of(i) == two.metrics_of(i)
+
+
+def test_packed_parameters_are_computed_once_and_handed_out_as_copies():
+    ctrl = hs.FOFA()
+    a = ctrl.to_array()
+    a[:] = -1.0  # the caller's copy
+    b = ctrl.to_array()
+    assert b is not a and np.all(b != -1.0)
+    np.testing.assert_array_equal(b, hs.FOFA().to_array())
+    assert ctrl == hs.FOFA() and hash(ctrl) == hash(hs.FOFA()) and repr(ctrl) == repr(hs.FOFA())
+    changed = ctrl.replace(k1=50.0)
+    assert changed.to_array()[hs.FOFA.SLOTS.k1] == 50.0 and ctrl.to_array()[hs.FOFA.SLOTS.k1] != 50.0
+
+
+def test_a_small_call_does_not_read_the_available_memory(monkeypatch):
+    from hydroservo.simulation import memory
+
+    def unreadable():
+        raise AssertionError("read")
+
+    monkeypatch.setattr(memory, "available_bytes", unreadable)
+    memory.check_memory(memory.SMALL_CALL, n=10, dt=5e-4, keep_series=True)
+    with pytest.raises(AssertionError, match="read"):
+        memory.check_memory(memory.SMALL_CALL + 1, n=10, dt=5e-4, keep_series=True)
+    with pytest.raises(memory.MemoryBudgetError):  # a given figure is always checked
+        memory.check_memory(1000, n=10, dt=5e-4, keep_series=True, available=1000)
+
+
 def test_metrics_only_batch_matches_a_series_batch():
     kw = dict(duration=0.5, seeds=range(4), noise_std=1e-6)
     a = hs.simulate_batch(hs.PlantParams(), hs.FOFA(), "sine2", **kw)

@@ -14,6 +14,7 @@ declared with :func:`param`. From that one declaration come
 from __future__ import annotations
 
 import dataclasses
+import weakref
 import math
 from collections import namedtuple
 from dataclasses import dataclass
@@ -99,9 +100,17 @@ def param(default, check: str = "real", *, size: int | None = None, unit: str = 
     return dataclasses.field(default=default, metadata={"spec": spec})
 
 
+_SPECS: "weakref.WeakKeyDictionary[type, tuple]" = weakref.WeakKeyDictionary()
+
+
 def field_specs(cls) -> dict[str, FieldSpec]:
-    """``{name: FieldSpec}`` of a parameter-set class, in declaration order."""
-    return {f.name: f.metadata["spec"] for f in dataclasses.fields(cls) if "spec" in f.metadata}
+    """``{name: FieldSpec}`` of a parameter-set class, in declaration order (a new dict each call,
+    from the class's fields read once: every run validates its settings through this)."""
+    items = _SPECS.get(cls)
+    if items is None:
+        items = tuple((f.name, f.metadata["spec"]) for f in dataclasses.fields(cls) if "spec" in f.metadata)
+        _SPECS[cls] = items
+    return dict(items)
 
 
 class ParamSet:
@@ -138,7 +147,11 @@ class ParamSet:
         return v.replace(self, **changes)
 
     def to_array(self) -> np.ndarray:
-        """Pack into the float array read by the kernels (layout ``SLOTS``)."""
+        """Pack into the float array read by the kernels (layout ``SLOTS``): a fresh copy of the
+        packing, which is computed once per instance (the fields are frozen)."""
+        return self._memo("packed", self._pack).copy()
+
+    def _pack(self) -> np.ndarray:
         out: list[float] = []
         specs = field_specs(type(self))
         for name in type(self)._LAYOUT:
@@ -148,6 +161,19 @@ class ParamSet:
             else:
                 out.extend(spec.packed_values(getattr(self, spec.pack or name)))
         return np.array(out, dtype=np.float64)
+
+    def _memo(self, key, make):
+        """``make()``, computed once per instance and kept with it under ``key``: for what depends
+        on the (frozen) fields alone and costs more than a look-up (the packed array, a plant's
+        substeps at a dt). Not a field: equality, hashing, ``repr`` and ``replace`` ignore it."""
+        memo = self.__dict__.get("_memos")
+        if memo is None:
+            memo = {}
+            object.__setattr__(self, "_memos", memo)
+        hit = memo.get(key)
+        if hit is None:
+            hit = memo[key] = make()
+        return hit
 
     def as_dict(self) -> dict:
         """The fields and their values (JSON-friendly: tuples stay tuples)."""

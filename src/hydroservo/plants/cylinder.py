@@ -107,8 +107,10 @@ class PlantParams(ParamSet):
 
     def substeps_for(self, dt: float) -> int:
         """RK4 steps per sample that keep h·|λ|max ≤ :data:`RK4_ACCURATE_STEP` (accurate, far
-        inside RK4's stability region) for this plant at the sampling period ``dt``."""
-        return max(1, math.ceil(dt * self.fastest_rate / RK4_ACCURATE_STEP - 1e-12))
+        inside RK4's stability region) for this plant at the sampling period ``dt`` (computed once
+        per plant and dt: the eigenvalues cost more than a short run's other preparations)."""
+        return self._memo(("substeps", float(dt)),
+                         lambda: max(1, math.ceil(dt * self.fastest_rate / RK4_ACCURATE_STEP - 1e-12)))
 
     def max_stable_step(self) -> float:
         """The longest RK4 step [s] inside RK4's real stability bound, h·|λ|max < 2.78."""

@@ -22,6 +22,10 @@ __all__ = ["MemoryBudgetError", "SAFE_SHARE", "available_bytes", "estimate_bytes
 
 #: Share of the available memory a single call may plan to use.
 SAFE_SHARE = 0.5
+#: A call estimated at no more than this [bytes] is not checked: reading what the machine has
+#: available costs tens of microseconds, a short run's whole cost, and a machine on which such a
+#: call is past the safe share could not run Python either.
+SMALL_CALL = 16 * 2**20
 _FLOAT = 8
 
 
@@ -61,7 +65,10 @@ def _gb(x: float) -> str:
 
 def check_memory(estimate: int, *, n: int, dt: float, keep_series: bool, available: int | None = None) -> None:
     """Raise :class:`MemoryBudgetError` when ``estimate`` exceeds :data:`SAFE_SHARE` of the
-    available memory, naming the estimate and the ways out."""
+    available memory, naming the estimate and the ways out (a call of at most
+    :data:`SMALL_CALL` bytes passes without reading the available memory)."""
+    if available is None and estimate <= SMALL_CALL:
+        return
     avail = available_bytes() if available is None else available
     if avail is None or estimate <= SAFE_SHARE * avail:
         return
