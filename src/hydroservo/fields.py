@@ -14,8 +14,8 @@ declared with :func:`param`. From that one declaration come
 from __future__ import annotations
 
 import dataclasses
-import weakref
 import math
+import weakref
 from collections import namedtuple
 from dataclasses import dataclass
 from typing import Any
