@@ -272,3 +272,32 @@ def test_sweep_report_without_its_sweep_text_still_logs_noise(sweep_rows):
     bare = sweep_rows.copy()
     bare.attrs = {}
     assert sr.log_factors(bare, ["simulation.noise_std", "plant.kt", "plant.m"]) == {"simulation.noise_std"}
+
+
+# --------------------------------------------------------------------------- thinning long series
+
+
+@pytest.mark.parametrize("n, bins", [(100_003, 500), (40_000, 2000), (7_999, 2000)])
+def test_thinned_line_keeps_the_extremes_of_every_bin(n, bins):
+    """:func:`hydroservo.plotting.style._thin`: per bin of samples, the thinned line has the same
+    minimum and maximum as the whole one (so at figure resolution it draws the same envelope);
+    the samples past the last whole bin, and a series of at most 4·bins samples, are kept as
+    they are."""
+    from hydroservo.plotting.style import _thin
+
+    rng = np.random.default_rng(n)
+    t = np.arange(n) * 1e-3
+    y = np.cumsum(rng.standard_normal(n))
+    y[n // 3] = np.nan
+    tt, yy = _thin(t, y, bins=bins)
+    if n <= 4 * bins:
+        assert np.array_equal(tt, t) and np.array_equal(yy, y, equal_nan=True)
+        return
+    assert tt.size <= 2 * bins + n % bins and np.all(np.diff(tt) > 0)
+    k = n // bins
+    which = np.searchsorted(t, tt)
+    assert np.array_equal(y[which], yy, equal_nan=True)
+    for b in range(bins):
+        whole, kept = y[b * k:(b + 1) * k], yy[(which >= b * k) & (which < (b + 1) * k)]
+        assert np.nanmin(whole) == np.nanmin(kept) and np.nanmax(whole) == np.nanmax(kept)
+    assert np.array_equal(which[which >= bins * k], np.arange(bins * k, n))

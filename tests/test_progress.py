@@ -58,3 +58,9 @@ def test_wrapped_plotting_functions_are_drawn_here(tmp_path, monkeypatch):
 
 def test_quiet_report_prints_nothing_on_stderr(produced_report):
     assert produced_report.stderr == ""
+
+
+def test_workers_take_the_costliest_figures_first():
+    jobs = [("a.png", "plot_tracking", (), {}), ("b.png", "plot_observer", (), {}), ("c.png", "plot_other", (), {}),
+            ("d.png", "plot_observer", (), {})]
+    assert figures.draw_order(jobs) == [1, 3, 0, 2]

@@ -456,3 +456,23 @@ def test_the_report_shows_the_stored_knees_and_the_figure(produced):
     assert knee_table(study.study()) in section and "(figures/pareto_fronts.png)" in section
     assert "pareto_fronts.png" in data["figures"] and (out / "figures" / "pareto_fronts.png").is_file()
     assert [k["controller"] for k in data["pareto"]["knees"]] == list(study.CONTROLLERS)
+
+
+def test_side_analyses_in_a_second_process_are_the_ones_computed_here():
+    """run_studies computes the analyses that run no simulation (PID stability, loop margins, the
+    printed PID's continuous-time analysis) in a forked process beside the simulations: the same
+    records as computed in this process."""
+    import functools
+
+    from hydroservo.experiments.studies import fairness
+    from hydroservo.experiments.studies import reproduction as rp
+
+    side = rp._Beside(functools.partial(rp.side_analyses, False))
+    there, here = side.result(), rp.side_analyses(False)
+    assert side.elsewhere or side.future is None
+    assert there.keys() == here.keys() == {"pid", "loop_margins", "pid_continuous", "seconds"}
+    for k in ("pid", "loop_margins", "pid_continuous"):
+        assert there[k] == here[k], k
+    runs = {"sine2": {"dt": 1e-6, "steady_max_abs_error": 1.0}}
+    merged = fairness.with_simulated(here["pid_continuous"], runs)
+    assert list(merged.simulated) == list(here["pid_continuous"].simulated) and merged.simulated["sine2"] == runs["sine2"]

@@ -266,7 +266,10 @@ def _envelope(values: np.ndarray, dt: float, window: float) -> np.ndarray:
 
 
 def _positive_floor(values, default=1e-12) -> float:
-    v = np.asarray([x for x in values if np.isfinite(x) and x > 0])
+    """The smallest finite positive value of ``values`` (an array or a list of numbers), else
+    ``default``."""
+    v = np.asarray(values, dtype=float).ravel()
+    v = v[np.isfinite(v) & (v > 0)]
     return float(v.min()) if v.size else default
 
 

@@ -26,7 +26,7 @@ from .. import plotting, registry
 from .layout import CONFIG_TITLES, FAIRNESS_FIGURES, PARETO_FIGURES, PID_ZOOM, ROBUST_FIGURES
 from .paper import PAPER_FIGURES, paper_quotes
 
-__all__ = ["write_figures", "render", "default_workers", "paper_lines", "robustness_figure_data", "write_robustness_figures",
+__all__ = ["write_figures", "render", "draw_order", "DRAW_COST", "default_workers", "paper_lines", "robustness_figure_data", "write_robustness_figures",
            "write_fairness_figures", "pareto_figure_data", "pareto_jobs"]
 
 
@@ -103,10 +103,26 @@ def _draw(i: int, figdir: Path) -> str:
     return name
 
 
+#: Relative drawing time of each plotting function (measured on the report's figures; the
+#: observer figure, six panels over a whole run, is the slowest): a scheduling hint only, so that
+#: the workers of :func:`render` take the longest figures first and none is left alone at the end.
+DRAW_COST = {"plot_observer": 3.0, "plot_valve_study": 1.8, "plot_error_comparison": 1.4, "plot_control": 1.3,
+             "plot_gamma_scan": 1.3, "plot_discretisation": 1.2, "plot_robustness_factors": 1.2,
+             "plot_parameters": 1.0, "plot_pareto_fronts": 1.0, "plot_pid_stability": 1.0, "plot_noise_study": 0.9,
+             "plot_tracking": 0.7}
+
+
+def draw_order(jobs: list) -> list[int]:
+    """Indices of ``jobs``, the costliest first (:data:`DRAW_COST`; unknown functions cost 0.5;
+    ties keep the order of ``jobs``)."""
+    return sorted(range(len(jobs)), key=lambda i: -DRAW_COST.get(jobs[i][1], 0.5))
+
+
 def render(jobs: list, figdir, *, workers: int | None = None, progress: bool = False) -> list[str]:
     """Draw ``jobs`` (``(name, plotting function name, args, kwargs)``) into ``figdir``; returns
-    the names in job order. ``workers``: processes (None: :func:`default_workers`); a line per
-    figure on stderr with ``progress``."""
+    the names in job order. ``workers``: processes (None: :func:`default_workers`), which take
+    the figures costliest first (:func:`draw_order`); a line per figure on stderr with
+    ``progress``, in the order they are drawn."""
     global _JOBS
     figdir = Path(figdir)
     figdir.mkdir(parents=True, exist_ok=True)
@@ -130,8 +146,9 @@ def render(jobs: list, figdir, *, workers: int | None = None, progress: bool = F
 
             ctx = multiprocessing.get_context("fork")
             with ProcessPoolExecutor(max_workers=min(workers, n), mp_context=ctx) as pool:
-                for k, name in enumerate(pool.map(_draw, range(n), [figdir] * n), 1):
-                    say(k, name)
+                futures = [pool.submit(_draw, i, figdir) for i in draw_order(jobs)]
+                for k, f in enumerate(futures, 1):
+                    say(k, f.result())
     finally:
         _JOBS = []
     return [j[0] for j in jobs]

@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import json
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -39,7 +39,8 @@ from .. import envelope
 
 __all__ = ["TUNED_PATH", "FAIR_BUDGET", "FAIR_SEED", "PAPER_PID", "fair_objective", "run_tuning", "load_tuned",
            "tuned_controllers", "ranking_points", "ControllerResult", "PIDContinuousRecord", "FairnessRecords",
-           "study", "pid_continuous_study", "main"]
+           "study", "pid_continuous_study", "with_simulated", "simulate_printed_pid", "PID_SIMULATED_CASES",
+           "main"]
 
 #: Where the tuned gains live (committed data; :func:`run_tuning` rewrites it).
 TUNED_PATH = Path(__file__).with_name("fairness_tuned.json")
@@ -176,7 +177,15 @@ class FairnessRecords:
     histories: dict  # name -> [(evaluations, best so far, ...)]
 
 
-def _simulate_printed_pid(cases, dt: float = 1e-6) -> dict:
+#: The cases whose printed PID at Ts = 1 µs the report simulates (the others are read from
+#: :data:`TUNED_PATH`, written by :func:`run_tuning`).
+PID_SIMULATED_CASES = ("sine2",)
+
+
+def simulate_printed_pid(cases, dt: float = 1e-6) -> dict:
+    """The printed PID simulated at Ts = ``dt`` on each of ``cases`` (its default duration; one
+    streamed run each): case -> {"dt", "status", and its final-5 s, chattering, final, max |e|
+    and max |u| metrics}."""
     from ...controllers import PID
     from ...signals.references import reference
     from ...simulation.batch import simulate_batch
@@ -192,7 +201,10 @@ def _simulate_printed_pid(cases, dt: float = 1e-6) -> dict:
     return out
 
 
-def pid_continuous_study(simulate_cases=("sine2",), stored: dict | None = None) -> PIDContinuousRecord:
+_simulate_printed_pid = simulate_printed_pid
+
+
+def pid_continuous_study(simulate_cases=PID_SIMULATED_CASES, stored: dict | None = None) -> PIDContinuousRecord:
     """The printed PID (4000, 2000, 4500): continuous-time poles, the sampled loop at 0.5 ms, the
     largest stable Ts (python-control), and runs at Ts = 1 µs (``simulate_cases`` now; the other
     cases from ``stored``, the data of :func:`run_tuning`)."""
@@ -207,10 +219,17 @@ def pid_continuous_study(simulate_cases=("sine2",), stored: dict | None = None) 
     cont = analyze_pid_continuous(plant, pid)
     sampled = analyze_pid_loop(plant, pid, PAPER_DT)
     ts_max = max_stable_dt(plant, pid, 1e-7, PAPER_DT)
-    sim = dict(stored or {})
-    sim.update(_simulate_printed_pid(tuple(simulate_cases)) if simulate_cases else {})
-    return PIDContinuousRecord((pid.kp, pid.ki, pid.kd), tuple(complex(p) for p in cont.poles), cont.stable,
-                               sampled.spectral_radius, ts_max, sim, dict(PAPER_PID))
+    rec = PIDContinuousRecord((pid.kp, pid.ki, pid.kd), tuple(complex(p) for p in cont.poles), cont.stable,
+                              sampled.spectral_radius, ts_max, dict(stored or {}), dict(PAPER_PID))
+    return with_simulated(rec, _simulate_printed_pid(tuple(simulate_cases)) if simulate_cases else {})
+
+
+def with_simulated(rec: PIDContinuousRecord, simulated: dict) -> PIDContinuousRecord:
+    """``rec`` with the runs ``simulated`` (case -> :func:`_simulate_printed_pid`'s entry) in place
+    of its stored ones (so that the analysis and the 1 µs runs may be computed apart)."""
+    sim = dict(rec.simulated)
+    sim.update(simulated)
+    return replace(rec, simulated=sim)
 
 
 def study(path=TUNED_PATH, n: int = 12, seed: int = 1, pid_continuous: bool = True,
@@ -271,7 +290,7 @@ def study(path=TUNED_PATH, n: int = 12, seed: int = 1, pid_continuous: bool = Tr
             beats.append((b.label, f.label, int(better.size), example))
     pc = None
     if pid_continuous:
-        pc = pid_continuous_study(("sine2",), stored=data.get("pid_continuous"))
+        pc = pid_continuous_study(PID_SIMULATED_CASES, stored=data.get("pid_continuous"))
     env_desc = (f"{len(pts)} points: {n} random envelope points per case (seed {seed}), the (m, kt) corners "
                 f"of each case, and the nominal point per case noise-free and at σ_y = 1e-5 m")
     hist = {name: rec.get("history", []) for name, rec in data["controllers"].items()}

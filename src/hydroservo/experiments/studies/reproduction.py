@@ -18,7 +18,7 @@ from __future__ import annotations
 import math
 import sys
 import time
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
 
@@ -53,7 +53,7 @@ __all__ = [
     "ExcitationRecord", "GammaDefault", "DefaultDifference", "NotPrintedValues", "BatchCall", "Studies",
     # running and computing (here)
     "Outcome", "all_metrics", "run_all", "compute", "run_studies", "differing_fields", "differing_defaults",
-    "not_printed", "pid_stability", "loop_margins_study", "fairness_study", "pareto_study",
+    "not_printed", "pid_stability", "loop_margins_study", "side_analyses", "fairness_study", "pareto_study",
 ]
 
 
@@ -237,8 +237,11 @@ def _disc_record(o: Outcome) -> DiscretisationRecord:
     return DiscretisationRecord(o.spec.case, o.spec.controller, o.spec.info["discretisation"], m,
                                 None if not obs else float(obs[1]), lag, r)
 def compute(outcomes: list[Outcome], calls=(), duration_scale: float = 1.0, robustness=None,
-            fairness=None, pareto=None) -> Studies:
-    """The records of every study from the runs' outcomes (and the analyses that need no run)."""
+            fairness=None, pareto=None, analyses: dict | None = None) -> Studies:
+    """The records of every study from the runs' outcomes (and the analyses that need no run:
+    ``analyses``' ``"pid"`` and ``"loop_margins"`` where given, see :func:`side_analyses`, else
+    computed here)."""
+    analyses = analyses or {}
     by = {}
     for o in outcomes:
         by.setdefault(o.spec.group, []).append(o)
@@ -265,7 +268,8 @@ def compute(outcomes: list[Outcome], calls=(), duration_scale: float = 1.0, robu
     theorem = TheoremRecord(check_gains(printed), check_gains(default), default.eps, default.lam, default.beta1)
     return Studies(
         main=main, gamma=gamma, noise=noise, omega=omega, discretisation=disc, valve=valve, delay=delay,
-        pid=pid_stability(), theorem=theorem, convergence=convergence, disturbance_estimate=dist,
+        pid=analyses["pid"] if "pid" in analyses else pid_stability(), theorem=theorem, convergence=convergence,
+        disturbance_estimate=dist,
         excitation=excitation, gamma_defaults=tuple(_gamma_default(c) for c in adaptive_controllers()),
         defaults=tuple(differing_defaults()), not_printed=not_printed(),
         plant_theta=tuple(map(float, PlantParams().theta)),
@@ -275,7 +279,8 @@ def compute(outcomes: list[Outcome], calls=(), duration_scale: float = 1.0, robu
         u_max=float(PlantParams().u_max), omega0_default=float(LOFC().omega0),
         n_runs=len(outcomes), batch_calls=tuple(calls), duration_scale=float(duration_scale),
         outcomes=tuple(outcomes), robustness=robustness, fairness=fairness,
-        theta1_min_fofa_default=float(default.theta_min[0]), loop_margins=loop_margins_study(),
+        theta1_min_fofa_default=float(default.theta_min[0]),
+        loop_margins=analyses["loop_margins"] if "loop_margins" in analyses else loop_margins_study(),
         selection=_stored_selection(), family=tuple(run_family()), cylinders=_stored_cylinders(),
         pareto=pareto)
 
@@ -294,12 +299,74 @@ def _stored_selection() -> dict | None:
     return load_selection() if SELECTION_PATH.exists() else None
 
 
-def run_studies(*, duration_scale: float = 1.0, progress: bool = False, threads: int | None = None) -> Studies:
-    """Plan, run (in batches) and compute every study."""
+def side_analyses(quick: bool = False) -> dict:
+    """The report's analyses that run no compiled simulation (linear algebra, python-control):
+    ``"pid"`` (:func:`pid_stability`), ``"loop_margins"`` (:func:`loop_margins_study`) and, in a
+    full report, ``"pid_continuous"``: the printed PID's continuous-time analysis
+    (:func:`.fairness.pid_continuous_study` without its 1 µs runs, which :func:`run_studies`
+    adds); ``"seconds"``: the time they took."""
+    from . import fairness
+
+    t0 = time.perf_counter()
+    out = {"pid": pid_stability(), "loop_margins": loop_margins_study()}
+    if not quick:
+        out["pid_continuous"] = fairness.pid_continuous_study((), stored=fairness.load_tuned().get("pid_continuous"))
+    out["seconds"] = time.perf_counter() - t0
+    return out
+
+
+class _Beside:
+    """``fn()`` computed in a forked process while this one goes on (:meth:`result` waits for it),
+    or here, at :meth:`result`, where ``fork`` is not available or the process fails to start or
+    dies. The child runs no numba parallel loop (numba's OpenMP layer does not survive a fork
+    after it has been used), only what ``fn`` needs: :func:`side_analyses`."""
+
+    def __init__(self, fn, enabled: bool = True):
+        import multiprocessing
+
+        self.fn, self.future, self.pool, self.elsewhere = fn, None, None, False
+        if enabled and "fork" in multiprocessing.get_all_start_methods():
+            from concurrent.futures import ProcessPoolExecutor
+
+            try:
+                self.pool = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("fork"))
+                self.future = self.pool.submit(fn)
+            except OSError:
+                self.future = None
+
+    def result(self):
+        from concurrent.futures.process import BrokenProcessPool
+
+        try:
+            if self.future is not None:
+                try:
+                    out = self.future.result()
+                    self.elsewhere = True
+                    return out
+                except BrokenProcessPool:
+                    pass
+            return self.fn()
+        finally:
+            if self.pool is not None:
+                self.pool.shutdown()
+
+
+def run_studies(*, duration_scale: float = 1.0, progress: bool = False, threads: int | None = None,
+                concurrent: bool | None = None) -> Studies:
+    """Plan, run (in batches) and compute every study.
+
+    ``concurrent``: compute :func:`side_analyses` in a second process while the simulations run
+    here (None: where there are 2 or more CPUs); the records are the same either way."""
+    import functools
+    import os
+
+    from . import fairness
     from . import robustness as rb
 
     specs = plan()
     quick = duration_scale < 1.0
+    if concurrent is None:
+        concurrent = (os.cpu_count() or 1) >= 2
 
     def begin(text: str) -> float:
         if progress:
@@ -310,6 +377,14 @@ def run_studies(*, duration_scale: float = 1.0, progress: bool = False, threads:
         if progress:
             print(f"{text} done in {time.perf_counter() - t0:.1f} s", file=sys.stderr, flush=True)
 
+    begin("PID stability, loop margins and the printed PID's continuous-time analysis"
+          + (" (in a second process)" if concurrent else ""))
+    side = _Beside(functools.partial(side_analyses, quick), enabled=concurrent)
+    pid_runs = {}
+    if not quick:
+        t0 = begin(f"printed PID at Ts = 1 µs on {', '.join(fairness.PID_SIMULATED_CASES)} (one streamed run each)")
+        pid_runs = fairness.simulate_printed_pid(fairness.PID_SIMULATED_CASES)
+        end("printed PID at Ts = 1 µs", t0)
     t0 = begin(f"main, Γ, noise, ω, discretisation, valve and delay studies: {len(specs)} runs")
     outcomes, calls = run_all(specs, duration_scale=duration_scale, progress=progress, threads=threads)
     end("main studies", t0)
@@ -319,8 +394,15 @@ def run_studies(*, duration_scale: float = 1.0, progress: bool = False, threads:
     t0 = begin("fair-baselines study")
     fair = fairness_study(quick)
     end(f"fair-baselines study: {len(fair.point_labels) * len(fair.results)} runs,", t0)
+    analyses = side.result()
+    if progress:
+        print(f"PID stability, loop margins and continuous-time analysis done in {analyses['seconds']:.1f} s"
+              + (" (beside the simulations)" if side.elsewhere else ""), file=sys.stderr, flush=True)
+    if "pid_continuous" in analyses:
+        fair = replace(fair, pid_continuous=fairness.with_simulated(analyses["pid_continuous"], pid_runs))
     pareto = pareto_study()
-    return compute(outcomes, calls, duration_scale, robustness=study, fairness=fair, pareto=pareto)
+    return compute(outcomes, calls, duration_scale, robustness=study, fairness=fair, pareto=pareto,
+                   analyses=analyses)
 
 
 def pareto_study():
@@ -333,9 +415,11 @@ def pareto_study():
 
 def fairness_study(quick: bool):
     """The fair-baselines ranking (:mod:`hydroservo.experiments.studies.fairness`): the committed tuned gains
-    re-evaluated on the envelope sample; a quick report ranks on one random point per case, 3 s runs."""
+    re-evaluated on the envelope sample; a quick report ranks on one random point per case, 3 s runs.
+    Without the printed PID's continuous-time record, which :func:`run_studies` computes apart
+    (:func:`side_analyses` and :func:`.fairness.simulate_printed_pid`)."""
     from . import fairness
 
     if quick:
         return fairness.study(n=1, pid_continuous=False, duration=3.0)
-    return fairness.study()
+    return fairness.study(pid_continuous=False)
