@@ -466,8 +466,9 @@ def test_side_analyses_in_a_second_process_are_the_ones_computed_here():
 
     from hydroservo.experiments.studies import fairness
     from hydroservo.experiments.studies import reproduction as rp
+    from hydroservo.experiments.studies.beside import Beside
 
-    side = rp._Beside(functools.partial(rp.side_analyses, False))
+    side = Beside(functools.partial(rp.side_analyses, False))
     there, here = side.result(), rp.side_analyses(False)
     assert side.elsewhere or side.future is None
     assert there.keys() == here.keys() == {"pid", "loop_margins", "pid_continuous", "seconds"}

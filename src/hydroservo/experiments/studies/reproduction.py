@@ -36,6 +36,7 @@ from .plan import (CASES, CONFIGURATIONS, CONTROLLERS, CONVERGED_REL_ERROR, DELA
                    GAMMA_SUBJECT, NO_ADAPTATION, NOISE_CONTROLLERS, NOISE_LEVELS, OMEGA_SCAN, PAPER_PLANT, PID_DT_RANGE,
                    SCAN_EXPONENTS, SCAN_NOISE, STEADY_WINDOW, VALVE_TAUS, X4_SMOOTHING, RunSpec, adaptive_controllers,
                    display, duration_of, gamma_subject, omega_scan, plan)
+from .beside import Beside
 from .family import run_family
 from .records import (BatchCall, ConvergenceRecord, DefaultDifference, DelayRecord, DiscretisationRecord,
                       DisturbanceEstimateRecord, ExcitationRecord, GammaDefault, GammaScanRecord, LoopMarginsRecord,
@@ -315,42 +316,6 @@ def side_analyses(quick: bool = False) -> dict:
     return out
 
 
-class _Beside:
-    """``fn()`` computed in a forked process while this one goes on (:meth:`result` waits for it),
-    or here, at :meth:`result`, where ``fork`` is not available or the process fails to start or
-    dies. The child runs no numba parallel loop (numba's OpenMP layer does not survive a fork
-    after it has been used), only what ``fn`` needs: :func:`side_analyses`."""
-
-    def __init__(self, fn, enabled: bool = True):
-        import multiprocessing
-
-        self.fn, self.future, self.pool, self.elsewhere = fn, None, None, False
-        if enabled and "fork" in multiprocessing.get_all_start_methods():
-            from concurrent.futures import ProcessPoolExecutor
-
-            try:
-                self.pool = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("fork"))
-                self.future = self.pool.submit(fn)
-            except OSError:
-                self.future = None
-
-    def result(self):
-        from concurrent.futures.process import BrokenProcessPool
-
-        try:
-            if self.future is not None:
-                try:
-                    out = self.future.result()
-                    self.elsewhere = True
-                    return out
-                except BrokenProcessPool:
-                    pass
-            return self.fn()
-        finally:
-            if self.pool is not None:
-                self.pool.shutdown()
-
-
 def run_studies(*, duration_scale: float = 1.0, progress: bool = False, threads: int | None = None,
                 concurrent: bool | None = None) -> Studies:
     """Plan, run (in batches) and compute every study.
@@ -379,7 +344,7 @@ def run_studies(*, duration_scale: float = 1.0, progress: bool = False, threads:
 
     begin("PID stability, loop margins and the printed PID's continuous-time analysis"
           + (" (in a second process)" if concurrent else ""))
-    side = _Beside(functools.partial(side_analyses, quick), enabled=concurrent)
+    side = Beside(functools.partial(side_analyses, quick), enabled=concurrent)
     pid_runs = {}
     if not quick:
         t0 = begin(f"printed PID at Ts = 1 µs on {', '.join(fairness.PID_SIMULATED_CASES)} (one streamed run each)")
