@@ -62,3 +62,28 @@ def test_the_installed_package_is_stamped_with_its_own_sources():
     stamped = [d / kc.STAMP_NAME for d in kc.cache_dirs() if (d / kc.STAMP_NAME).is_file()]
     assert stamped, "import hydroservo stamps at least its in-tree caches"
     assert {p.read_text().strip() for p in stamped} == {kc.source_digest()}
+
+
+def test_a_fresh_cache_directory_is_stamped_before_numba_fills_it(package, tmp_path):
+    """NUMBA_CACHE_DIR empty (a cold run): its mirrors are made and stamped at once, so the kernels
+    that run caches there survive the next import (a warm run) instead of being taken for stale."""
+    primary = kc.primary_cache_dirs(package)
+    assert all(str(d).startswith(str(tmp_path / "numba_cache")) for d in primary)
+    assert not any(d.exists() for d in primary)
+    kc.ensure_consistent(package)
+    assert all((d / kc.STAMP_NAME).is_file() for d in primary)
+    (primary[0] / "kern.f-1.py311.nbi").write_bytes(b"compiled now")  # what the cold run caches
+    assert kc.ensure_consistent(package) == 0 and (primary[0] / "kern.f-1.py311.nbi").is_file()
+
+
+def test_directories_made_during_the_process_are_stamped_at_exit(package):
+    import shutil
+
+    later = package / "sub" / "__pycache__"  # not numba's first choice here (NUMBA_CACHE_DIR is set)
+    shutil.rmtree(later)
+    kc.ensure_consistent(package)
+    assert not later.exists()
+    later.mkdir()  # made by numba during the process, as its fallback
+    (later / "kern.f-1.py311.nbi").write_bytes(b"compiled now")
+    kc.stamp_new_dirs(package, kc.source_digest(package))
+    assert kc.ensure_consistent(package) == 0 and (later / "kern.f-1.py311.nbi").is_file()

@@ -20,7 +20,8 @@ import hashlib
 import os
 from pathlib import Path
 
-__all__ = ["PACKAGE_ROOT", "STAMP_NAME", "source_digest", "cache_dirs", "ensure_consistent"]
+__all__ = ["PACKAGE_ROOT", "STAMP_NAME", "source_digest", "primary_cache_dirs", "cache_dirs", "ensure_consistent",
+           "stamp_new_dirs"]
 
 PACKAGE_ROOT = Path(__file__).resolve().parent
 #: The stamp file written into each cache directory.
@@ -37,6 +38,18 @@ def source_digest(root: Path = PACKAGE_ROOT) -> str:
         h.update(p.read_bytes())
         h.update(b"\0")
     return h.hexdigest()
+
+
+def primary_cache_dirs(root: Path = PACKAGE_ROOT) -> list[Path]:
+    """The directories numba writes the package's kernels to first: the mirrors under
+    ``NUMBA_CACHE_DIR`` where it is set, else each source folder's ``__pycache__``."""
+    from numba.core import caching, config
+
+    folders = {p.parent for p in Path(root).rglob("*.py")}
+    if config.CACHE_DIR:
+        return sorted(Path(config.CACHE_DIR) / caching._CacheLocator.get_suitable_cache_subpath(str(f / "__init__.py"))
+                      for f in folders)
+    return sorted(f / "__pycache__" for f in folders)
 
 
 def cache_dirs(root: Path = PACKAGE_ROOT) -> list[Path]:
@@ -67,11 +80,14 @@ def ensure_consistent(root: Path = PACKAGE_ROOT) -> int:
     """Remove cached kernels compiled from other sources than ``root``'s; returns how many files
     were removed. Directories that cannot be read or written are left alone."""
     digest = source_digest(root)
+    for folder in primary_cache_dirs(root):  # made and stamped now, so what numba caches there later is known
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+        except OSError:
+            pass
     removed = 0
     for folder in cache_dirs(root):
         try:
-            if folder.name == "__pycache__" and folder.parent.is_dir():  # in-tree: numba's first choice
-                folder.mkdir(exist_ok=True)
             if not folder.is_dir():
                 continue
             stamp = folder / STAMP_NAME
@@ -84,4 +100,23 @@ def ensure_consistent(root: Path = PACKAGE_ROOT) -> int:
             _write_stamp(folder, digest)
         except OSError:
             continue
+    if root == PACKAGE_ROOT and not _AT_EXIT:
+        import atexit
+
+        _AT_EXIT.append(digest)
+        atexit.register(stamp_new_dirs, root, digest)
     return removed
+
+
+_AT_EXIT: list = []
+
+
+def stamp_new_dirs(root: Path, digest: str) -> None:
+    """Stamp the cache directories numba created during this process (a fallback directory, for
+    instance): what they hold was compiled from these sources."""
+    for folder in cache_dirs(root):
+        try:
+            if folder.is_dir() and not (folder / STAMP_NAME).is_file():
+                _write_stamp(folder, digest)
+        except OSError:
+            continue
