@@ -16,6 +16,8 @@ import json
 import math
 from pathlib import Path
 
+#: Issue 15's target for the 1,000 × 20 s batch on 2 threads [s] (the table and the prose read it).
+BIG_CASE_TARGET_S = 2.5
 __all__ = ["TARGETS", "evaluate_targets", "render", "update_block", "update_page", "START", "END"]
 
 #: The page that holds the benchmark block (relative to the repository root).
@@ -49,7 +51,7 @@ TARGETS = (
     ("batch_scaling", "batch speed-up, 1 → 2 threads", ">=", 1.8, "x", ("batch", "scaling", "speedup")),
     ("batch_thread_ns", "batch, per run-sample per thread (largest batch, 2 threads)", "<=", 100.0, "ns",
      ("batch", "scaling", "ns_per_sample_per_thread")),
-    ("big_case_s", "1,000 runs of a 20 s case, 2 threads", "<=", 2.5, "s", ("big_case", "wall_s")),
+    ("big_case_s", "1,000 runs of a 20 s case, 2 threads", "<=", BIG_CASE_TARGET_S, "s", ("big_case", "wall_s")),
     ("reproduce_cold_s", "`hydroservo reproduce`, cold (empty numba cache)", "<=", 35.0, "s",
      ("startup", "reproduce", "cold_s")),
     ("reproduce_warm_s", "`hydroservo reproduce`, warm", "<=", 15.0, "s", ("startup", "reproduce", "warm_s")),
@@ -213,8 +215,8 @@ def render(res: dict) -> str:
     if bc:
         lines += [f"**{bc['runs']:,} runs of a {bc['duration']:g} s case** (the issue's example: β_e over "
                   f"1.4e8 … 2.6e8 Pa, seeds 0 … {bc['runs'] - 1}, {bc['noise_std'] * 1e6:g} µm noise, FOFA, sine2) on "
-                  f"{bc['threads']} threads: **{bc['wall_s']:.2f} s** (target ≤ 3 s: "
-                  f"{_check(bc['wall_s'], '<=', 3.0)}), {bc['ns_per_sample']:,.0f} ns/sample"
+                  f"{bc['threads']} threads: **{bc['wall_s']:.2f} s** (target ≤ {BIG_CASE_TARGET_S:g} s: "
+                  f"{_check(bc['wall_s'], '<=', BIG_CASE_TARGET_S)}), {bc['ns_per_sample']:,.0f} ns/sample"
                   + (f", process CPU time {bc['cpu_s']:.1f} s ({bc['cpu_s'] / bc['wall_s']:.2f} cores busy)"
                      if bc.get("cpu_s") is not None else "") + "; "
                   + f"{bc['ok']:,} of {bc['runs']:,} runs ok; median of {bc['repeats']}.", ""]
