@@ -199,8 +199,13 @@ def run_one(ctag, cp, ptag, pp, x0, ref, force_tab, force_scale, flow_tab, flow_
 def run_many(ctag, cps, ptag, pps, x0s, refs, ref_index, force_tabs, force_index, force_scale,
              flow_tabs, flow_index, flow_scale,
              noise_y, noise_p, seeds, dt, nsub, delays, position_limit, tracking_bounds, steady_from, sat_levels,
-             th1_floors, accs, k0, n_total, carries, log_every, x_logs, y_logs, est_logs, u_logs, aux_logs, root_logs, n_valid, status):
+             th1_floors, accs, k0, n_total, carries, log_every, x_logs, y_logs, est_logs, u_logs, aux_logs, root_logs, n_valid, status,
+             mode):
     """:func:`run_one` for every row of the per-run arrays, in parallel over runs (prange).
+
+    ``mode`` is :class:`WithLogs` or :class:`MetricsOnly` (and agrees with the logs: zero rows
+    for metrics only): a type, so each compiled loop holds the one :func:`run_one` it calls, and a
+    loop is compiled only for the modes that are used.
 
     Every run has the same controller and plant model (the dispatch tags). External inputs
     are rows of shared tables (run i reads ``force_tabs[force_index[i]]`` scaled by
@@ -210,22 +215,15 @@ def run_many(ctag, cps, ptag, pps, x0s, refs, ref_index, force_tabs, force_index
     """
     m = cps.shape[0]
     keep = x_logs.shape[0] > 0 and log_every > 0
+    every = log_every if keep else 0
     for i in prange(m):
         j = np.int64(i) if keep else np.int64(0)
-        if keep:
-            nv, code = run_one(ctag, cps[i], ptag, pps[i], x0s[i], refs[ref_index[i]],
-                               force_tabs[force_index[i]], force_scale[i], flow_tabs[flow_index[i]], flow_scale[i],
-                               noise_y[i], noise_p[i], seeds[i], dt, nsub, delays[i], position_limit,
-                               tracking_bounds[i], steady_from, sat_levels[i], th1_floors[i], accs[i], k0, n_total,
-                               carries[i], WithLogs(),
-                               log_every, x_logs[j], y_logs[j], est_logs[j], u_logs[j], aux_logs[j], root_logs[j])
-        else:
-            nv, code = run_one(ctag, cps[i], ptag, pps[i], x0s[i], refs[ref_index[i]],
-                               force_tabs[force_index[i]], force_scale[i], flow_tabs[flow_index[i]], flow_scale[i],
-                               noise_y[i], noise_p[i], seeds[i], dt, nsub, delays[i], position_limit,
-                               tracking_bounds[i], steady_from, sat_levels[i], th1_floors[i], accs[i], k0, n_total,
-                               carries[i], MetricsOnly(), 0, x_logs[j], y_logs[j], est_logs[j], u_logs[j], aux_logs[j],
-                               root_logs[j])
+        nv, code = run_one(ctag, cps[i], ptag, pps[i], x0s[i], refs[ref_index[i]],
+                           force_tabs[force_index[i]], force_scale[i], flow_tabs[flow_index[i]], flow_scale[i],
+                           noise_y[i], noise_p[i], seeds[i], dt, nsub, delays[i], position_limit,
+                           tracking_bounds[i], steady_from, sat_levels[i], th1_floors[i], accs[i], k0, n_total,
+                           carries[i], mode, every, x_logs[j], y_logs[j], est_logs[j], u_logs[j], aux_logs[j],
+                           root_logs[j])
         n_valid[i] = nv
         status[i] = code
 
