@@ -154,3 +154,19 @@ def test_the_report_carries_the_super_twisting_section(produced_report):
 
     assert "FOFA's super-twisting term: explicit or implicit sampling" in produced_report.text
     assert variant_table(DATA) in produced_report.text
+
+
+def test_the_lag_scan_is_reproduced_and_its_sentence_follows_the_stored_runs():
+    from hydroservo.report.sections.super_twisting import lag_scan_sentence
+
+    stored = DATA["lag_scan"]
+    assert [(r["L"], r["tau_v"]) for r in stored] == [(lip, tau) for _, lip, tau in stw.lag_scan_cases()]
+    pick = [stw.lag_scan_cases()[i] for i in (1, 2)]  # L = 2000 with the lag, L = 5000 without
+    for rec, want in zip(stw.run_lag_scan(pick), (stored[1], stored[2])):
+        assert rec["label"] == want["label"] and rec["status"] == want["status"]
+        assert rec["steady_max_abs_error"] == pytest.approx(want["steady_max_abs_error"], rel=1e-9)
+    lagged = [r["steady_max_abs_error"] for r in stored if r["tau_v"] > 0]
+    grows = all(a < b for a, b in zip(lagged, lagged[1:]))
+    assert ("grows with L at every step" in lag_scan_sentence(stored)) == grows
+    assert stored[2]["steady_max_abs_error"] == pytest.approx(  # L = 5000, no lag: the default's nominal run
+        DATA["weak_spots"]["default"][1]["steady_max_abs_error"], rel=1e-12)

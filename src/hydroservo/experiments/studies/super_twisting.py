@@ -20,6 +20,8 @@ For each: its design score, its held-out ranking on both plant models, FOFA's we
 issue 14 (p2p at σ_y = 10 µm over 8 seeds, spool lags of 0.5-2 ms, and the nominal runs of the
 paper's three references: accuracy and activity), and the assumption of the stability argument
 for the composite law along the nominal runs (:func:`hydroservo.analysis.composite.observer_input_rate`).
+A scan of the observer gain L of eq. (16) without and with a 2 ms spool lag (:func:`run_lag_scan`,
+``--lag-scan`` re-runs it alone) shows what sets the spool-lag sensitivity.
 The class default stays the selection study's point: the baselines had one tuner run each, and a
 second run for FOFA alone would be unequal effort.
 
@@ -49,7 +51,7 @@ from ..scenario import Scenario, run_scenarios
 from . import selection as sel
 
 __all__ = ["STUDY_PATH", "VARIANTS", "TUNED", "variants", "tune_variant", "design_scores", "weak_spot_cases",
-           "run_weak_spots", "observer_rates", "run_study", "load_study"]
+           "run_weak_spots", "observer_rates", "lag_scan_cases", "run_lag_scan", "run_study", "load_study"]
 
 STUDY_PATH = Path(__file__).with_name("super_twisting.json")
 VARIANTS = ("default", "default, sampled implicitly", "explicit, tuned further", "implicit, tuned")
@@ -132,6 +134,27 @@ def observer_rates(controllers: dict) -> dict:
     return out
 
 
+#: The observer gains L [m/s⁵] of the spool-lag scan (the default's is 5000), and its lags [s].
+LAG_SCAN_L = (2000.0, 5000.0, 20000.0, 1e5)
+LAG_SCAN_TAUS = (0.0, 2e-3)
+
+
+def lag_scan_cases() -> list[tuple]:
+    """(label, L, spool lag) of the spool-lag scan: the default on sine2, nominal plant, noise-free."""
+    return [(f"L = {lip:g}, spool lag {tau * 1e3:g} ms", lip, tau) for lip in LAG_SCAN_L for tau in LAG_SCAN_TAUS]
+
+
+def run_lag_scan(cases=None) -> list[dict]:
+    """The default FOFA with each observer gain L of :data:`LAG_SCAN_L`, without and with a 2 ms
+    spool lag (records as the selection study's, plus L and the lag)."""
+    cases = lag_scan_cases() if cases is None else cases
+    base = RunSettings(duration=sel.DURATION, steady_window=sel.WINDOW)
+    scenarios = [Scenario(ServoValvePlantParams(tau_v=tau) if tau > 0.0 else PlantParams(), FOFA(L=lip), "sine2",
+                          base, 0, nominal=PlantParams(), label=label) for label, lip, tau in cases]
+    return [{**sel._record(o), "L": lip, "tau_v": tau}
+            for o, (_, lip, tau) in zip(run_scenarios(scenarios, on_error="record"), cases)]
+
+
 def run_study(path=STUDY_PATH, budget: int = sel.BUDGET, seed: int = sel.SEED, progress: bool = True) -> dict:
     """Tune the two further variants, score every variant on the design set, run the held-out
     set, the weak spots and the observer-rate check, and write the record to ``path``."""
@@ -155,7 +178,7 @@ def run_study(path=STUDY_PATH, budget: int = sel.BUDGET, seed: int = sel.SEED, p
                        "objective": sel.design_objective().to_dict(), "elapsed_s": None},
         "tuned": tuned, "design": design_scores(ctrls),
         "held_out": sel.run_held_out(ctrls), "weak_spots": run_weak_spots(ctrls),
-        "observer_rates": observer_rates(ctrls),
+        "observer_rates": observer_rates(ctrls), "lag_scan": run_lag_scan(),
     })
     data["provenance"]["elapsed_s"] = time.perf_counter() - t0
     Path(path).write_text(json.dumps(data, indent=1) + "\n", encoding="utf-8")
@@ -173,7 +196,16 @@ def main(argv=None) -> int:
     ap.add_argument("--budget", type=int, default=sel.BUDGET)
     ap.add_argument("--seed", type=int, default=sel.SEED)
     ap.add_argument("--out", default=str(STUDY_PATH))
+    ap.add_argument("--lag-scan", action="store_true",
+                    help="re-run only the spool-lag scan and write it into the stored study (seconds)")
     args = ap.parse_args(argv)
+    if args.lag_scan:
+        data = load_study(args.out)
+        data["lag_scan"] = run_lag_scan()
+        Path(args.out).write_text(json.dumps(data, indent=1) + "\n", encoding="utf-8")
+        for r in data["lag_scan"]:
+            print(f"{r['label']:32s} {r['status']:14s} {r['steady_max_abs_error']}")
+        return 0
     data = run_study(args.out, args.budget, args.seed)
     for name, d in data["design"].items():
         print(f"design   {name:28s} score {d['score']:.4g} (fails {d['fails']}, p90 {d['p90']:.3g} m)")

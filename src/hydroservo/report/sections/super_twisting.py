@@ -10,7 +10,7 @@ from ...experiments.studies.selection import ranking
 from ...experiments.studies.super_twisting import VARIANTS
 from .cells import row, rule
 
-__all__ = ["super_twisting_section", "variant_table"]
+__all__ = ["super_twisting_section", "variant_table", "lag_scan_sentence"]
 
 
 def _e(x) -> str:
@@ -101,4 +101,34 @@ def super_twisting_section(data: dict) -> str:
            f"is {rates['default']['median'] / L:.0f}× L (the chattering u makes it jump); with the implicit sampling "
            f"{rates['default, sampled implicitly']['median'] / L:.2f}× L, within L on "
            f"{100 * rates['default, sampled implicitly']['share_within']:.0f} % of the samples.\n"]
+    if data.get("lag_scan"):
+        out.append(lag_scan_sentence(data["lag_scan"]) + "\n")
     return "\n".join(out)
+
+
+def lag_scan_sentence(records: list) -> str:
+    """What sets FOFA's spool-lag sensitivity: the default on sine2 at each observer gain L, without
+    and with a 2 ms lag."""
+    by = {}
+    for r in records:
+        by.setdefault(r["L"], {})[r["tau_v"]] = r
+    parts = []
+    for lip, rs in sorted(by.items()):
+        cells = []
+        for tau, r in sorted(rs.items()):
+            e = r["steady_max_abs_error"] if r["status"] == "ok" else None
+            cells.append(f"{_e(e)}" if e is not None else r["status"])
+        parts.append(f"L = {lip:g}: " + " → ".join(cells))
+    gains = sorted(by)
+    lagged = [by[g].get(max(by[g])) for g in gains]
+    err = [r["steady_max_abs_error"] if r and r["status"] == "ok" else float("inf") for r in lagged]
+    grows = all(a < b for a, b in zip(err, err[1:]))
+    text = ("**Spool lag.** The default on sine2 against the observer's gain L (eq. 16), final-window max |e| [m] "
+            "without → with a 2 ms spool lag: " + "; ".join(parts) + ". ")
+    if grows:
+        text += ("The error with the lag grows with L at every step of the scan: the spool-lag sensitivity is set by "
+                 "the finite-time observer's gain against an unmodelled valve pole. L is the printed 5000 in the "
+                 "default and is not in the selection study's search space.")
+    else:
+        text += "The error with the lag does not grow with L at every step of the scan."
+    return text
