@@ -282,13 +282,12 @@ def fofa_step(st, cp, y, p_meas, xd, xd1, xd2, xd3, dt):
 
     # eq. (21), first line: numerator of u, its super-twisting term sampled as chosen
     num = th2 * x2h + th3 * x3h - x4h - c1 * de1 - c2 * de2 + dx5eq
-    implicit = int(cp[S.st_discretisation]) == ST_IMPLICIT
-    un_next = un
-    if implicit:
+    if int(cp[S.st_discretisation]) == ST_IMPLICIT:
         u_st, un_next = implicit_super_twisting(s, un, cp[S.beta1], 0.5 * cp[S.beta2], dt)
         num = num + u_st
     else:
         num = num + un - cp[S.beta1] * root_s
+        un_next = un - dt * cp[S.beta2] * sign(s) / 2.0  # eq. (21), second line
     if th1 <= 0.0:
         return 0.0, s, 0.0, status.THETA1_NONPOSITIVE
     root = controller_root(num, p_meas, cp[S.Ps])
@@ -312,10 +311,7 @@ def fofa_step(st, cp, y, p_meas, xd, xd1, xd2, xd3, dt):
     projected_euler_kernel(  # eqs. (13)-(14)
         st[S_TH:S_TH + 3], rate, cp[S.theta_min:S.theta_min + 3], cp[S.theta_max:S.theta_max + 3], dt
     )
-    if implicit:
-        st[S_UN] = un_next
-    else:
-        st[S_UN] = un - dt * cp[S.beta2] * sign(s) / 2.0  # eq. (21), second line
+    st[S_UN] = un_next
     return u, s, root, status.OK
 
 
