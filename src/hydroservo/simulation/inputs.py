@@ -97,35 +97,44 @@ def _evaluate_reference(ref, t: np.ndarray) -> np.ndarray:
     return x_ref
 
 
-def tables(specs: list, n: int, dt: float, nsub: int):
-    """Shared input tables on the half-sub-step grid t = j·dt/(2·nsub) of samples 0 … n−1,
-    one per distinct key, with each run's table index and scale (0: no input)."""
-    from ..signals.disturbances import evaluate_signal
-
+def _grouped(specs: list, evaluate):
+    """One table per distinct key of ``specs`` (``evaluate(key, func, name)`` makes it), with each
+    run's table index and scale (0: no input): (tables, index, scale). A single writeable table is
+    a view, not a copy (a long run's case)."""
     keys: dict = {}
     rows: list[np.ndarray] = []
     index = np.zeros(len(specs), dtype=np.int64)
     scale = np.zeros(len(specs))
-    size, h = 2 * (n - 1) * nsub + 1, dt / (2 * nsub)
-    t_grid = None
     for i, spec in enumerate(specs):
         if spec is None:
             continue
         key, func, sc, name = spec
         if key not in keys:
             keys[key] = len(rows)
-            if key[0] == "sine":  # a pure, element-wise function of the grid: remembered across calls
-                rows.append(_cached(_table_cache, (key, n, dt, nsub),
-                                    lambda: _evaluate_signal_sliced(name, func, size, h)))
-            else:
-                if t_grid is None:
-                    t_grid = sample_times(size, h)
-                rows.append(evaluate_signal(name, func, t_grid))
+            rows.append(evaluate(key, func, name))
         index[i], scale[i] = keys[key], sc
-    # one table (a long run's case): a view, not a copy
     tabs = (rows[0][np.newaxis] if len(rows) == 1 and rows[0].flags.writeable
             else np.stack(rows) if rows else np.zeros((1, 0)))
     return tabs, index, scale
+
+
+def tables(specs: list, n: int, dt: float, nsub: int):
+    """Shared input tables on the half-sub-step grid t = j·dt/(2·nsub) of samples 0 … n−1,
+    one per distinct key, with each run's table index and scale (0: no input)."""
+    from ..signals.disturbances import evaluate_signal
+
+    size, h = 2 * (n - 1) * nsub + 1, dt / (2 * nsub)
+    t_grid = None
+
+    def evaluate(key, func, name):
+        nonlocal t_grid
+        if key[0] == "sine":  # a pure, element-wise function of the grid: remembered across calls
+            return _cached(_table_cache, (key, n, dt, nsub), lambda: _evaluate_signal_sliced(name, func, size, h))
+        if t_grid is None:
+            t_grid = sample_times(size, h)
+        return evaluate_signal(name, func, t_grid)
+
+    return _grouped(specs, evaluate)
 
 
 def _evaluate_signal_sliced(name: str, func, size: int, h: float) -> np.ndarray:
@@ -172,20 +181,7 @@ def table_rows(specs: list, n: int, dt: float, nsub: int, a: int, b: int):
     the last of them (sine tables only): (tables, index, scale)."""
     from ..signals.disturbances import evaluate_signal
 
-    keys: dict = {}
-    rows: list[np.ndarray] = []
-    index = np.zeros(len(specs), dtype=np.int64)
-    scale = np.zeros(len(specs))
     size, h = 2 * (n - 1) * nsub + 1, dt / (2 * nsub)
     g0, g1 = 2 * a * nsub, min(size, 2 * b * nsub + 1)
-    for i, spec in enumerate(specs):
-        if spec is None:
-            continue
-        key, func, sc, name = spec
-        if key not in keys:
-            keys[key] = len(rows)
-            rows.append(_chunks(lambda c0, c1: evaluate_signal(name, func, sample_times(size, h, c0, c1)),
-                                size, g0, g1))
-        index[i], scale[i] = keys[key], sc
-    tabs = np.stack(rows) if rows else np.zeros((1, 0))
-    return tabs, index, scale
+    return _grouped(specs, lambda key, func, name: _chunks(
+        lambda c0, c1: evaluate_signal(name, func, sample_times(size, h, c0, c1)), size, g0, g1))
