@@ -16,6 +16,8 @@ directory, which mirror the package's folders). ``HYDROSERVO_KEEP_KERNEL_CACHE=1
 
 from __future__ import annotations
 
+import atexit
+import functools
 import hashlib
 import os
 from pathlib import Path
@@ -29,10 +31,21 @@ STAMP_NAME = "hydroservo-sources.sha256"
 _CACHE_SUFFIXES = (".nbi", ".nbc")
 
 
+def _sources(root: Path) -> list[Path]:
+    return sorted(Path(root).rglob("*.py"))
+
+
+def _mirror(folder: Path) -> str:
+    """The name numba gives a source folder's mirror inside a cache directory."""
+    from numba.core import caching
+
+    return caching._CacheLocator.get_suitable_cache_subpath(str(folder / "__init__.py"))
+
+
 def source_digest(root: Path = PACKAGE_ROOT) -> str:
     """SHA-256 over the relative path and the bytes of every ``*.py`` file under ``root``."""
     h = hashlib.sha256()
-    for p in sorted(Path(root).rglob("*.py")):
+    for p in _sources(root):
         h.update(p.relative_to(root).as_posix().encode())
         h.update(b"\0")
         h.update(p.read_bytes())
@@ -43,12 +56,11 @@ def source_digest(root: Path = PACKAGE_ROOT) -> str:
 def primary_cache_dirs(root: Path = PACKAGE_ROOT) -> list[Path]:
     """The directories numba writes the package's kernels to first: the mirrors under
     ``NUMBA_CACHE_DIR`` where it is set, else each source folder's ``__pycache__``."""
-    from numba.core import caching, config
+    from numba.core import config
 
-    folders = {p.parent for p in Path(root).rglob("*.py")}
+    folders = {p.parent for p in _sources(root)}
     if config.CACHE_DIR:
-        return sorted(Path(config.CACHE_DIR) / caching._CacheLocator.get_suitable_cache_subpath(str(f / "__init__.py"))
-                      for f in folders)
+        return sorted(Path(config.CACHE_DIR) / _mirror(f) for f in folders)
     return sorted(f / "__pycache__" for f in folders)
 
 
@@ -56,18 +68,12 @@ def cache_dirs(root: Path = PACKAGE_ROOT) -> list[Path]:
     """Every directory where numba may cache a kernel defined under ``root``: for each source
     folder, its ``__pycache__``, its mirror under ``NUMBA_CACHE_DIR`` (if set) and under numba's
     user-wide cache directory (numba's own locators, :mod:`numba.core.caching`)."""
-    from numba.core import caching, config
     from numba.misc.appdirs import AppDirs
 
     user_wide = Path(AppDirs(appname="numba", appauthor=False).user_cache_dir)
-    out = set()
-    for folder in {p.parent for p in Path(root).rglob("*.py")}:
-        sub = caching._CacheLocator.get_suitable_cache_subpath(str(folder / "__init__.py"))
-        out.add(folder / "__pycache__")
-        out.add(user_wide / sub)
-        if config.CACHE_DIR:
-            out.add(Path(config.CACHE_DIR) / sub)
-    return sorted(out)
+    folders = {p.parent for p in _sources(root)}
+    return sorted({*primary_cache_dirs(root), *(f / "__pycache__" for f in folders),
+                   *(user_wide / _mirror(f) for f in folders)})
 
 
 def _write_stamp(folder: Path, digest: str) -> None:
@@ -100,15 +106,15 @@ def ensure_consistent(root: Path = PACKAGE_ROOT) -> int:
             _write_stamp(folder, digest)
         except OSError:
             continue
-    if root == PACKAGE_ROOT and not _AT_EXIT:
-        import atexit
-
-        _AT_EXIT.append(digest)
-        atexit.register(stamp_new_dirs, root, digest)
+    if root == PACKAGE_ROOT:
+        _stamp_at_exit(digest)
     return removed
 
 
-_AT_EXIT: list = []
+@functools.cache
+def _stamp_at_exit(digest: str) -> None:
+    """Register :func:`stamp_new_dirs` for the package once per process."""
+    atexit.register(stamp_new_dirs, PACKAGE_ROOT, digest)
 
 
 def stamp_new_dirs(root: Path, digest: str) -> None:
