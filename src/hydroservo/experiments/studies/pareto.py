@@ -267,7 +267,7 @@ def run_held_out(fronts_path=FRONTS_PATH, path=HELD_OUT_PATH, progress: bool = T
     for key, m in meta.items():
         rows = {}
         for model, records in held.items():
-            r = next(x for x in sel.ranking({key: records[key]}))
+            r = sel.ranking({key: records[key]})[0]
             rows[model] = {k: r[k] for k in ("completed", "runs", "p90_error", "median_u_tv", "failed")}
         points.append({**m, "held_out": rows})
     out = json_safe({"created": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),

@@ -90,7 +90,7 @@ def super_twisting_section(data: dict) -> str:
            f"and {tv['default'] / tv['default, sampled implicitly']:.1f}× less over the held-out runs. "
            f"The lowest design score is `{best_design}`'s ({design[best_design]['score']:.3g}); on the held-out "
            f"set (load-pressure model) the order is {', '.join(f'`{n}`' for n in order)}. "
-           + (f"{_overfit(data, paper)} " if _overfit(data, paper) else "")
+           + (f"{overfit} " if (overfit := _overfit(data, paper)) else "")
            + "The default stays the selection study's point: the baselines had one tuner run each, and the "
            "implicit sampling of its gains scores worse on the design set "
            f"({design['default, sampled implicitly']['score']:.3g} against {design['default']['score']:.3g}); it is one "
