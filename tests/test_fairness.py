@@ -102,6 +102,22 @@ def test_study_ranks_and_says_who_wins(tmp_path):
     assert all(p.is_file() and p.stat().st_size > 1000 for p in paths)
 
 
+def test_an_infeasible_ranking_point_is_kept_apart_and_blames_no_controller(monkeypatch):
+    """A point whose valve is 10⁴× too small for sine2 (hs.feasibility: velocity) is taken out
+    of the ranking before any controller runs on it, and the envelope description names it;
+    every controller's counts are those of the other points."""
+    from hydroservo.experiments import envelope as env
+
+    good = [env.nominal_point("sine2")]
+    bad = env.nominal_point("sine2", **{"plant.kt": 1e-4})
+    assert not env.evaluate(hs.LOFC(), [bad], duration=2.0).ok.any()  # run, it would count as a failure
+    monkeypatch.setattr(fairness, "ranking_points", lambda n, seed: good + [bad])
+    rec = fairness.study(n=1, pid_continuous=False, duration=2.0)
+    assert rec.infeasible == ((bad.label(), "velocity"),) and rec.point_labels == (good[0].label(),)
+    assert all(r.n_points == 1 for r in rec.results)
+    assert f"1 more kept apart, infeasible for their plant: {bad.label()} (velocity)" in rec.envelope
+
+
 def test_pid_continuous_study_from_stored_runs():
     data = fairness.load_tuned()
     pc = fairness.pid_continuous_study(simulate_cases=(), stored=data["pid_continuous"])

@@ -107,6 +107,28 @@ def test_failures_count_as_failures_lost_tracking_included():
     assert ev.nominal_failures[0] == 1 and ev.activity[0] == ACTIVITY_PENALTY and math.isnan(ev.chattering[0])
 
 
+def test_an_infeasible_run_is_skipped_and_no_candidate_is_charged_for_it():
+    """A run whose valve is 10⁴× too small for sine2 (hs.feasibility: velocity) is moved out of
+    the envelope list into ``skipped`` when the set is built: the objectives are those of the
+    feasible runs alone (bit for bit), the provenance names it, and a list with no feasible run is
+    refused, naming it. Without the skip, the run stops and costs the candidate a failure."""
+    ok = _run()
+    bad = DesignRun(hs.PlantParams().replace(kt=hs.PlantParams().kt * 1e-4), hs.reference("sine2"), ok.settings, 0,
+                    label="sine2: kt=0.0001×")
+    lofc = hs.LOFC()
+    assert not hs.run_scenarios([bad.scenario(lofc)])[0].ok  # the controller would be blamed
+    with_bad = DesignSet([ok], [ok] * 9 + [bad] * 2)
+    assert len(with_bad.envelope) == 9 and [(n, r.label) for n, r, _ in with_bad.skipped] == [("envelope", bad.label)] * 2
+    assert with_bad.skipped[0][2].limits == ("velocity",)
+    ev, ref = evaluate_design([lofc], with_bad), evaluate_design([lofc], DesignSet([ok], [ok] * 9))
+    assert ev.envelope_failures[0] == 0 and ev.envelope_p90[0] == ref.envelope_p90[0] < FAILURE_PENALTY
+    d = with_bad.to_dict()
+    assert [(x["label"], x["list"], x["limits"]) for x in d["skipped"]] == [(bad.label, "envelope", ["velocity"])] * 2
+    assert "skipped" not in DesignSet([ok], [ok]).to_dict()  # a feasible set stores as before
+    with pytest.raises(ParameterError, match=r"DesignSet.nominal.*sine2: kt=0.0001×: not feasible: velocity"):
+        DesignSet([bad], [ok])
+
+
 def test_the_objectives_are_the_runs_metrics():
     design = _tiny_design(2)
     ctrl = hs.LOFC()
@@ -251,6 +273,13 @@ def test_the_knee_table_is_generated_from_the_stored_record():
     assert "0.00123" in line and "k1 = 4.32e+03" in line
     text = render_markdown(rec)
     assert f"({rec.budget} candidate evaluations)" in text and "pareto_fronts.png" in text
+    assert rec.skipped == () and "were skipped" not in text  # the stored design set is feasible throughout
+    skipped = copy.deepcopy(data)
+    skipped["design"]["skipped"] = [{"label": "p2p: kt=0.0001×", "list": "envelope", "limits": ["velocity"]}]
+    srec = study.records_from_data(skipped)
+    assert srec.skipped == (("p2p: kt=0.0001×", "velocity"),)
+    assert "1 design run whose reference its plant cannot follow" in render_markdown(srec)
+    assert "p2p: kt=0.0001× (velocity)." in render_markdown(srec)
 
 
 def test_bad_stored_data_is_refused(tmp_path):

@@ -175,6 +175,8 @@ class FairnessRecords:
     beats: tuple  # (baseline label, FOFA label, points where the baseline is better, example label)
     pid_continuous: PIDContinuousRecord | None
     histories: dict  # name -> [(evaluations, best so far, ...)]
+    #: Points kept apart because their reference is infeasible for their plant: (label, limits).
+    infeasible: tuple = ()
 
 
 #: The cases whose printed PID at Ts = 1 µs the report simulates (the others are read from
@@ -247,8 +249,14 @@ def study(path=TUNED_PATH, n: int = 12, seed: int = 1, pid_continuous: bool = Tr
             entries.append((f"{controller_entry(name).display} (tuned)", name, "tuned", ctrls[name], rec))
     if include_defaults:
         entries.append(("FOFA (defaults)", "fofa", "defaults", FOFA(), None))
-    pts = ranking_points(n, seed)
-    labels = tuple(p.label() + ("" if p.noise_std == 0 else f" (seed {p.seed})") for p in pts)
+    pts, infeasible = [], []
+    for p in ranking_points(n, seed):  # an infeasible point is kept apart, no controller blamed (the shared rule)
+        f = p.feasibility(None, duration)
+        if f.feasible:
+            pts.append(p)
+        else:
+            infeasible.append((_point_label(p), f.reason))
+    labels = tuple(_point_label(p) for p in pts)
     results = []
     for label, name, source, ctrl, rec in entries:
         ev = envelope.evaluate(ctrl, pts, threads=threads, duration=duration)
@@ -293,9 +301,16 @@ def study(path=TUNED_PATH, n: int = 12, seed: int = 1, pid_continuous: bool = Tr
         pc = pid_continuous_study(PID_SIMULATED_CASES, stored=data.get("pid_continuous"))
     env_desc = (f"{len(pts)} points: {n} random envelope points per case (seed {seed}), the (m, kt) corners "
                 f"of each case, and the nominal point per case noise-free and at σ_y = 1e-5 m")
+    if infeasible:
+        env_desc += (f"; {len(infeasible)} more kept apart, infeasible for their plant: "
+                     + ", ".join(f"{lab} ({lim})" for lab, lim in infeasible))
     hist = {name: rec.get("history", []) for name, rec in data["controllers"].items()}
     return FairnessRecords(int(data["budget"]), int(data["seed"]), data["objective"]["description"], env_desc, labels,
-                           tuple(results), wins, tuple(beats), pc, hist)
+                           tuple(results), wins, tuple(beats), pc, hist, tuple(infeasible))
+
+
+def _point_label(p) -> str:
+    return p.label() + ("" if p.noise_std == 0 else f" (seed {p.seed})")
 
 
 def _reasons(ev, finite) -> dict:

@@ -171,6 +171,9 @@ class ParetoRecords:
     steady_window: float = 5.0  # the final window every metric is taken over [s]
     nominal_noise: float = 0.0  # the largest σ_y of the nominal runs [m]
     held_out: tuple = ()  # HeldOutJudgement of judged front points (:func:`run_held_out`), if stored
+    #: Design runs skipped as infeasible for their plant (:class:`~hydroservo.experiments.tuning.DesignSet`):
+    #: (label, limits) each; no candidate was charged for them.
+    skipped: tuple = ()
 
     def of(self, name: str) -> ControllerFront:
         for f in self.fronts:
@@ -210,7 +213,8 @@ def records_from_data(data: dict) -> ParetoRecords:
                          len(d.get("envelope", [])), float(data.get("failure_penalty", 1.0)),
                          float(data.get("activity_penalty", math.inf)), float(data.get("percentile", 90.0)),
                          tuple(fronts), float(d["nominal"][0].get("steady_window", 5.0)) if d.get("nominal") else 5.0,
-                         max((float(r.get("noise_std", 0.0)) for r in d.get("nominal", [])), default=0.0))
+                         max((float(r.get("noise_std", 0.0)) for r in d.get("nominal", [])), default=0.0),
+                         skipped=tuple((str(x["label"]), ",".join(x["limits"])) for x in d.get("skipped", [])))
 
 
 @dataclass(frozen=True)

@@ -12,6 +12,13 @@ a noise seed: a :class:`~hydroservo.Scenario` without its controller):
 :func:`default_design_set` builds the one the report's fronts use; any other list of scenarios
 becomes a design set through :meth:`DesignSet.from_scenarios` (their controllers are replaced by
 each candidate), which is the one seam a shared design-set definition plugs into.
+
+**Infeasible runs are skipped**, as the tuner's objective skips them
+(:class:`~hydroservo.experiments.tuning.Objective`): a run whose reference asks more than its
+plant has (:func:`hydroservo.analysis.feasibility.run_feasibility`, the rule every study shares)
+is taken out of ``nominal`` or ``envelope`` when the set is built and kept in
+:attr:`DesignSet.skipped`, so that no candidate is charged for it; the stored provenance names it.
+A list left with no feasible run is refused, naming each run and the limit it breaks.
 """
 
 from __future__ import annotations
@@ -23,6 +30,7 @@ import numpy as np
 
 from ... import _validate as v
 from ...errors import ParameterError, ParameterTypeError
+from ...analysis.feasibility import run_feasibility
 from ...plants.cylinder import PlantParams
 from ...signals.references import CallableReference, PointToPoint, reference as named_reference
 from ...simulation.settings import PAPER_DT, RunSettings
@@ -155,18 +163,37 @@ class DesignSet:
         The envelope runs (objective 2: a high percentile of their errors).
     description : str
         One line for the provenance of a stored result.
+
+    Attributes
+    ----------
+    skipped : tuple of (str, DesignRun, Feasibility)
+        The runs taken out because their reference is infeasible for their plant: which list
+        (``"nominal"`` or ``"envelope"``), the run and its feasibility (filled when the set is
+        built; module docstring).
     """
 
     nominal: tuple
     envelope: tuple
     description: str = ""
     meta: dict = field(default_factory=dict)
+    skipped: tuple = field(default=(), init=False)
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "nominal", _runs("nominal", self.nominal))
-        object.__setattr__(self, "envelope", _runs("envelope", self.envelope))
         if not isinstance(self.description, str):
             raise ParameterTypeError("DesignSet.description", self.description, "a string")
+        skipped = []
+        for name in ("nominal", "envelope"):
+            runs, kept = _runs(name, getattr(self, name)), []
+            for r in runs:
+                f = run_feasibility(r.plant, r.reference, r.settings)
+                (kept if f.feasible else skipped).append(r if f.feasible else (name, r, f))
+            if not kept:
+                raise ParameterError(f"DesignSet.{name}", [r.label for r in runs],
+                                     "at least one run whose reference its plant can follow; every one is "
+                                     "infeasible (hs.feasibility): "
+                                     + "; ".join(f"{r.label}: {f.message}" for n, r, f in skipped if n == name))
+            object.__setattr__(self, name, tuple(kept))
+        object.__setattr__(self, "skipped", tuple(skipped))
 
     @classmethod
     def from_scenarios(cls, nominal, envelope, description: str = "") -> "DesignSet":
@@ -208,8 +235,12 @@ class DesignSet:
 
     def to_dict(self) -> dict:
         """Provenance: the description and every run's label and settings."""
-        return {"description": self.description, **self.meta,
-                "nominal": [r.to_dict() for r in self.nominal], "envelope": [r.to_dict() for r in self.envelope]}
+        out = {"description": self.description, **self.meta,
+               "nominal": [r.to_dict() for r in self.nominal], "envelope": [r.to_dict() for r in self.envelope]}
+        if self.skipped:  # only where there are some: stored fronts without any read the same
+            out["skipped"] = [{**r.to_dict(), "list": name, "limits": list(f.limits), "message": f.message}
+                              for name, r, f in self.skipped]
+        return out
 
 
 def default_design_set(n_envelope: int = DEFAULT_ENVELOPE_RUNS, seed: int = DEFAULT_DESIGN_SEED, *,

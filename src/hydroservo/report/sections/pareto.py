@@ -144,7 +144,10 @@ def render_markdown(records, figdir: str = "figures", level: int = 3) -> str:
              f"not complete (any status but completed, lost tracking included) counts as a failure, "
              f"{r.failure_penalty:g} m × (2 − t_stop/T); so an envelope p{r.percentile:g} of {r.failure_penalty:g} m or "
              "more means that "
-             f"over {100 - r.percentile:g} % of the envelope runs failed.", "",
+             f"over {100 - r.percentile:g} % of the envelope runs failed."
+             + (f" {len(r.skipped)} design run{'s' if len(r.skipped) != 1 else ''} whose reference its plant cannot "
+                "follow (`hs.feasibility`) were skipped, and no candidate was charged for them: "
+                + ", ".join(f"{lab} ({lim})" for lab, lim in r.skipped) + "." if r.skipped else ""), "",
              f"Search: {r.optimiser}, {r.n_weights} weight vectors, population {r.popsize}, the same budget "
              f"({r.budget} candidate evaluations) and seed ({r.seed}; run k of the sweep seeds CMA-ES with seed + 1 + k) "
              "for every controller (why not NSGA-II: docs/robustness.md, \"Pareto fronts\"). A PID or PIDFF "
