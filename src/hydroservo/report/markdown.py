@@ -24,6 +24,7 @@ from .sections.margins import margins_section
 from .sections.cylinders import cylinders_section
 from .sections.family import family_section
 from .sections.selection import selection_section
+from .sections.observer_gain import observer_gain_section
 from .sections.super_twisting import super_twisting_section
 from .sections.pareto import render_markdown as pareto_markdown
 from .sections.main_results import _SIDE, agreement_text, convergence_text, format_table, stops_text, warnings_text
@@ -185,6 +186,9 @@ def render(st: Studies, f: Findings, *, version: str, date: str) -> str:
         add(selection_section(st.selection, per_case))
         if st.super_twisting is not None:
             add(super_twisting_section(st.super_twisting))
+            add("")
+        if st.observer_gain is not None:
+            add(observer_gain_section(st.observer_gain, st.selection))
             add("")
         per_case += 1
     add(f"## {per_case}. Per case\n")

@@ -291,6 +291,8 @@ class Studies:
     pareto: object = field(default=None, repr=False, compare=False)
     #: the stored super-twisting study (:mod:`hydroservo.experiments.studies.super_twisting`)
     super_twisting: dict | None = field(default=None, repr=False, compare=False)
+    #: the stored observer-gain study (:mod:`hydroservo.experiments.studies.observer_gain`)
+    observer_gain: dict | None = field(default=None, repr=False, compare=False)
 
     @property
     def valve_taus(self) -> tuple:

@@ -282,7 +282,8 @@ def compute(outcomes: list[Outcome], calls=(), duration_scale: float = 1.0, robu
         outcomes=tuple(outcomes), robustness=robustness, fairness=fairness,
         theta1_min_fofa_default=float(default.theta_min[0]),
         loop_margins=analyses["loop_margins"] if "loop_margins" in analyses else loop_margins_study(),
-        selection=_stored_selection(), super_twisting=_stored_super_twisting(), family=tuple(run_family()),
+        selection=_stored_selection(), super_twisting=_stored_super_twisting(),
+        observer_gain=_stored_observer_gain(), family=tuple(run_family()),
         cylinders=_stored_cylinders(),
         pareto=pareto)
 
@@ -304,6 +305,13 @@ def _stored_selection() -> dict | None:
 def _stored_super_twisting() -> dict | None:
     """The stored super-twisting study (:mod:`.super_twisting`), if the package holds one."""
     from .super_twisting import STUDY_PATH, load_study
+
+    return load_study() if STUDY_PATH.exists() else None
+
+
+def _stored_observer_gain() -> dict | None:
+    """The stored observer-gain study (:mod:`.observer_gain`), if the package holds one."""
+    from .observer_gain import STUDY_PATH, load_study
 
     return load_study() if STUDY_PATH.exists() else None
 

@@ -128,7 +128,7 @@ def lag_scan_sentence(records: list) -> str:
     if grows:
         text += ("The error with the lag grows with L at every step of the scan: the spool-lag sensitivity is set by "
                  "the finite-time observer's gain against an unmodelled valve pole. L is the printed 5000 in the "
-                 "default and is not in the selection study's search space.")
+                 "default; the next subsection puts it in the selection study's search space.")
     else:
         text += "The error with the lag does not grow with L at every step of the scan."
     return text
