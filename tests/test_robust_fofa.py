@@ -310,3 +310,33 @@ def test_an_infeasible_envelope_point_is_kept_apart_in_the_counts_and_the_sectio
     feasible_only = dataclasses.replace(study, envelope=(dataclasses.replace(rec, infeasible=("", "")),))
     assert "Every one of the 2 points' references is within what its plant can give" in \
         robust_section.render_markdown(feasible_only)
+
+
+def test_the_robustness_figures_draw_an_infeasible_point_apart(tmp_path):
+    """The same constructed point: the status map draws it grey (outcome 3), not red, and the
+    factor bars take the worst over the feasible points only (the stop on the infeasible point
+    would otherwise be a hatched bar to the top)."""
+    import dataclasses
+
+    from matplotlib.image import imread
+
+    from hydroservo.report.figures import robustness_figure_data
+
+    points = [rb.env.nominal_point("sine2"), rb.env.nominal_point("sine2", **{"plant.kt": 1e-4})]
+    rec = rb._envelope_record(rb.DESIGN_DEFAULT, hs.FOFA(), points, 6.0)
+    rec = dataclasses.replace(rec, one_at_a_time={"plant.kt": [0, 1]})
+    reach = tuple(rb.ReachRecord(n, (0.05,), ("sine2",), (1e-6,), 0.1, b) for n, b in (("with", True), ("without", False)))
+    study = rb.RobustnessStudy(rb.theta_range(), (rec,), reach, {"sine2": 1e-6}, (), "", True, (), True, 6.0)
+    factors, status = robustness_figure_data(study)
+    assert status[rec.name][1] == 3 and status[rec.name][0] in (1, 2)
+    assert factors[rec.name]["plant.kt"] == rec.steady[0] < math.inf
+    blamed = dataclasses.replace(study, envelope=(dataclasses.replace(rec, infeasible=()),))
+    b_factors, b_status = robustness_figure_data(blamed)
+    assert b_status[rec.name][1] == 0 and b_factors[rec.name]["plant.kt"] == math.inf
+    only_bad = dataclasses.replace(study, envelope=(dataclasses.replace(rec, one_at_a_time={"plant.kt": [1]}),))
+    assert math.isnan(robustness_figure_data(only_bad)[0][rec.name]["plant.kt"])
+    paths = write_robustness_figures(study, tmp_path)
+    img = imread(paths[1])[..., :3]
+    grey = np.all(np.abs(img - 0.75) < 0.02, axis=-1)
+    assert grey.sum() > 500  # the infeasible point's cell
+    write_robustness_figures(only_bad, tmp_path / "nan")  # a factor with no feasible point still draws

@@ -25,7 +25,8 @@ def plot_robustness_factors(designs, path=None, *, bar: float, title: str | None
     Parameters
     ----------
     designs : dict
-        design name -> {factor label: worst steady max |e| [m], ``inf`` where a run stopped};
+        design name -> {factor label: worst steady max |e| [m], ``inf`` where a run stopped, NaN
+        where no point of that factor is feasible for its plant (no bar, marked "infeasible")};
         every design with the same factor labels, in the order drawn.
     bar : float
         The bar on the steady error [m], drawn dashed.
@@ -43,12 +44,15 @@ def plot_robustness_factors(designs, path=None, *, bar: float, title: str | None
     for j, (name, vals) in enumerate(designs.items()):
         xs = np.arange(len(keys)) + (j - (len(designs) - 1) / 2) * width
         v = np.array([vals[k] for k in keys], dtype=float)
-        bars = ax.bar(xs, np.where(np.isfinite(v), v, top), width, label=name, color=_CYCLE[j % len(_CYCLE)],
-                      log=True)
+        apart = np.isnan(v)  # no feasible point: nothing to blame the design for
+        bars = ax.bar(xs, np.where(apart, np.nan, np.where(np.isfinite(v), v, top)), width, label=name,
+                      color=_CYCLE[j % len(_CYCLE)], log=True)
         for b, x in zip(bars, v):
-            if not np.isfinite(x):
+            if np.isinf(x):
                 b.set_hatch("//")
                 b.set_edgecolor("k")
+        for x in xs[apart]:
+            ax.text(x, bar, "infeasible", rotation=90, ha="center", va="bottom", fontsize=6, color="0.4")
     ax.axhline(bar, color="k", ls="--", lw=1, label=f"bar {_tex_number(bar, 1)} m")
     ax.set_ylim(top=top * 1.5)
     ax.set_xticks(np.arange(len(keys)), [k.replace("_", " ") for k in keys], rotation=60, ha="right", fontsize=8)
@@ -63,13 +67,15 @@ def plot_robustness_factors(designs, path=None, *, bar: float, title: str | None
 
 def plot_robustness_status(designs, cases, path=None, *, title: str | None = None) -> Figure:
     """Robustness study: the outcome of every design at every envelope point, points grouped by
-    case (red: stopped, yellow: above the bar, green: meets it).
+    case (red: stopped, yellow: above the bar, green: meets it, grey: infeasible for its plant,
+    kept apart).
 
     Parameters
     ----------
     designs : dict
-        design name -> sequence of outcomes per point, each 0 (stopped), 1 (above the bar) or
-        2 (meets it); every design on the same points.
+        design name -> sequence of outcomes per point, each 0 (stopped), 1 (above the bar),
+        2 (meets it) or 3 (infeasible: its reference asks more than its plant has); every design
+        on the same points.
     cases : sequence of str
         The case of each point (points of one case are drawn together, in their order).
     path : str or Path, optional
@@ -84,7 +90,7 @@ def plot_robustness_status(designs, cases, path=None, *, title: str | None = Non
     order = sorted(range(len(cases)), key=lambda i: (list(dict.fromkeys(cases)).index(cases[i]), i))
     grid = np.array([[list(v)[i] for i in order] for v in designs.values()], dtype=float)
     fig, ax = new_figure(path=path, figsize=(12.0, 1.6 + 0.45 * len(designs)))
-    ax.imshow(grid, aspect="auto", cmap=ListedColormap(["tab:red", "gold", "tab:green"]), vmin=0, vmax=2,
+    ax.imshow(grid, aspect="auto", cmap=ListedColormap(["tab:red", "gold", "tab:green", "0.75"]), vmin=0, vmax=3,
               interpolation="nearest")
     ax.set_yticks(range(len(designs)), list(designs), fontsize=7)
     sorted_cases = [cases[i] for i in order]
@@ -99,7 +105,8 @@ def plot_robustness_status(designs, cases, path=None, *, title: str | None = Non
         ax.text(len(cases) - 0.5 + 0.5, y, " " + text, va="center", fontsize=7)
     ax.set_xlabel("envelope point, grouped by case [index within the study]")
     ax.set_ylabel("design [row of the table]")
-    fig.suptitle(title or "FOFA designs on the envelope: red stopped, yellow above the bar, green meets it")
+    grey = ", grey infeasible (kept apart)" if np.any(grid == 3) else ""
+    fig.suptitle(title or f"FOFA designs on the envelope: red stopped, yellow above the bar, green meets it{grey}")
     return save_figure(fig, path)
 
 

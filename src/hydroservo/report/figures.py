@@ -228,14 +228,18 @@ def figure_jobs(st: Studies) -> list:
 
 def robustness_figure_data(study) -> tuple[dict, dict]:
     """What the robustness study's two figures draw: (design -> {factor: worst steady error over
-    the points that change only that factor, inf where one stopped}, design -> outcome per point
-    (0 stopped, 1 above the bar, 2 meets it))."""
+    the feasible points that change only that factor, inf where one stopped, NaN where none is
+    feasible}, design -> outcome per point (0 stopped, 1 above the bar, 2 meets it, 3 infeasible
+    for its plant: kept apart, no design blamed))."""
     keys = list(study.envelope[0].one_at_a_time)
     factors, status = {}, {}
     for r in study.envelope:
-        factors[r.name] = {k: max(math.inf if r.status[i] != "ok" else r.steady[i] for i in r.one_at_a_time[k])
+        apart = set(r.infeasible_points)
+        factors[r.name] = {k: max((math.inf if r.status[i] != "ok" else r.steady[i]
+                                   for i in r.one_at_a_time[k] if i not in apart), default=math.nan)
                            for k in keys}
-        status[r.name] = [0 if s != "ok" else (1 if e > STEADY_BAR else 2) for s, e in zip(r.status, r.steady)]
+        status[r.name] = [3 if i in apart else (0 if s != "ok" else (1 if e > STEADY_BAR else 2))
+                          for i, (s, e) in enumerate(zip(r.status, r.steady))]
     return factors, status
 
 
