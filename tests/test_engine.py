@@ -120,16 +120,43 @@ def test_batch_run_i_is_bit_identical_to_simulate():
         assert batch.metrics["steady_max_abs_error"][i] == hs.metrics(solo)["steady_max_abs_error"]
 
 
-def test_the_one_thread_loop_is_the_parallel_loop_bit_for_bit():
-    """A group of one run, or a call on one thread, runs the loop compiled without ``parallel``
-    (no thread pool to start): the same runs as the parallel loop, bit for bit."""
-    kw = dict(duration=0.5, seeds=range(3), noise_std=1e-6, keep="series", x0=[(0.0, 0.0, 0.0), (0.003, 0.0, 0.0),
-                                                                                (-0.002, 0.0, 0.0)])
+@pytest.mark.parametrize("keep", ["series", "metrics"])
+def test_a_batch_on_two_threads_is_the_batch_on_one_bit_for_bit(keep):
+    """A batch cut into pieces over a pool of threads (kernel.run_threaded) computes every run as
+    the calling thread does: noise from each run's own seed, logs and metrics bit for bit, with
+    pieces of one run and of several (9 runs on 2 threads: pieces of 2, the last of 1)."""
+    m = 9
+    kw = dict(duration=0.5, seeds=range(m), noise_std=1e-6, keep=keep,
+              x0=[(0.001 * (i - 4), 0.0, 0.0) for i in range(m)])
     one = hs.simulate_batch(hs.PlantParams(), hs.FOFA(), "sine2", threads=1, **kw)
     two = hs.simulate_batch(hs.PlantParams(), hs.FOFA(), "sine2", threads=2, **kw)
-    for i in range(3):
-        _assert_same_run(one[i], two[i])
+    for i in range(m):
+        if keep == "series":
+            _assert_same_run(one[i], two[i])
         assert one.metrics_of(i) == two.metrics_of(i)
+    assert len({one.metrics["steady_max_abs_error"][i] for i in range(m)}) == m  # nine different runs
+
+
+def test_the_pieces_of_a_threaded_batch_cover_every_run_once():
+    """run_threaded hands each run's rows to exactly one call, as views (written in place)."""
+    from hydroservo.simulation import kernel
+
+    seen = []
+
+    def loop(*args):
+        cps, n_valid = args[kernel._PARAMS.index("cps")], args[kernel._PARAMS.index("n_valid")]
+        seen.append(cps[:, 0].copy())
+        n_valid[:] = cps[:, 0].astype(np.int64)
+
+    m = 11
+    args = [np.zeros(0)] * len(kernel._PARAMS)
+    for name in kernel.PER_RUN:
+        args[kernel._PARAMS.index(name)] = np.zeros((m, 2)) if name in ("cps", "pps") else np.zeros(m, dtype=np.int64)
+    args[kernel._PARAMS.index("cps")][:, 0] = np.arange(m)
+    args[kernel._PARAMS.index("x_logs")] = np.zeros((0, 0, 3))
+    kernel.run_threaded(loop, tuple(args), 3)
+    assert sorted(np.concatenate(seen).tolist()) == list(range(m)) and len(seen) > 1
+    assert args[kernel._PARAMS.index("n_valid")].tolist() == list(range(m))
 
 
 def test_packed_parameters_are_computed_once_and_handed_out_as_copies():

@@ -14,7 +14,7 @@ import numpy as np
 from .. import _validate as v
 from ..signals.disturbances import Disturbance
 from ..errors import ParameterError, ParameterTypeError
-from .kernel import MetricsOnly, WithLogs, loop_for
+from .kernel import MetricsOnly, WithLogs, loop_for, run_threaded
 from ..signals.references import CallableReference, reference as named_reference
 from ..registry import ControllerEntry, PlantEntry, entry_for_controller, entry_for_plant
 from .inputs import (EVAL_CHUNK, PURE_REFERENCES, STREAM_SAMPLES, evaluate_reference, reference_rows, reference_span,
@@ -143,7 +143,8 @@ class Raw:
 
 @contextlib.contextmanager
 def thread_count(threads: int | None):
-    """Run numba's parallel loops on ``threads`` threads (None: all)."""
+    """Run the batches of this block on ``threads`` threads (None: numba's thread count, all the
+    cores by default; :func:`~hydroservo.simulation.kernel.run_threaded` reads it)."""
     if threads is None:
         yield
         return
@@ -279,13 +280,13 @@ class _Group:
         x, carry, acc = self.x[p], self.carry[p], self.acc[p]  # copies where part is given: written back
         n_valid, status = self.n_valid[p], self.status[p]
         force_tabs, force_index, force_scale, flow_tabs, flow_index, flow_scale = inputs
-        run_many = loop_for(ce, pe, g == 1 or numba.get_num_threads() == 1)  # serial: no thread pool for one run
-        run_many(ce.tag(), self.cps[p], pe.tag(), self.pps[p], x, refs, ref_index[p],
-                 force_tabs, force_index[p], force_scale[p], flow_tabs, flow_index[p], flow_scale[p],
-                 self.noise_y[p], self.noise_p[p], self.seeds[p], self.dt, self.nsub, self.delays[p],
-                 self.position_limit, self.bounds[p], self.steady_from, self.sat[p], self.floors[p],
-                 acc, k0, n_total, carry, log_every if keep_series else 0, *logs, n_valid, status,
-                 WithLogs() if keep_series and runs_kept > 0 and log_every > 0 else MetricsOnly())
+        run_threaded(loop_for(ce, pe), (
+            ce.tag(), self.cps[p], pe.tag(), self.pps[p], x, refs, ref_index[p],
+            force_tabs, force_index[p], force_scale[p], flow_tabs, flow_index[p], flow_scale[p],
+            self.noise_y[p], self.noise_p[p], self.seeds[p], self.dt, self.nsub, self.delays[p],
+            self.position_limit, self.bounds[p], self.steady_from, self.sat[p], self.floors[p],
+            acc, k0, n_total, carry, log_every if keep_series else 0, *logs, n_valid, status,
+            WithLogs() if keep_series and runs_kept > 0 and log_every > 0 else MetricsOnly()), numba.get_num_threads())
         if part is not None:
             self.x[part], self.carry[part], self.acc[part] = x, carry, acc
             self.n_valid[part], self.status[part] = n_valid, status

@@ -1,4 +1,4 @@
-"""The compiled sampled-data loop: one closed-loop run on plain arrays, and many in parallel.
+"""The compiled sampled-data loop: one closed-loop run on plain arrays, and a batch of them over threads.
 
 Order of operations in one sample ``k`` (t_k = k·dt), for k = 0 … N — the one place it is
 written down (:func:`hydroservo.simulate` refers here):
@@ -42,12 +42,16 @@ same bit for bit.
 
 from __future__ import annotations
 
+import functools
+import inspect
 import math
+import os
 import types
+from concurrent.futures import ThreadPoolExecutor
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 from numba.core import types as nbtypes
 from numba.extending import overload
 
@@ -195,13 +199,14 @@ def run_one(ctag, cp, ptag, pp, x0, ref, force_tab, force_scale, flow_tab, flow_
     return n_valid, code
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, nogil=True)
 def run_many(ctag, cps, ptag, pps, x0s, refs, ref_index, force_tabs, force_index, force_scale,
              flow_tabs, flow_index, flow_scale,
              noise_y, noise_p, seeds, dt, nsub, delays, position_limit, tracking_bounds, steady_from, sat_levels,
              th1_floors, accs, k0, n_total, carries, log_every, x_logs, y_logs, est_logs, u_logs, aux_logs, root_logs, n_valid, status,
              mode):
-    """:func:`run_one` for every row of the per-run arrays, in parallel over runs (prange).
+    """:func:`run_one` for every row of the per-run arrays, on the calling thread, without the GIL
+    (:func:`run_threaded` calls it from several threads, each on its own rows).
 
     ``mode`` is :class:`WithLogs` or :class:`MetricsOnly` (and agrees with the logs: zero rows
     for metrics only): a type, so each compiled loop holds the one :func:`run_one` it calls, and a
@@ -216,7 +221,7 @@ def run_many(ctag, cps, ptag, pps, x0s, refs, ref_index, force_tabs, force_index
     m = cps.shape[0]
     keep = x_logs.shape[0] > 0 and log_every > 0
     every = log_every if keep else 0
-    for i in prange(m):
+    for i in range(m):
         j = np.int64(i) if keep else np.int64(0)
         nv, code = run_one(ctag, cps[i], ptag, pps[i], x0s[i], refs[ref_index[i]],
                            force_tabs[force_index[i]], force_scale[i], flow_tabs[flow_index[i]], flow_scale[i],
@@ -236,25 +241,69 @@ def _rebind(func, name=None, **names):
     return out
 
 
-#: :func:`run_many` compiled without ``parallel`` (``prange`` is then ``range``): the same code,
-#: run on the calling thread. What a group of one run, or a call on one thread, uses: starting
-#: the thread pool for it costs more than a short run (with other processes on the cores,
-#: milliseconds: a 1 s ``simulate`` on 2 threads took 16 ms, on this loop 0.5 ms).
-run_many_serial = njit(cache=True)(_rebind(run_many.py_func, "run_many_serial"))
-
-
-#: The same loops compiled without the on-disk cache, for controllers and plant models
-#: registered from outside the package (see :func:`hydroservo.register_controller`): numba's
-#: cache index of a loop pickles the dispatch tags of every compiled version, and a tag from a
-#: user's module could not be unpickled by a process that does not import that module.
+#: The loop compiled without the on-disk cache, for controllers and plant models registered from
+#: outside the package (see :func:`hydroservo.register_controller`): numba's cache index of a
+#: loop pickles the dispatch tags of every compiled version, and a tag from a user's module could
+#: not be unpickled by a process that does not import that module.
 run_one_uncached = njit(_rebind(run_one.py_func))
-run_many_uncached = njit(parallel=True)(_rebind(run_many.py_func, run_one=run_one_uncached))
-run_many_serial_uncached = njit(_rebind(run_many.py_func, "run_many_serial_uncached", run_one=run_one_uncached))
+run_many_uncached = njit(nogil=True)(_rebind(run_many.py_func, "run_many_uncached", run_one=run_one_uncached))
 
 
-def loop_for(controller_entry, plant_entry, serial: bool = False):
-    """The batch loop to call for a (controller, plant model) pair: :func:`run_many`, or with
-    ``serial`` its one-thread compilation :data:`run_many_serial`."""
+def loop_for(controller_entry, plant_entry):
+    """The batch loop to call for a (controller, plant model) pair: :func:`run_many`, or its
+    uncached compilation for a pair registered from outside the package."""
     if controller_entry.builtin and plant_entry.builtin:
-        return run_many_serial if serial else run_many
-    return run_many_serial_uncached if serial else run_many_uncached
+        return run_many
+    return run_many_uncached
+
+
+#: The arguments of :func:`run_many` with one leading row per run: what :func:`run_threaded`
+#: slices (the logs too, where they are kept); every other argument is shared by the runs.
+PER_RUN = frozenset(("cps", "pps", "x0s", "ref_index", "force_index", "force_scale", "flow_index", "flow_scale",
+                     "noise_y", "noise_p", "seeds", "delays", "tracking_bounds", "sat_levels", "th1_floors", "accs",
+                     "carries", "n_valid", "status"))
+LOGS = frozenset(("x_logs", "y_logs", "est_logs", "u_logs", "aux_logs", "root_logs"))
+_PARAMS = tuple(inspect.signature(run_many.py_func).parameters)
+#: Pieces per thread a batch is cut into: small enough that a thread that finishes early takes
+#: another (runs of one batch may stop early, or differ in cost), large enough that the call
+#: overhead (tens of µs) stays negligible.
+PIECES_PER_THREAD = 4
+
+
+def run_threaded(loop, args: tuple, threads: int) -> None:
+    """``loop(*args)`` (:func:`run_many`'s arguments) for a batch of runs on ``threads`` threads.
+
+    The runs are cut into contiguous pieces (:data:`PIECES_PER_THREAD` per thread), and each
+    piece is one call of the same compiled loop on views of the per-run arrays
+    (:data:`PER_RUN`), taken by the next free thread of a pool; the loop releases the GIL, so
+    the pieces run at once. Why threads here and not numba's ``prange``: a ``parallel=True``
+    loop is compiled separately from the serial one, for every (controller, plant model, mode),
+    and its parallel lowering costs seconds per compilation (a cold ``reproduce`` compiled ten
+    of them); one compiled loop now serves every thread count. Each run is still computed by
+    one thread from its own seed, so the results do not depend on ``threads`` (tested).
+    """
+    m = args[_PARAMS.index("cps")].shape[0]
+    if threads <= 1 or m <= 1:
+        loop(*args)
+        return
+    keep = args[_PARAMS.index("x_logs")].shape[0] > 0
+    sliced = [i for i, name in enumerate(_PARAMS) if name in PER_RUN or (keep and name in LOGS)]
+    size = -(-m // (threads * PIECES_PER_THREAD))
+
+    def piece(start: int) -> None:
+        part = list(args)
+        for i in sliced:
+            part[i] = args[i][start:start + size]
+        loop(*part)
+
+    list(_pool(min(threads, -(-m // size))).map(piece, range(0, m, size)))
+
+
+@functools.lru_cache(maxsize=None)
+def _pool_of(threads: int, pid: int) -> ThreadPoolExecutor:
+    return ThreadPoolExecutor(threads, thread_name_prefix="hydroservo")
+
+
+def _pool(threads: int) -> ThreadPoolExecutor:
+    """A pool of ``threads`` threads, kept for the process (a forked child makes its own)."""
+    return _pool_of(threads, os.getpid())

@@ -10,9 +10,10 @@ __all__ = ["Beside"]
 class Beside:
     """``fn()`` computed in a forked process while this one goes on (:meth:`result` waits for it),
     or here, at :meth:`result`, where ``fork`` is not available or the process fails to start or
-    dies (``elsewhere`` then says which). ``fn`` must run no numba parallel loop: numba's
-    OpenMP layer does not survive a fork after this process has used it (the report's
-    :func:`~hydroservo.experiments.studies.reproduction.side_analyses` runs none)."""
+    dies (``elsewhere`` then says which). The package's batches run on a pool of Python threads
+    that a forked child replaces with its own (:func:`hydroservo.simulation.kernel.run_threaded`),
+    so ``fn`` may simulate; the report's
+    :func:`~hydroservo.experiments.studies.reproduction.side_analyses` runs no simulation."""
 
     def __init__(self, fn, enabled: bool = True):
         import multiprocessing
