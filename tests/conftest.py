@@ -54,6 +54,7 @@ class ProducedReport:
     scale: float  # the duration scale it was made with
     date: str  # the date it was made with
     stderr: str = ""  # what the command printed on stderr (nothing: it is --quiet)
+    loops: frozenset = frozenset()  # (controller, plant model, keep) of every compiled loop it called here
 
 
 def _recording(func, made: list):
@@ -79,8 +80,18 @@ def produced_report(tmp_path_factory) -> ProducedReport:
     from hydroservo import report
     from hydroservo.cli import main
 
+    from hydroservo import registry
+    from hydroservo.simulation import execute, kernel
+
     out = tmp_path_factory.mktemp("report") / "results"
     made: list = []
+    loops: set = set()
+    by_tag = {**{e.tag: n for n, e in registry.controllers().items()}, **{e.tag: n for n, e in registry.plants().items()}}
+
+    def recording_loop(loop, args, threads):
+        mode = "series" if isinstance(args[-1], kernel.WithLogs) else "metrics"
+        loops.add((by_tag[type(args[0])], by_tag[type(args[2])], mode))
+        return kernel.run_threaded(loop, args, threads)
     stdout, stderr = io.StringIO(), io.StringIO()
     with pytest.MonkeyPatch.context() as mp:
         for name in plotting.__all__:
@@ -88,10 +99,11 @@ def produced_report(tmp_path_factory) -> ProducedReport:
                 mp.setattr(plotting, name, _recording(getattr(plotting, name), made))
         mp.setattr(report, "reproduce", functools.partial(report.reproduce, duration_scale=REPORT_SCALE,
                                                           date=REPORT_DATE))
+        mp.setattr(execute, "run_threaded", recording_loop)
         with contextlib.redirect_stdout(stdout), contextlib.redirect_stderr(stderr):
             code = main(["reproduce", "--out", str(out), "--quiet"])
     path = out / "REPORT.md"
     return ProducedReport(out=out, path=path, text=path.read_text(encoding="utf-8"),
                           data=json.loads((out / "metrics.json").read_text(encoding="utf-8")),
                           exit_code=code, stdout=stdout.getvalue(), figures=tuple(made),
-                          scale=REPORT_SCALE, date=REPORT_DATE, stderr=stderr.getvalue())
+                          scale=REPORT_SCALE, date=REPORT_DATE, stderr=stderr.getvalue(), loops=frozenset(loops))

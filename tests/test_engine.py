@@ -389,3 +389,15 @@ def test_batch_dataframe_keeps_the_plant_parameters_it_varied():
     assert list(df["plant.m"]) == [40.0, 80.0, hs.PlantParams().m]
     assert list(df["plant.B"]) == [hs.PlantParams().B, 120.0, hs.PlantParams().B]
     assert df["plant.tau_v"].isna().tolist() == [True, True, False] and df["plant.tau_v"].iloc[2] == 1e-3
+
+
+def test_warm_loops_compiles_into_the_cache_that_a_run_then_uses():
+    """simulation.warm: a warmed loop is in numba's on-disk index (what a cold report's second
+    process leaves for the first) and the next run of that variant compiles nothing."""
+    from hydroservo.simulation import kernel, warm
+
+    assert warm.warm_loops([(hs.LOFC(), hs.PlantParams(), "metrics")]) == 1
+    assert warm.cached_loops() >= 1
+    before = len(kernel.run_many.overloads)
+    hs.simulate_batch(hs.PlantParams(), hs.LOFC(k1=61.0), "p2p", 0.01, keep="metrics", seeds=range(2))
+    assert len(kernel.run_many.overloads) == before

@@ -477,3 +477,15 @@ def test_side_analyses_in_a_second_process_are_the_ones_computed_here():
     runs = {"sine2": {"dt": 1e-6, "steady_max_abs_error": 1.0}}
     merged = fairness.with_simulated(here["pid_continuous"], runs)
     assert list(merged.simulated) == list(here["pid_continuous"].simulated) and merged.simulated["sine2"] == runs["sine2"]
+
+
+def test_the_second_process_compiles_every_loop_the_report_needs_after_its_first(produced_report):
+    """reproduction.report_loops (what a cold report's second process compiles, less the first
+    loops) is the set of loops the report calls: none missed, none compiled for nothing."""
+    from hydroservo import registry
+    from hydroservo.experiments.studies import reproduction
+
+    assert produced_report.loops == reproduction.report_loops()
+    later = {(c, registry.entry_for_plant(p).name, k) for c, p, k in reproduction.later_loops()}
+    assert later | set(reproduction.FIRST_LOOPS) == reproduction.report_loops()
+    assert not later & set(reproduction.FIRST_LOOPS)

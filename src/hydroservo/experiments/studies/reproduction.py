@@ -31,13 +31,14 @@ from ...outcomes.metrics import steady_mask
 from ...outcomes.verdict import assess, metrics
 from ...plants.cylinder import PlantParams
 from ...signals.references import reference
+from ...simulation.warm import cached_loops, warm_loops
 from ..scenario import run_scenarios
 from .plan import (CASES, CONFIGURATIONS, CONTROLLERS, CONVERGED_REL_ERROR, DELAYS, DT, EXCITATION_WINDOW,
                    GAMMA_SUBJECT, NO_ADAPTATION, NOISE_CONTROLLERS, NOISE_LEVELS, OMEGA_SCAN, PAPER_PLANT, PID_DT_RANGE,
                    SCAN_EXPONENTS, SCAN_NOISE, STEADY_WINDOW, VALVE_TAUS, X4_SMOOTHING, RunSpec, adaptive_controllers,
                    display, duration_of, gamma_subject, omega_scan, plan)
 from .beside import Beside
-from .family import run_family
+from .family import CONTROLLERS as FAMILY_CONTROLLERS, run_family
 from .records import (BatchCall, ConvergenceRecord, DefaultDifference, DelayRecord, DiscretisationRecord,
                       DisturbanceEstimateRecord, ExcitationRecord, GammaDefault, GammaScanRecord, LoopMarginsRecord,
                       LoopMarginsRow, MainRecord, NoiseRecord, NotPrintedValues, OmegaRecord, PidStabilityRecord, Studies, TheoremRecord,
@@ -358,6 +359,11 @@ def run_studies(*, duration_scale: float = 1.0, progress: bool = False, threads:
         if progress:
             print(f"{text} done in {time.perf_counter() - t0:.1f} s", file=sys.stderr, flush=True)
 
+    later = later_loops()
+    warm = None
+    if concurrent and cached_loops() < len(later):  # a cold cache: a second process compiles these
+        begin(f"compiling {len(later)} of the report's loops in a second process")
+        warm = Beside(functools.partial(warm_loops, [(registry.controller_entry(c).make(), p, k) for c, p, k in later]))
     begin("PID stability, loop margins and the printed PID's continuous-time analysis"
           + (" (in a second process)" if concurrent else ""))
     side = Beside(functools.partial(side_analyses, quick), enabled=concurrent)
@@ -382,8 +388,40 @@ def run_studies(*, duration_scale: float = 1.0, progress: bool = False, threads:
     if "pid_continuous" in analyses:
         fair = replace(fair, pid_continuous=fairness.with_simulated(analyses["pid_continuous"], pid_runs))
     pareto = pareto_study()
-    return compute(outcomes, calls, duration_scale, robustness=study, fairness=fair, pareto=pareto,
-                   analyses=analyses)
+    out = compute(outcomes, calls, duration_scale, robustness=study, fairness=fair, pareto=pareto, analyses=analyses)
+    if warm is not None:
+        warm.result()  # long done: the loops it compiled were loaded from the cache
+    return out
+
+
+def report_loops() -> set:
+    """Every compiled loop the report runs, as (controller, plant model, keep) registry names:
+    the planned runs (:func:`plan`), the robustness, fairness and family studies' metrics-only
+    runs on the paper's plant, and the printed PID's (``tests/test_report.py`` checks this
+    against the loops a report calls)."""
+    loops = {(s.controller, registry.entry_for_plant(s.make_plant()).name, "series" if s.series else "metrics")
+             for s in plan()}
+    return loops | {(c, "ideal_valve", "metrics") for c in (*CONTROLLERS, *FAMILY_CONTROLLERS)}
+
+
+#: The loops the report needs first (the printed PID's, then the main studies' first batches):
+#: this process compiles them while :func:`later_loops` are compiled beside it.
+FIRST_LOOPS = (("pid", "ideal_valve", "metrics"), ("fofa", "ideal_valve", "metrics"), ("lofc", "ideal_valve", "metrics"))
+#: The order a cold report reaches the other loops in (measured): the servo-valve runs, then the
+#: series runs, then the family's new controllers; the second process starts from the last.
+_NEED_ORDER = (("servo_valve", "metrics"), ("ideal_valve", "series"), ("ideal_valve", "metrics"))
+
+
+def later_loops() -> list[tuple]:
+    """The report's other loops (:func:`report_loops` less :data:`FIRST_LOOPS`) as (controller
+    name, plant, keep), the latest needed first, so that the second process compiles first what
+    this one would reach last."""
+    from ...plants.servo_valve import ServoValvePlantParams
+
+    plants = {"ideal_valve": PlantParams(), "servo_valve": ServoValvePlantParams(tau_v=VALVE_TAUS[-1])}
+    later = sorted(report_loops() - set(FIRST_LOOPS), key=lambda v: (_NEED_ORDER.index((v[1], v[2])), v[0]),
+                   reverse=True)
+    return [(c, plants[model], keep) for c, model, keep in later]
 
 
 def pareto_study():
