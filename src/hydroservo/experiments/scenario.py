@@ -214,7 +214,7 @@ def run_scenarios(scenarios, *, keep: str = "metrics", backend=None, threads: in
         Where the groups run: None (this process, all cores), a backend of
         :mod:`hydroservo.experiments.backends`, or its spec (``"local:N"``, ``"tcp://…"``).
     threads : int, optional
-        numba threads per call in this process (default: all cores).
+        Threads per call in this process (default: all cores, numba's thread count).
     on_error : {"raise", "record"}
         ``"record"``: a scenario that raises becomes an outcome with status ``"error"`` and the
         message (a sweep goes on); ``"raise"``: the error propagates.

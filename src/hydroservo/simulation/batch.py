@@ -214,7 +214,7 @@ def simulate_batch(
     decimate : int
         With ``keep="series"``, keep every ``decimate``-th sample.
     threads : int, optional
-        numba threads for this call (default: all cores).
+        Threads the runs of this call are spread over (default: all cores, numba's thread count).
     chunk : int, optional
         Runs per compiled call (default: all of a group at once); smaller chunks give a
         finer progress bar.
