@@ -6,6 +6,7 @@ arrays out. Nothing here is public; the two front ends validate and shape.
 from __future__ import annotations
 
 import contextlib
+import math
 from dataclasses import dataclass, field
 
 import numba
@@ -299,10 +300,13 @@ def _log_arrays(runs: int, rows: int, widths: dict) -> tuple:
     each call, whose every 4 KiB page faults on its first write inside the compiled loop (a 20 s full-log FOFA
     run: 823 page faults, about a third of its ``simulate`` call). The values written are the same."""
     shapes = [(runs, rows, widths[name]) if name in widths else (runs, rows) for name in SERIES]
-    sizes = [int(np.prod(shape)) for shape in shapes]
-    buffer = np.empty(sum(sizes))
-    ends = np.cumsum(sizes)
-    return tuple(buffer[end - size:end].reshape(shape) for shape, size, end in zip(shapes, sizes, ends))
+    buffer = np.empty(sum(math.prod(shape) for shape in shapes))
+    out, start = [], 0
+    for shape in shapes:  # plain ints: NumPy's prod and cumsum cost more than a short run's logs save
+        size = math.prod(shape)
+        out.append(buffer[start:start + size].reshape(shape))
+        start += size
+    return tuple(out)
 
 
 def _theta1_floor(ctrl) -> float:
