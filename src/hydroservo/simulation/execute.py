@@ -295,10 +295,11 @@ class _Group:
 
 def _log_arrays(runs: int, rows: int, widths: dict) -> tuple:
     """The arrays of the logged series (:data:`SERIES`), each (runs, rows) or (runs, rows, width), as views of
-    one buffer (freed when the last of them is). A whole log in one allocation is one mapping, which NumPy asks
-    the OS to back with huge pages from 4 MiB (``madvise``); as six arrays, a log could be six fresh mappings
-    each call, whose every 4 KiB page faults on its first write inside the compiled loop (a 20 s full-log FOFA
-    run: 823 page faults, about a third of its ``simulate`` call). The values written are the same."""
+    one buffer (freed when the last of them is). As six arrays, a 20 s full-log FOFA ``simulate`` repeated in one
+    process took 823 page faults inside the compiled loop on every call (the logs freed by one call went back to
+    the OS and the next call's first writes faulted them in again): a third of the call. One buffer of the whole
+    log is one allocation, which the allocator keeps for the next call (and NumPy advises for huge pages from
+    4 MiB); no faults were counted. The values written are the same."""
     shapes = [(runs, rows, widths[name]) if name in widths else (runs, rows) for name in SERIES]
     buffer = np.empty(sum(math.prod(shape) for shape in shapes))
     out, start = [], 0

@@ -38,6 +38,13 @@ alias, LLVM keeps the state in registers and hoists everything computed from par
 out of the sample loop. A run that keeps metrics only is compiled without the log branch
 (:class:`MetricsOnly`). The arithmetic, and its order, is that of the kernels: results are the
 same bit for bit.
+
+Where the time goes (issue 15; docs/performance.md, "How far the loop is from a hand-written
+one"): a hand-fused numba loop of one FOFA sample, every state in a local, the same operations
+in the same order (metrics equal bit for bit), runs at 0.89-0.93 of this loop's time, and is
+even with it once this loop's FOFA kernel is put back in; no single construct of the kernels
+accounts for the difference. The plant's RK4 alone is a chain of four dependent square roots,
+about 40 % of a FOFA sample.
 """
 
 from __future__ import annotations
