@@ -41,3 +41,28 @@ def test_noisy_or_logged_calls_are_not_streamed(monkeypatch):
     monkeypatch.setattr(engine, "_execute_streamed", lambda *a, **k: pytest.fail("streamed"))
     _batch(hs.PlantParams(), hs.PID(), "sine2", noise_std=1e-6)
     hs.simulate(hs.PlantParams(), hs.PID(), "sine2", DURATION, dt=DT)
+
+
+@pytest.mark.parametrize("tracking_bound", [None, 0.05])
+def test_a_streamed_run_that_loses_tracking_stops_where_the_whole_run_stops(tracking_bound, monkeypatch):
+    """The streamed call evaluates the reference once: a run with a default bound goes through the
+    segments with the largest bound the default can be and is run again with its own where its
+    error passed it. The statuses and stop times are those of the whole call all the same."""
+    kt = hs.PlantParams().kt
+    plants = [hs.PlantParams(), hs.PlantParams(m=400.0), hs.PlantParams(kt=0.05 * kt), hs.PlantParams(kt=0.01 * kt)]
+    ctrl = hs.PID()  # on sine2: the two weak valves fall behind and lose tracking, the others complete
+
+    def batch():
+        return hs.simulate_batch(plants, ctrl, "sine2", DURATION, dt=DT, tracking_bound=tracking_bound)
+
+    whole = batch()
+    assert "lost_tracking" in list(whole.status)
+    calls = []
+    streamed_fn = engine._execute_streamed
+    monkeypatch.setattr(engine, "STREAM_SAMPLES", 100_003)
+    monkeypatch.setattr(engine, "_execute_streamed", lambda *a, **k: calls.append(1) or streamed_fn(*a, **k))
+    streamed = batch()
+    assert calls, "the call was not streamed"
+    np.testing.assert_array_equal(np.asarray(streamed.summaries), np.asarray(whole.summaries))
+    assert list(streamed.status) == list(whole.status)
+    np.testing.assert_array_equal(streamed.t_stop, whole.t_stop)

@@ -17,12 +17,12 @@ from ..errors import ParameterError, ParameterTypeError
 from .kernel import MetricsOnly, WithLogs, loop_for, run_threaded
 from ..signals.references import CallableReference, reference as named_reference
 from ..registry import ControllerEntry, PlantEntry, entry_for_controller, entry_for_plant
-from .inputs import (EVAL_CHUNK, PURE_REFERENCES, STREAM_SAMPLES, evaluate_reference, reference_rows, reference_span,
-                     table_rows, tables)
+from .inputs import (EVAL_CHUNK, PURE_REFERENCES, STREAM_SAMPLES, evaluate_reference, reference_rows, table_rows,
+                     tables)
 from .memory import check_memory, estimate_bytes
 from .stack import params_size
-from .settings import default_tracking_bound
-from ..outcomes.summary import N_ACC, saturation_level, steady_start
+from .settings import default_tracking_bound, tracking_bound_cap
+from ..outcomes.summary import ACC_NAMES, N_ACC, saturation_level, steady_start
 from ..status import Status
 
 def as_reference(ref):
@@ -325,22 +325,62 @@ def _execute_streamed(runs, specs, n: int, dt: float, nsub: int, position_limit:
     by segment: each segment's reference rows and input tables are evaluated, every run still
     going advances through them (the compiled loop resumes where the previous segment left,
     :func:`~hydroservo.simulation.kernel.run_one`), and they are freed. The metrics are those
-    of the whole run computed at once, bit for bit."""
+    of the whole run computed at once, bit for bit.
+
+    The reference is evaluated once. A run's default tracking bound needs the range of x_d over
+    the whole run before its first sample, so such a run goes through the segments with the
+    largest bound the default can be (:func:`~.settings.tracking_bound_cap`: half the stroke),
+    while the range is gathered from the segments; then its bound is computed from the range.
+    A run whose |e| never exceeded that bound (its accumulated max |e|) is the run with that
+    bound, sample for sample (the bound only decides where a run stops); one that did exceed it
+    is run again with its bound (:func:`_stream`)."""
     m = len(runs)
+    ref_objs, ref_index = _distinct_references(runs)
+    first = [reference_rows(ref, n, dt, 0, min(n, STREAM_SAMPLES)) for ref in ref_objs]
+    start = np.array([first[ref_index[i]][0, 0] - r.x0[0] for i, r in enumerate(runs)])
+    given = np.array([r.tracking_bound is not None for r in runs])
+    provisional = np.array([r.tracking_bound if g else tracking_bound_cap(r.plant) + abs(float(e))
+                            for r, g, e in zip(runs, given, start)])
+    raw, spans = _stream(runs, specs, ref_objs, ref_index, first, provisional, n, dt, nsub, position_limit,
+                         steady_window, threads)
+    bounds = np.array([provisional[i] if given[i] else
+                       default_tracking_bound(np.array(spans[ref_index[i]]), r.plant, start[i])
+                       for i, r in enumerate(runs)])
+    again = np.flatnonzero(~given & ~(raw.acc[:, _MAX_ABS_E] <= bounds))  # NaN: run again
+    if again.size:
+        redo, _ = _stream([runs[i] for i in again], [specs[i] for i in again], ref_objs, ref_index[again], first,
+                          bounds[again], n, dt, nsub, position_limit, steady_window, threads)
+        raw.acc[again], raw.n_valid[again], raw.status[again] = redo.acc, redo.n_valid, redo.status
+    raw.tracking_bounds = bounds
+    if progress is not None:
+        progress(m)
+    return raw
+
+
+#: The slot of max |e| in the loop's metrics accumulator.
+_MAX_ABS_E = ACC_NAMES.index("max_abs_e")
+
+
+def _distinct_references(runs) -> tuple[list, np.ndarray]:
+    """The distinct reference objects of ``runs`` and each run's index into them."""
     distinct: dict[int, int] = {}
     ref_objs = []
-    ref_index = np.empty(m, dtype=np.int64)
+    ref_index = np.empty(len(runs), dtype=np.int64)
     for i, r in enumerate(runs):
         key = id(r.reference)
         if key not in distinct:
             distinct[key] = len(ref_objs)
             ref_objs.append(r.reference)
         ref_index[i] = distinct[key]
-    spans = [reference_span(ref, n, dt) for ref in ref_objs]
-    bounds = np.array([r.tracking_bound if r.tracking_bound is not None
-                       else default_tracking_bound(np.array(spans[ref_index[i]][1:]), r.plant,
-                                                   spans[ref_index[i]][0] - r.x0[0])
-                       for i, r in enumerate(runs)])
+    return ref_objs, ref_index
+
+
+def _stream(runs, specs, ref_objs, ref_index, first, bounds, n, dt, nsub, position_limit, steady_window, threads):
+    """The segments of :func:`_execute_streamed` for ``runs`` with the tracking ``bounds``
+    (``first``: each reference's rows of the first segment); returns the raw outputs and
+    (min x_d, max x_d) of each reference over the run (when a run has a default bound, the
+    segments that no run needs any more are still evaluated for it; else they are skipped)."""
+    m = len(runs)
     steady_from = steady_start(n, dt, steady_window)
     groups: dict[tuple, list[int]] = {}
     for i, r in enumerate(runs):
@@ -348,10 +388,20 @@ def _execute_streamed(runs, specs, n: int, dt: float, nsub: int, position_limit:
     members = {key: _Group([runs[i] for i in idx], dt, nsub, position_limit, bounds[idx], steady_from)
                for key, idx in groups.items()}
     live = {key: np.arange(len(idx)) for key, idx in groups.items()}
+    lo, hi = np.full(len(ref_objs), np.inf), np.full(len(ref_objs), -np.inf)
+    need_range = any(r.tracking_bound is None for r in runs)
     with thread_count(threads):
         for a in range(0, n, STREAM_SAMPLES):
             b = min(n, a + STREAM_SAMPLES)
-            refs = np.stack([reference_rows(ref, n, dt, a, b) for ref in ref_objs])
+            going = any(part.size for part in live.values())
+            if not (going or need_range):
+                break
+            rows = first if a == 0 else [reference_rows(ref, n, dt, a, b) for ref in ref_objs]
+            for j, x in enumerate(rows):
+                lo[j], hi[j] = min(lo[j], float(x[:, 0].min())), max(hi[j], float(x[:, 0].max()))
+            if not going:
+                continue
+            refs = rows[0][np.newaxis] if len(rows) == 1 else np.stack(rows)
             inputs = (*table_rows([f for f, _ in specs], n, dt, nsub, a, b),
                       *table_rows([q for _, q in specs], n, dt, nsub, a, b))
             for key, idx in groups.items():
@@ -363,12 +413,11 @@ def _execute_streamed(runs, specs, n: int, dt: float, nsub: int, position_limit:
                 group.call(refs, ref_index[sel], [x[sel] if x.ndim == 1 else x for x in inputs], a, n,
                            part=None if part.size == len(idx) else part)
                 live[key] = part[(group.status[part] == Status.OK.code) & (group.n_valid[part] == b)]
-            del refs, inputs
+            del refs, inputs, rows
     acc = np.zeros((m, N_ACC))
     n_valid = np.zeros(m, dtype=np.int64)
     status = np.zeros(m, dtype=np.int64)
     for key, idx in groups.items():
         acc[idx], n_valid[idx], status[idx] = members[key].acc, members[key].n_valid, members[key].status
-    if progress is not None:
-        progress(m)
-    return Raw(acc, n_valid, status, [None] * m, None, 1, (), nsub, dt / (2 * nsub), bounds)
+    return (Raw(acc, n_valid, status, [None] * m, None, 1, (), nsub, dt / (2 * nsub), bounds),
+            list(zip(lo.tolist(), hi.tolist())))

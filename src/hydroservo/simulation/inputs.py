@@ -13,7 +13,7 @@ from ..errors import ParameterError
 from ..signals.references import MultiSine, PointToPoint, Sine
 
 __all__ = ["EVAL_CHUNK", "STREAM_SAMPLES", "PURE_REFERENCES", "sample_times", "evaluate_reference", "tables",
-           "reference_rows", "reference_span", "table_rows"]
+           "reference_rows", "table_rows"]
 
 
 _CACHE_SIZE = 8
@@ -164,16 +164,6 @@ def _chunks(evaluate, total: int, a: int, b: int) -> np.ndarray:
 def reference_rows(ref, n: int, dt: float, a: int, b: int) -> np.ndarray:
     """Rows ``a … b−1`` of :func:`evaluate_reference` (``ref, n=n, dt=dt``), of an analytic reference."""
     return _chunks(lambda c0, c1: _evaluate_reference(ref, sample_times(n, dt, c0, c1)), n, a, b)
-
-
-def reference_span(ref, n: int, dt: float) -> tuple[float, float, float]:
-    """(x_d(0), min x_d, max x_d) over the ``n`` samples, a slice at a time."""
-    lo, hi, first = np.inf, -np.inf, None
-    for a in range(0, n, STREAM_SAMPLES):
-        x = reference_rows(ref, n, dt, a, min(n, a + STREAM_SAMPLES))[:, 0]
-        first = float(x[0]) if first is None else first
-        lo, hi = min(lo, float(x.min())), max(hi, float(x.max()))
-    return first, lo, hi
 
 
 def table_rows(specs: list, n: int, dt: float, nsub: int, a: int, b: int):

@@ -15,7 +15,8 @@ from .. import _validate as v
 from ..errors import ParameterError
 from ..fields import ParamSet, field_specs, param, paramset
 
-__all__ = ["RunSettings", "PAPER_DT", "DISTURBANCES", "check_run_value", "resolve_substeps", "default_tracking_bound"]
+__all__ = ["RunSettings", "PAPER_DT", "DISTURBANCES", "check_run_value", "resolve_substeps", "default_tracking_bound",
+           "tracking_bound_cap"]
 
 #: The paper's sampling period Ts [s] (Section 4: "simulation step 0.5 ms").
 PAPER_DT = 5e-4
@@ -100,11 +101,15 @@ def default_tracking_bound(positions, plant, initial_error: float = 0.0) -> floa
     reaching, not lost)."""
     x = np.asarray(positions, dtype=float)
     span = float(np.ptp(x)) if x.size else 0.0
-    bound = max(TRACKING_FRACTION * span, TRACKING_FLOOR)
-    stroke = getattr(plant, "stroke", None)
-    if stroke is not None and math.isfinite(stroke):
-        bound = min(bound, 0.5 * stroke)
+    bound = min(max(TRACKING_FRACTION * span, TRACKING_FLOOR), tracking_bound_cap(plant))
     return bound + abs(float(initial_error))
+
+
+def tracking_bound_cap(plant) -> float:
+    """The largest :func:`default_tracking_bound` on ``plant`` whatever the reference, before the
+    initial error is added: half its stroke (inf for a plant without one)."""
+    stroke = getattr(plant, "stroke", None)
+    return 0.5 * stroke if stroke is not None and math.isfinite(stroke) else math.inf
 
 
 def resolve_substeps(plants, dt: float, substeps) -> int:
