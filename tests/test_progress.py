@@ -34,11 +34,43 @@ def test_render_quiet_prints_nothing(tmp_path, capsys):
 
 
 def test_render_in_processes_writes_the_same_files(tmp_path, capsys):
+    """Two processes (this one and a forked one) share the jobs: the same files, and one line
+    per figure, numbered in the order they are finished (which process finishes first varies)."""
     one, two = tmp_path / "one", tmp_path / "two"
     assert figures.render(_jobs(), one, workers=1) == figures.render(_jobs(), two, workers=2, progress=True)
     for k in range(3):
         assert (one / f"pid_{k}.png").read_bytes() == (two / f"pid_{k}.png").read_bytes()
-    assert capsys.readouterr().err.splitlines() == [f"figure {k + 1}/3: pid_{k}.png" for k in range(3)]
+    err = capsys.readouterr().err.splitlines()
+    assert [line.split(": ")[0] for line in err] == [f"figure {k + 1}/3" for k in range(3)]
+    assert sorted(line.split(": ")[1] for line in err) == [f"pid_{k}.png" for k in range(3)]
+
+
+def test_a_drawing_started_early_draws_the_late_jobs_here_and_returns_every_name(tmp_path, capsys):
+    """What the report does: the runs' figures handed to a forked process first, then the whole
+    list; every file is written once, the names come back in the order of the whole list, and
+    the lines count the figures known so far."""
+    early, late = _jobs(4), [("late.png", "plot_pid_stability", (DTS, {"b": DTS}), {"title": "late"})]
+    with figures.Drawing(tmp_path, workers=2, progress=True) as drawing:
+        drawing.start(early)
+        names = drawing.finish(late + early)
+    assert names == ["late.png"] + [f"pid_{k}.png" for k in range(4)]
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(names)
+    err = capsys.readouterr().err.splitlines()
+    assert sorted(line.split(": ")[1] for line in err) == sorted(names)
+    assert [int(line.split()[1].split("/")[0]) for line in err] == [1, 2, 3, 4, 5]
+    assert all(line.split()[1].rstrip(":").split("/")[1] in ("4", "5") for line in err)
+
+
+def test_a_failing_figure_in_a_forked_process_is_raised_here(tmp_path):
+    bad = [("bad.png", "plot_pid_stability", (DTS, {"a": DTS[:2]}), {})]  # sweep and dts of different lengths
+    with figures.Drawing(tmp_path, workers=2) as drawing:
+        drawing.start(bad + _jobs(2))
+        try:
+            drawing.finish(bad + _jobs(2))
+        except Exception as err:  # noqa: BLE001 - whatever the plotting function raises
+            assert "bad" not in str(type(err))
+        else:
+            raise AssertionError("the failing figure was not reported")
 
 
 def test_wrapped_plotting_functions_are_drawn_here(tmp_path, monkeypatch):
@@ -64,3 +96,23 @@ def test_workers_take_the_costliest_figures_first():
     jobs = [("a.png", "plot_tracking", (), {}), ("b.png", "plot_observer", (), {}), ("c.png", "plot_other", (), {}),
             ("d.png", "plot_observer", (), {})]
     assert figures.draw_order(jobs) == [1, 3, 0, 2]
+
+
+def test_the_shared_mathtext_cache_draws_the_same_pixels_and_parses_each_string_once(tmp_path):
+    from matplotlib.mathtext import MathTextParser
+
+    from hydroservo.report.drawing import shared_mathtext_cache
+
+    plain = [(tmp_path / f"plain_{k}.png") for k in range(2)]
+    shared = [(tmp_path / f"shared_{k}.png") for k in range(2)]
+    before = MathTextParser.__dict__["_parse_cached"]
+    for path in plain:
+        plotting.plot_pid_stability(DTS, {"a": DTS}, path=path, title=r"$\tau_v$ and $10^{-5}$")
+    with shared_mathtext_cache():
+        for path in shared:
+            plotting.plot_pid_stability(DTS, {"a": DTS}, path=path, title=r"$\tau_v$ and $10^{-5}$")
+        info = MathTextParser._parse_cached.cache_info()
+    assert MathTextParser.__dict__["_parse_cached"] is before  # restored
+    assert info.misses > 0 and info.hits >= info.misses  # the second figure parsed nothing again
+    for a, b in zip(plain, shared):
+        assert a.read_bytes() == b.read_bytes()

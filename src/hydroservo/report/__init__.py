@@ -112,10 +112,12 @@ def reproduce(out_dir="results", progress: bool = True, *, duration_scale: float
     date : str, optional
         The date printed in the header (default: today). Everything else is deterministic.
     workers : int, optional
-        Processes drawing the figures (:func:`.figures.render`); None: 2, or 1 where a
-        ``plotting.plot_*`` function has been replaced (so a wrapper sees every figure).
+        Processes drawing the figures (a :class:`.drawing.Drawing`: this one and ``workers − 1``
+        forked ones, which begin with the figures of the runs while the robustness and fairness
+        studies run); None: 2, or 1 where a ``plotting.plot_*`` function has been replaced (so a
+        wrapper sees every figure).
     """
-    from .figures import write_figures
+    from .figures import Drawing, figure_jobs
 
     if not (isinstance(duration_scale, (int, float)) and 0 < duration_scale <= 1):
         raise ValueError(f"duration_scale = {duration_scale!r} is not allowed: a number in (0, 1]")
@@ -124,14 +126,25 @@ def reproduce(out_dir="results", progress: bool = True, *, duration_scale: float
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
-    st = run_studies(duration_scale=float(duration_scale), progress=progress)
-    fs = find(st)
-    t1 = time.perf_counter()
+    with Drawing(out / "figures", workers=workers, progress=progress) as drawing:
+
+        def runs_done(runs) -> None:  # the runs' figures are drawn beside the other studies
+            jobs = figure_jobs(runs)
+            if progress and drawing.workers > 1:
+                print(f"drawing the runs' {len(jobs)} figures beside the other studies "
+                      f"({drawing.workers - 1} process{'es' if drawing.workers > 2 else ''}) ...",
+                      file=sys.stderr, flush=True)
+            drawing.start(jobs)
+
+        st = run_studies(duration_scale=float(duration_scale), progress=progress, on_runs=runs_done)
+        fs = find(st)
+        t1 = time.perf_counter()
+        if progress:
+            beside = f" ({drawing.done} figures drawn beside them)" if drawing.workers > 1 else ""
+            print(f"studies done in {t1 - t0:.1f} s{beside}; writing figures ...", file=sys.stderr, flush=True)
+        figs = drawing.finish(figure_jobs(st))
     if progress:
-        print(f"studies done in {t1 - t0:.1f} s; writing figures ...", file=sys.stderr, flush=True)
-    figs = write_figures(st, out / "figures", workers=workers, progress=progress)
-    if progress:
-        print(f"figures done in {time.perf_counter() - t1:.1f} s", file=sys.stderr, flush=True)
+        print(f"figures done in {time.perf_counter() - t1:.1f} s after the studies", file=sys.stderr, flush=True)
     text = markdown.render(st, fs, version=__version__, date=date or datetime.date.today().isoformat())
     report = out / "REPORT.md"
     report.write_text(text, encoding="utf-8")

@@ -5,28 +5,29 @@ studies' figures are :func:`write_robustness_figures` and :func:`write_fairness_
 functions are looked up on the :mod:`hydroservo.plotting` module at call time (so a
 caller may wrap them).
 
-Each figure is a job ``(name, plotting function name, args, kwargs)``; :func:`render` draws the
-jobs in order, in this process or in ``workers`` forked processes (the figures are independent;
+Each figure is a job ``(name, plotting function name, args, kwargs)`` (:func:`figure_jobs`);
+:mod:`.drawing` draws them, in this process and in forked ones (the figures are independent;
 where a plotting function has been replaced, e.g. wrapped by a test, they are drawn here, so
-the wrapper sees every one).
+the wrapper sees every one). Made from a Studies of the runs alone
+(:func:`hydroservo.experiments.studies.reproduction.runs_only`), :func:`figure_jobs` gives the
+figures of the runs, which the report draws while its other studies run.
 """
 
 from __future__ import annotations
 
 import math
-import multiprocessing
-import os
-import sys
 from pathlib import Path
 
 from ..experiments.studies.plan import CASES, CONFIGURATIONS, CONTROLLERS, GAMMA_SUBJECT, adaptive_controllers, display
 from ..experiments.studies.records import Studies
 from ..experiments.studies.robustness import STEADY_BAR
 from .. import plotting, registry
+from .drawing import DRAW_COST, Drawing, default_workers, draw_order, render
 from .layout import CONFIG_TITLES, FAIRNESS_FIGURES, PARETO_FIGURES, PID_ZOOM, ROBUST_FIGURES
 from .paper import PAPER_FIGURES, paper_quotes
 
-__all__ = ["write_figures", "render", "draw_order", "DRAW_COST", "default_workers", "paper_lines", "robustness_figure_data", "write_robustness_figures",
+__all__ = ["write_figures", "figure_jobs", "render", "draw_order", "DRAW_COST", "default_workers", "Drawing",
+           "paper_lines", "robustness_figure_data", "write_robustness_figures",
            "write_fairness_figures", "pareto_figure_data", "pareto_jobs"]
 
 
@@ -74,86 +75,6 @@ def _valve_rows(st: Studies) -> list[dict]:
     return [dict(case=r.case, label=display(r.controller), tau_v=r.tau_v, metrics=r.metrics) for r in st.valve]
 
 
-#: Jobs of the forked workers (set by :func:`render` before the pool forks, so the children
-#: inherit them instead of receiving them pickled).
-_JOBS: list = []
-
-
-def _plot_functions_replaced() -> bool:
-    """Whether any ``plotting.plot_*`` is not the package's own function (wrapped or patched)."""
-    for name in plotting.__all__:
-        if name.startswith("plot_"):
-            f = getattr(plotting, name)
-            if hasattr(f, "__wrapped__") or not getattr(f, "__module__", "").startswith("hydroservo.plotting"):
-                return True
-    return False
-
-
-def default_workers() -> int:
-    """Processes :func:`render` uses when not told: 2 (at most the CPUs), or 1 where a plotting
-    function is replaced or ``fork`` is not available."""
-    if _plot_functions_replaced() or "fork" not in multiprocessing.get_all_start_methods():
-        return 1
-    return max(1, min(2, os.cpu_count() or 1))
-
-
-def _draw(i: int, figdir: Path) -> str:
-    name, func_name, args, kwargs = _JOBS[i]
-    getattr(plotting, func_name)(*args, path=Path(figdir) / name, **kwargs)
-    return name
-
-
-#: Relative drawing time of each plotting function (measured on the report's figures; the
-#: observer figure, six panels over a whole run, is the slowest): a scheduling hint only, so that
-#: the workers of :func:`render` take the longest figures first and none is left alone at the end.
-DRAW_COST = {"plot_observer": 3.0, "plot_valve_study": 1.8, "plot_error_comparison": 1.4, "plot_control": 1.3,
-             "plot_gamma_scan": 1.3, "plot_discretisation": 1.2, "plot_robustness_factors": 1.2,
-             "plot_parameters": 1.0, "plot_pareto_fronts": 1.0, "plot_pid_stability": 1.0, "plot_noise_study": 0.9,
-             "plot_tracking": 0.7}
-
-
-def draw_order(jobs: list) -> list[int]:
-    """Indices of ``jobs``, the costliest first (:data:`DRAW_COST`; unknown functions cost 0.5;
-    ties keep the order of ``jobs``)."""
-    return sorted(range(len(jobs)), key=lambda i: -DRAW_COST.get(jobs[i][1], 0.5))
-
-
-def render(jobs: list, figdir, *, workers: int | None = None, progress: bool = False) -> list[str]:
-    """Draw ``jobs`` (``(name, plotting function name, args, kwargs)``) into ``figdir``; returns
-    the names in job order. ``workers``: processes (None: :func:`default_workers`), which take
-    the figures costliest first (:func:`draw_order`); a line per figure on stderr with
-    ``progress``, in the order they are drawn."""
-    global _JOBS
-    figdir = Path(figdir)
-    figdir.mkdir(parents=True, exist_ok=True)
-    if workers is None:
-        workers = default_workers()
-    elif workers > 1 and _plot_functions_replaced():
-        workers = 1
-    n = len(jobs)
-
-    def say(k: int, name: str) -> None:
-        if progress:
-            print(f"figure {k}/{n}: {name}", file=sys.stderr, flush=True)
-
-    _JOBS = list(jobs)
-    try:
-        if workers <= 1 or n < 2:
-            for k in range(n):
-                say(k + 1, _draw(k, figdir))
-        else:
-            from concurrent.futures import ProcessPoolExecutor
-
-            ctx = multiprocessing.get_context("fork")
-            with ProcessPoolExecutor(max_workers=min(workers, n), mp_context=ctx) as pool:
-                futures = [pool.submit(_draw, i, figdir) for i in draw_order(jobs)]
-                for k, f in enumerate(futures, 1):
-                    say(k, f.result())
-    finally:
-        _JOBS = []
-    return [j[0] for j in jobs]
-
-
 def write_figures(st: Studies, figdir: Path, *, workers: int | None = None, progress: bool = False) -> list[str]:
     """Write every figure of the report into ``figdir``; returns their names (``workers``,
     ``progress``: :func:`render`'s)."""
@@ -161,7 +82,8 @@ def write_figures(st: Studies, figdir: Path, *, workers: int | None = None, prog
 
 
 def figure_jobs(st: Studies) -> list:
-    """The report's figures as :func:`render` jobs, in the order written."""
+    """The report's figures as :func:`render` jobs, in the order written; those of the studies
+    ``st`` holds (a study that is None has none)."""
     jobs: list = []
 
     def save(name: str, func_name: str, *args, **kwargs) -> None:
@@ -202,13 +124,14 @@ def figure_jobs(st: Studies) -> list:
              title=f"{case}: observer discretisation, exact θ and no adaptation")
 
     p = st.pid
-    save("pid_stability.png", "plot_pid_stability", p.dts,
-         {f"printed PID (kp, ki, kd) = ({p.printed_gains[0]:g}, {p.printed_gains[1]:g}, {p.printed_gains[2]:g})":
-          p.rho_printed_sweep,
-          f"project default ({p.default_gains[0]:g}, {p.default_gains[1]:g}, {p.default_gains[2]:g})":
-          p.rho_default_sweep},
-         mark_dt=p.dt, marks=None if p.dt_limit is None else
-         {f"printed PID stable below {p.dt_limit * 1e6:.3g} µs": p.dt_limit})
+    if p is not None:
+        save("pid_stability.png", "plot_pid_stability", p.dts,
+             {f"printed PID (kp, ki, kd) = ({p.printed_gains[0]:g}, {p.printed_gains[1]:g}, {p.printed_gains[2]:g})":
+              p.rho_printed_sweep,
+              f"project default ({p.default_gains[0]:g}, {p.default_gains[1]:g}, {p.default_gains[2]:g})":
+              p.rho_default_sweep},
+             mark_dt=p.dt, marks=None if p.dt_limit is None else
+             {f"printed PID stable below {p.dt_limit * 1e6:.3g} µs": p.dt_limit})
     r_pid = st.main_of("sine1", "pid", "paper").result
     z0 = 0.5 * r_pid.duration
     save("pid_printed_control.png", "plot_control", {"PID (printed gains)": r_pid}, zoom=(z0, z0 + PID_ZOOM),

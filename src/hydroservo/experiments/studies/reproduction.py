@@ -55,7 +55,8 @@ __all__ = [
     "ExcitationRecord", "GammaDefault", "DefaultDifference", "NotPrintedValues", "BatchCall", "Studies",
     # running and computing (here)
     "Outcome", "all_metrics", "run_all", "compute", "run_studies", "differing_fields", "differing_defaults",
-    "not_printed", "pid_stability", "loop_margins_study", "side_analyses", "fairness_study", "pareto_study",
+    "not_printed", "pid_stability", "loop_margins_study", "side_analyses", "beside_simulations", "fairness_study",
+    "pareto_study", "run_records", "runs_only",
 ]
 
 
@@ -238,12 +239,11 @@ def _disc_record(o: Outcome) -> DiscretisationRecord:
     lag = 0.5 * r.dt * float(np.sqrt(np.mean(r.x_ob[steady, 2] ** 2))) if steady.any() else float("nan")
     return DiscretisationRecord(o.spec.case, o.spec.controller, o.spec.info["discretisation"], m,
                                 None if not obs else float(obs[1]), lag, r)
-def compute(outcomes: list[Outcome], calls=(), duration_scale: float = 1.0, robustness=None,
-            fairness=None, pareto=None, analyses: dict | None = None) -> Studies:
-    """The records of every study from the runs' outcomes (and the analyses that need no run:
-    ``analyses``' ``"pid"`` and ``"loop_margins"`` where given, see :func:`side_analyses`, else
-    computed here)."""
-    analyses = analyses or {}
+
+
+def run_records(outcomes: list[Outcome]) -> dict:
+    """The records made of the runs alone, by :class:`~.records.Studies` field: main, Γ, noise, ω,
+    discretisation, valve and delay studies (and the Γ defaults they are read against)."""
     by = {}
     for o in outcomes:
         by.setdefault(o.spec.group, []).append(o)
@@ -261,6 +261,32 @@ def compute(outcomes: list[Outcome], calls=(), duration_scale: float = 1.0, robu
     delay = tuple([DelayRecord(r.case, r.controller, 0, r.metrics) for r in main if r.configuration == "default"]
                   + [DelayRecord(o.spec.case, o.spec.controller, o.spec.delay_samples, o.metrics)
                      for o in by.get("delay", [])])
+    return dict(main=main, gamma=gamma, noise=noise, omega=omega, discretisation=disc, valve=valve, delay=delay,
+                gamma_defaults=tuple(_gamma_default(c) for c in adaptive_controllers()))
+
+
+def runs_only(outcomes: list[Outcome], calls=(), duration_scale: float = 1.0, records: dict | None = None) -> Studies:
+    """A :class:`~.records.Studies` of the records made of the runs alone (:func:`run_records`,
+    or ``records`` if given), every other field None or its default: what the figures of the runs
+    need, ready before the other studies have run (:func:`run_studies`' ``on_runs``)."""
+    from dataclasses import MISSING
+
+    records = run_records(outcomes) if records is None else records
+    rest = {f.name: None for f in fields(Studies)
+            if f.name not in records and f.default is MISSING and f.default_factory is MISSING}
+    rest.update(n_runs=len(outcomes), batch_calls=tuple(calls), duration_scale=float(duration_scale),
+                outcomes=tuple(outcomes))
+    return Studies(**records, **rest)
+
+
+def compute(outcomes: list[Outcome], calls=(), duration_scale: float = 1.0, robustness=None,
+            fairness=None, pareto=None, analyses: dict | None = None, records: dict | None = None) -> Studies:
+    """The records of every study from the runs' outcomes (``records``: their
+    :func:`run_records`, if already made) and the analyses that need no run (``analyses``'
+    ``"pid"`` and ``"loop_margins"`` where given, see :func:`side_analyses`, else computed here)."""
+    analyses = analyses or {}
+    rec = run_records(outcomes) if records is None else records
+    main = rec["main"]
     default_main = [r for r in main if r.configuration == "default" and r.controller in adaptive_controllers()]
     convergence = tuple(_convergence(r) for r in default_main)
     dist = tuple(x for x in (_disturbance_estimate(r) for r in default_main if r.case == "sine1"
@@ -269,11 +295,8 @@ def compute(outcomes: list[Outcome], calls=(), duration_scale: float = 1.0, robu
     printed, default = FOFA.paper_literal(), FOFA()
     theorem = TheoremRecord(check_gains(printed), check_gains(default), default.eps, default.lam, default.beta1)
     return Studies(
-        main=main, gamma=gamma, noise=noise, omega=omega, discretisation=disc, valve=valve, delay=delay,
-        pid=analyses["pid"] if "pid" in analyses else pid_stability(), theorem=theorem, convergence=convergence,
-        disturbance_estimate=dist,
-        excitation=excitation, gamma_defaults=tuple(_gamma_default(c) for c in adaptive_controllers()),
-        defaults=tuple(differing_defaults()), not_printed=not_printed(),
+        **rec, pid=analyses["pid"] if "pid" in analyses else pid_stability(), theorem=theorem,
+        convergence=convergence, disturbance_estimate=dist, excitation=excitation, defaults=tuple(differing_defaults()), not_printed=not_printed(),
         plant_theta=tuple(map(float, PlantParams().theta)),
         printed_theta_bounds=(tuple(printed.theta_min), tuple(printed.theta_max)),
         theta1_min_printed=float(printed.theta_min[0]),
@@ -333,12 +356,31 @@ def side_analyses(quick: bool = False) -> dict:
     return out
 
 
+def beside_simulations(quick: bool = False, pid_runs: bool | None = None) -> dict:
+    """What :func:`run_studies` computes in its second process: :func:`side_analyses` and, with
+    ``pid_runs`` (None: in a full report), the printed PID's runs at Ts = 1 µs (``"pid_runs"``,
+    :func:`.fairness.simulate_printed_pid`: one streamed run each; else empty); ``"seconds"``:
+    the time all of it took."""
+    from . import fairness
+
+    t0 = time.perf_counter()
+    out = side_analyses(quick)
+    run = not quick if pid_runs is None else pid_runs
+    out["pid_runs"] = fairness.simulate_printed_pid(fairness.PID_SIMULATED_CASES) if run else {}
+    out["seconds"] = time.perf_counter() - t0
+    return out
+
+
 def run_studies(*, duration_scale: float = 1.0, progress: bool = False, threads: int | None = None,
-                concurrent: bool | None = None) -> Studies:
+                concurrent: bool | None = None, on_runs=None) -> Studies:
     """Plan, run (in batches) and compute every study.
 
-    ``concurrent``: compute :func:`side_analyses` in a second process while the simulations run
-    here (None: where there are 2 or more CPUs); the records are the same either way."""
+    ``concurrent``: compute :func:`beside_simulations` (the analyses that run no simulation and,
+    with a warm cache, the printed PID's runs at Ts = 1 µs) in a second process while the other
+    simulations run here (None: where there are 2 or more CPUs); the records are the same either
+    way.
+    ``on_runs``: called with :func:`runs_only`'s Studies as soon as the plan's runs are done,
+    before the robustness and fairness studies (the report starts drawing their figures then)."""
     import functools
     import os
 
@@ -364,31 +406,42 @@ def run_studies(*, duration_scale: float = 1.0, progress: bool = False, threads:
     if concurrent and cached_loops() < len(later):  # a cold cache: a second process compiles these
         begin(f"compiling {len(later)} of the report's loops in a second process")
         warm = Beside(functools.partial(warm_loops, [(registry.controller_entry(c).make(), p, k) for c, p, k in later]))
-    begin("PID stability, loop margins and the printed PID's continuous-time analysis"
-          + (" (in a second process)" if concurrent else ""))
-    side = Beside(functools.partial(side_analyses, quick), enabled=concurrent)
+    # the printed PID's 1 µs run goes beside the other simulations, except with a cold cache: its
+    # loop is one of the FIRST_LOOPS this process compiles, so it runs here first
+    pid_here = not quick and warm is not None
+    side_what = ("PID stability, loop margins, the printed PID's continuous-time analysis"
+                 + ("" if quick or pid_here else f" and its run at Ts = 1 µs on {', '.join(fairness.PID_SIMULATED_CASES)}"))
+    begin(side_what + (" (in a second process)" if concurrent else ""))
+    side = Beside(functools.partial(beside_simulations, quick, pid_runs=not (quick or pid_here)), enabled=concurrent)
     pid_runs = {}
-    if not quick:
+    if pid_here:
         t0 = begin(f"printed PID at Ts = 1 µs on {', '.join(fairness.PID_SIMULATED_CASES)} (one streamed run each)")
         pid_runs = fairness.simulate_printed_pid(fairness.PID_SIMULATED_CASES)
         end("printed PID at Ts = 1 µs", t0)
     t0 = begin(f"main, Γ, noise, ω, discretisation, valve and delay studies: {len(specs)} runs")
     outcomes, calls = run_all(specs, duration_scale=duration_scale, progress=progress, threads=threads)
     end("main studies", t0)
+    records = run_records(outcomes)
+    if on_runs is not None:
+        on_runs(runs_only(outcomes, calls, duration_scale, records))
     t0 = begin("robustness envelope study")
     study = rb.run_study(quick=quick)
     end(f"robustness envelope study: {sum(r.n for r in study.envelope)} runs,", t0)
     t0 = begin("fair-baselines study")
     fair = fairness_study(quick)
     end(f"fair-baselines study: {len(fair.point_labels) * len(fair.results)} runs,", t0)
+    t0 = time.perf_counter()
     analyses = side.result()
     if progress:
-        print(f"PID stability, loop margins and continuous-time analysis done in {analyses['seconds']:.1f} s"
-              + (" (beside the simulations)" if side.elsewhere else ""), file=sys.stderr, flush=True)
+        print(f"{side_what} done in {analyses['seconds']:.1f} s"
+              + (f" (beside the simulations; waited {time.perf_counter() - t0:.1f} s)" if side.elsewhere else ""),
+              file=sys.stderr, flush=True)
     if "pid_continuous" in analyses:
-        fair = replace(fair, pid_continuous=fairness.with_simulated(analyses["pid_continuous"], pid_runs))
+        fair = replace(fair, pid_continuous=fairness.with_simulated(analyses["pid_continuous"],
+                                                                    {**pid_runs, **analyses["pid_runs"]}))
     pareto = pareto_study()
-    out = compute(outcomes, calls, duration_scale, robustness=study, fairness=fair, pareto=pareto, analyses=analyses)
+    out = compute(outcomes, calls, duration_scale, robustness=study, fairness=fair, pareto=pareto,
+                  analyses=analyses, records=records)
     if warm is not None:
         warm.result()  # long done: the loops it compiled were loaded from the cache
     return out
