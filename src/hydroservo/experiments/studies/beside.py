@@ -1,6 +1,8 @@
 """One computation beside this process: :class:`Beside` runs a function in a forked process
 while the caller goes on (:func:`hydroservo.experiments.studies.reproduction.run_studies`
-computes its analyses that run no simulation there while the simulations run here)."""
+computes there its analyses that run no simulation and, with a warm cache, the printed PID's
+single run at 1 µs, :func:`~hydroservo.experiments.studies.reproduction.beside_simulations`,
+while the other simulations run here)."""
 
 from __future__ import annotations
 
@@ -12,8 +14,8 @@ class Beside:
     or here, at :meth:`result`, where ``fork`` is not available or the process fails to start or
     dies (``elsewhere`` then says which). The package's batches run on a pool of Python threads
     that a forked child replaces with its own (:func:`hydroservo.simulation.kernel.run_threaded`),
-    so ``fn`` may simulate; the report's
-    :func:`~hydroservo.experiments.studies.reproduction.side_analyses` runs no simulation."""
+    so ``fn`` may simulate (the report's
+    :func:`~hydroservo.experiments.studies.reproduction.beside_simulations` does)."""
 
     def __init__(self, fn, enabled: bool = True):
         import multiprocessing
