@@ -9,7 +9,8 @@ at once; :meth:`Drawing.finish` draws here the jobs that came later and those th
 have not begun, and waits for the rest. :func:`render` is both at once.
 
 The forked processes inherit their jobs (:data:`_JOBS`, set before they fork) instead of
-receiving them pickled: the runs' time series are large. They run no numba code, so they may
+receiving them pickled: the runs' time series are large. They and this process take the jobs
+from one shared counter. They run no numba code, so they may
 be forked after this process has used numba's thread pool.
 """
 
@@ -29,8 +30,8 @@ from .. import plotting
 __all__ = ["Drawing", "render", "draw_order", "DRAW_COST", "default_workers", "shared_mathtext_cache"]
 
 
-#: Jobs of the forked processes (set by :meth:`Drawing.start` before the pool forks, so the
-#: children inherit them instead of receiving them pickled).
+#: The :class:`Drawing` whose jobs the forked processes draw (set by :meth:`Drawing.start`
+#: before the pool forks, so the children inherit the jobs instead of receiving them pickled).
 _JOBS: list = []
 
 
@@ -56,11 +57,6 @@ def _draw_job(job, figdir) -> str:
     name, func_name, args, kwargs = job
     getattr(plotting, func_name)(*args, path=Path(figdir) / name, **kwargs)
     return name
-
-
-def _draw(i: int, figdir) -> str:
-    """Job ``i`` of :data:`_JOBS` (what a forked process is asked to draw)."""
-    return _draw_job(_JOBS[i], figdir)
 
 
 #: Relative drawing time of each plotting function (measured on the report's figures; the
@@ -138,7 +134,11 @@ class Drawing:
     wrapped by a test, so that the wrapper sees every figure). With ``progress``, a line per
     figure on stderr (``figure k/n: name``, in the order they are finished; ``n`` counts the
     jobs known so far). Use it as a context manager: the forked processes are stopped if the
-    block raises, and the mathtext cache is shared meanwhile (:func:`shared_mathtext_cache`)."""
+    block raises, and the mathtext cache is shared meanwhile (:func:`shared_mathtext_cache`).
+
+    The forked processes and this one take the started jobs from one shared counter (the next
+    index into their costliest-first order), so no process waits for another to hand it work:
+    this one may be busy in a compiled loop that holds the GIL for a while."""
 
     def __init__(self, figdir, *, workers: int | None = None, progress: bool = False):
         if workers is None:
@@ -147,8 +147,9 @@ class Drawing:
             workers = 1
         self.figdir, self.workers, self.progress = Path(figdir), workers, progress
         self.figdir.mkdir(parents=True, exist_ok=True)
-        self.futures: dict = {}  # name -> Future of a job handed to the forked processes
-        self.pool = None
+        self.started: list = []  # the jobs handed to the forked processes, costliest first
+        self.pool = self._next = self._news = self._listener = None
+        self._tasks: list = []
         self.total = self.done = 0
         self._lock = threading.Lock()
         self._context = contextlib.ExitStack()
@@ -165,9 +166,16 @@ class Drawing:
 
     def close(self) -> None:
         """Stop the forked processes (a figure one has begun is finished first)."""
+        if self._next is not None:
+            with self._next.get_lock():
+                self._next.value = len(self.started)
         if self.pool is not None:
             self.pool.shutdown(wait=True, cancel_futures=True)
             self.pool = None
+        if self._listener is not None:
+            self._news.put(None)
+            self._listener.join()
+            self._listener = None
 
     def _drawn(self, name: str) -> None:
         with self._lock:
@@ -175,50 +183,75 @@ class Drawing:
             if self.progress:
                 print(f"figure {self.done}/{self.total}: {name}", file=sys.stderr, flush=True)
 
+    def _listen(self) -> None:
+        """Report the figures the forked processes finish, as they tell."""
+        while (name := self._news.get()) is not None:
+            self._drawn(name)
+
+    def _take(self) -> int | None:
+        """The index (into :attr:`started`) of the next started job no process has taken."""
+        with self._next.get_lock():
+            k = self._next.value
+            if k >= len(self.started):
+                return None
+            self._next.value = k + 1
+        return k
+
     def start(self, jobs: list) -> None:
         """Hand ``jobs`` to the forked processes, which draw them the costliest first
         (:func:`draw_order`) while this process goes on; nothing with one worker (then
         :meth:`finish` draws them). Once per Drawing."""
         global _JOBS
-        if self.workers <= 1 or not jobs or self.pool is not None or self.futures:
+        if self.workers <= 1 or not jobs or self.pool is not None or self.started:
             return
         from concurrent.futures import ProcessPoolExecutor
 
+        ctx = multiprocessing.get_context("fork")
         with self._lock:
             self.total = len(jobs)
-        _JOBS = list(jobs)
+        self.started = [jobs[i] for i in draw_order(jobs)]
+        self._next, self._news = ctx.Value("i", 0), ctx.SimpleQueue()
+        _JOBS = [self]  # inherited by the processes, which fork at the first submit (fork start method)
+        n = min(self.workers - 1, len(jobs))
         try:
-            self.pool = ProcessPoolExecutor(max_workers=min(self.workers - 1, len(jobs)),
-                                            mp_context=multiprocessing.get_context("fork"))
-            for i in draw_order(jobs):  # the processes fork at the first submit (fork start method)
-                name = jobs[i][0]
-                self.futures[name] = f = self.pool.submit(_draw, i, self.figdir)
-                f.add_done_callback(lambda f, name=name: None if f.cancelled() or f.exception() else self._drawn(name))
+            self.pool = ProcessPoolExecutor(max_workers=n, mp_context=ctx)
+            self._tasks = [self.pool.submit(_draw_share, self.figdir) for _ in range(n)]
         except OSError:  # no process could be started: finish draws them here
             self.close()
-            self.futures = {}
         finally:
             _JOBS = []
+        self._listener = threading.Thread(target=self._listen, name="hydroservo-figures", daemon=True)
+        self._listener.start()
 
     def finish(self, jobs: list) -> list[str]:
         """Draw ``jobs`` (every one, those handed to :meth:`start` included): here, those not
-        handed over (the costliest first), then those handed over that no process has begun
-        (the cheapest first); wait for the others. Returns the names in the order of
+        handed over (the costliest first), then, with the forked processes, those handed over
+        that none has taken yet; wait for the others. Returns the names in the order of
         ``jobs``."""
         with self._lock:
             self.total = max(self.total, len(jobs))
-        by_name = {j[0]: j for j in jobs}
+        handed = {j[0] for j in self.started}
         for i in draw_order(jobs):
-            if jobs[i][0] not in self.futures:
+            if jobs[i][0] not in handed:
                 self._drawn(_draw_job(jobs[i], self.figdir))
-        for name in reversed(list(self.futures)):
-            if name in by_name and self.futures[name].cancel():
-                self._drawn(_draw_job(by_name[name], self.figdir))
-        for f in self.futures.values():
-            if not f.cancelled():
-                f.result()
+        while self._next is not None and (k := self._take()) is not None:
+            self._drawn(_draw_job(self.started[k], self.figdir))
+        for task in self._tasks:
+            task.result()
         self.close()
         return [j[0] for j in jobs]
+
+
+def _draw_share(figdir) -> int:
+    """What a forked process of a :class:`Drawing` does: take the next job from the shared
+    counter and draw it, until none is left; tell each name as it is written. Returns how many
+    it drew."""
+    drawing = _JOBS[0]
+    n = 0
+    while (k := drawing._take()) is not None:
+        drawing._news.put(_draw_job(drawing.started[k], figdir))
+        n += 1
+    return n
 
 
 def render(jobs: list, figdir, *, workers: int | None = None, progress: bool = False) -> list[str]:
