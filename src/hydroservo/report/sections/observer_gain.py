@@ -56,7 +56,7 @@ def observer_gain_table(data: dict, selection: dict) -> str:
         for m in ("paper", "two_chamber"):
             r = ranking({label: by_model[m]})[0]
             cells.append(f"{r['completed']}/{r['runs']}, {_e(r['p90_error'])}")
-        lines.append(row([label, f"{L[label]:.3g}", f"{design[label]:.3g}", *cells,
+        lines.append(row([label, f"{L[label]:,.0f}", f"{design[label]:.2e}", *cells,
                           *(_cell(by_model["paper"], s) for s in SHOWN)]))
     return "\n".join(lines)
 
