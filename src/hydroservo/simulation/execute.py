@@ -177,15 +177,8 @@ def execute(runs: list[Run], n: int, dt: float, nsub: int, position_limit: float
         return _execute_streamed(runs, specs, n, dt, nsub, position_limit, steady_window, threads, progress)
     check_memory(estimate_bytes(n, nsub, n_refs=n_refs, n_tables=2 * n_tables, runs_kept=m if keep_series else 0,
                                 rows=rows, width=width), n=n, dt=dt, keep_series=keep_series)
-    ref_cache: dict[int, int] = {}
-    refs: list[np.ndarray] = []
-    ref_index = np.empty(m, dtype=np.int64)
-    for i, r in enumerate(runs):
-        key = id(r.reference)
-        if key not in ref_cache:
-            ref_cache[key] = len(refs)
-            refs.append(evaluate_reference(r.reference, n=n, dt=dt))
-        ref_index[i] = ref_cache[key]
+    ref_objs, ref_index = _distinct_references(runs)
+    refs = [evaluate_reference(ref, n=n, dt=dt) for ref in ref_objs]
     # one reference (a long run's case): a view, not a copy of its n × 4 floats
     refs_arr = refs[0][np.newaxis] if len(refs) == 1 and refs[0].flags.writeable else np.stack(refs)
     bounds = np.array([r.tracking_bound if r.tracking_bound is not None
@@ -359,14 +352,14 @@ def _execute_streamed(runs, specs, n: int, dt: float, nsub: int, position_limit:
     provisional = np.array([r.tracking_bound if g else tracking_bound_cap(r.plant) + abs(float(e))
                             for r, g, e in zip(runs, given, start)])
     raw, spans = _stream(runs, specs, ref_objs, ref_index, first, provisional, n, dt, nsub, position_limit,
-                         steady_window, threads)
+                         steady_window, threads, need_range=not given.all())
     bounds = np.array([provisional[i] if given[i] else
                        default_tracking_bound(np.array(spans[ref_index[i]]), r.plant, start[i])
                        for i, r in enumerate(runs)])
     again = np.flatnonzero(~given & ~(raw.acc[:, _MAX_ABS_E] <= bounds))  # NaN: run again
     if again.size:
         redo, _ = _stream([runs[i] for i in again], [specs[i] for i in again], ref_objs, ref_index[again], first,
-                          bounds[again], n, dt, nsub, position_limit, steady_window, threads)
+                          bounds[again], n, dt, nsub, position_limit, steady_window, threads, need_range=False)
         raw.acc[again], raw.n_valid[again], raw.status[again] = redo.acc, redo.n_valid, redo.status
     raw.tracking_bounds = bounds
     if progress is not None:
@@ -392,11 +385,13 @@ def _distinct_references(runs) -> tuple[list, np.ndarray]:
     return ref_objs, ref_index
 
 
-def _stream(runs, specs, ref_objs, ref_index, first, bounds, n, dt, nsub, position_limit, steady_window, threads):
+def _stream(runs, specs, ref_objs, ref_index, first, bounds, n, dt, nsub, position_limit, steady_window, threads,
+            need_range: bool):
     """The segments of :func:`_execute_streamed` for ``runs`` with the tracking ``bounds``
     (``first``: each reference's rows of the first segment); returns the raw outputs and
-    (min x_d, max x_d) of each reference over the run (when a run has a default bound, the
-    segments that no run needs any more are still evaluated for it; else they are skipped)."""
+    (min x_d, max x_d) of each reference over the segments evaluated (``need_range``: over the
+    whole run, for the runs' default bounds, so the segments that no run needs any more are still
+    evaluated; else they are skipped, as in a re-run whose bounds are known)."""
     m = len(runs)
     steady_from = steady_start(n, dt, steady_window)
     groups: dict[tuple, list[int]] = {}
@@ -406,7 +401,6 @@ def _stream(runs, specs, ref_objs, ref_index, first, bounds, n, dt, nsub, positi
                for key, idx in groups.items()}
     live = {key: np.arange(len(idx)) for key, idx in groups.items()}
     lo, hi = np.full(len(ref_objs), np.inf), np.full(len(ref_objs), -np.inf)
-    need_range = any(r.tracking_bound is None for r in runs)
     with thread_count(threads):
         for a in range(0, n, STREAM_SAMPLES):
             b = min(n, a + STREAM_SAMPLES)
