@@ -35,10 +35,12 @@ from ...controllers.fofa import FOFA
 from . import selection as sel
 from .super_twisting import design_scores
 
-__all__ = ["STUDY_PATH", "START", "L_BOUNDS", "L_SCAN", "search_space", "tune_with_L", "observer_rates", "RATE_CASES", "run_study", "load_study",
+__all__ = ["STUDY_PATH", "TUNED_LABEL", "scan_label", "START", "L_BOUNDS", "L_SCAN", "search_space", "tune_with_L", "observer_rates", "RATE_CASES", "run_study", "load_study",
            "controllers"]
 
 STUDY_PATH = Path(__file__).with_name("observer_gain.json")
+#: The stored label of the tuned point (its runs, design score and observer rates).
+TUNED_LABEL = "L tuned"
 #: Where the selection study's FOFA run started: the gains before it, with the reaching gate at
 #: s_g = 20 m/s³ (docs/interpretation.md, "Sines from rest"); L at the printed 5000. ``tests/test_observer_gain.py`` checks that this
 #: start scores the selection study's stored start value.
@@ -72,10 +74,15 @@ def tune_with_L(budget: int = sel.BUDGET, seed: int = sel.SEED, progress: bool =
 def controllers(data: dict) -> dict:
     """``{label: FOFA}`` of the stored study: the tuned point, then its gains at each L of the scan."""
     fields = {k: sel._tuplify(v) for k, v in data["tuned"]["fields"].items()}
-    out = {"L tuned": FOFA(**fields)}
+    out = {TUNED_LABEL: FOFA(**fields)}
     for lip in data["scan_L"]:
-        out[f"tuned gains, L = {lip:g}"] = FOFA(**{**fields, "L": float(lip)})
+        out[scan_label(lip)] = FOFA(**{**fields, "L": float(lip)})
     return out
+
+
+def scan_label(lip: float) -> str:
+    """The stored label of the tuned point's gains with the observer gain ``lip`` of the scan."""
+    return f"tuned gains, L = {lip:g}"
 
 
 #: The nominal runs on which the observer's assumption |ẇ| ≤ L is measured: a slow reference of
@@ -117,7 +124,7 @@ def run_study(path=STUDY_PATH, budget: int = sel.BUDGET, seed: int = sel.SEED, p
     ctrls = controllers(data)
     data["design"] = design_scores(ctrls)
     data["held_out"] = sel.run_held_out(ctrls)
-    data["observer_rates"] = observer_rates({"default": FOFA(), "L tuned": ctrls["L tuned"]})
+    data["observer_rates"] = observer_rates({"default": FOFA(), TUNED_LABEL: ctrls[TUNED_LABEL]})
     data = json_safe({"provenance": {"hydroservo": __version__,
                                      "date": datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
                                      "budget": budget, "seed": seed, "optimiser": "CMA-ES (cma)",

@@ -4,7 +4,8 @@ set"), each sentence worded from the stored records (:mod:`hydroservo.experiment
 
 from __future__ import annotations
 
-from ...experiments.studies.selection import ranking
+from ...experiments.studies.observer_gain import TUNED_LABEL, controllers, scan_label
+from ...experiments.studies.selection import ranking, selected_controllers
 from .cells import row, rule
 
 __all__ = ["observer_gain_section", "observer_gain_table", "DEFAULT_LABEL"]
@@ -46,11 +47,8 @@ def observer_gain_table(data: dict, selection: dict) -> str:
     lines = [row(head), rule(len(head))]
     design = {DEFAULT_LABEL: selection["design"]["fofa"]["best_value"],
               **{k: v["score"] for k, v in data["design"].items()}}
-    L = {DEFAULT_LABEL: 5000.0 if "L" not in selection["design"]["fofa"]["fields"] else
-         selection["design"]["fofa"]["fields"]["L"]}
-    tuned_L = data["tuned"]["fields"]["L"]
-    L.update({k: tuned_L for k in data["design"] if k == "L tuned"})
-    L.update({f"tuned gains, L = {x:g}": x for x in data["scan_L"]})
+    L = {DEFAULT_LABEL: selected_controllers(selection)["fofa"].L,
+         **{label: c.L for label, c in controllers(data).items()}}
     for label, by_model in _rows(data, selection).items():
         cells = []
         for m in ("paper", "two_chamber"):
@@ -68,7 +66,7 @@ def _case_by_case(data: dict, selection: dict) -> tuple:
 
     ref = {r["label"]: r for r in selection["held_out"]["paper"]["fofa"]}
     better, ratios, worse = 0, [], []
-    for r in data["held_out"]["paper"]["L tuned"]:
+    for r in data["held_out"]["paper"][TUNED_LABEL]:
         d = ref[r["label"]]
         ok_t, ok_d = r["status"] == "ok", d["status"] == "ok"
         if ok_t and ok_d:
@@ -80,6 +78,11 @@ def _case_by_case(data: dict, selection: dict) -> tuple:
         elif ok_d:
             worse.append((r["label"], r["status"], _e(d["steady_max_abs_error"])))
     return better, len(ratios), statistics.median(ratios) if ratios else float("nan"), worse
+
+
+def _as_good(a: dict, b: dict) -> bool:
+    """Whether ranking row ``a`` is at least as good as ``b`` by the ranking rule (completion, then p90)."""
+    return (a["completed"], -a["p90_error"]) >= (b["completed"], -b["p90_error"])
 
 
 def _err(records: list, label: str) -> float:
@@ -94,15 +97,14 @@ def observer_gain_section(data: dict, selection: dict) -> str:
     default_score = selection["design"]["fofa"]["best_value"]
     rank = {m: {r["controller"]: r for r in ranking({k: v[m] for k, v in _rows(data, selection).items()})}
             for m in ("paper", "two_chamber")}
-    d, t = rank["paper"][DEFAULT_LABEL], rank["paper"]["L tuned"]
+    d, t = rank["paper"][DEFAULT_LABEL], rank["paper"][TUNED_LABEL]
     lo, hi = prov["L_bounds"]
     better_design = tuned["best_value"] < default_score
-    worse_held = (t["completed"], -t["p90_error"]) < (d["completed"], -d["p90_error"])
+    worse_held = not _as_good(t, d)
     better, both, ratio, worse = _case_by_case(data, selection)
-    rates = data["observer_rates"]["L tuned"]
-    scan = [rank["paper"][f"tuned gains, L = {x:g}"] for x in data["scan_L"]]
-    scan_matches = [r["controller"] for r in scan
-                    if (r["completed"], -r["p90_error"]) >= (d["completed"], -d["p90_error"])]
+    rates = data["observer_rates"][TUNED_LABEL]
+    scan = [rank["paper"][scan_label(x)] for x in data["scan_L"]]
+    scan_matches = [r["controller"] for r in scan if _as_good(r, d)]
     text = (f"The search chose L = {tuned['fields']['L']:.3g} m/s⁵"
             + (", at the low end of its range," if tuned["fields"]["L"] < 1.5 * lo else "")
             + f" with a design score of {tuned['best_value']:.3g} against the default's {default_score:.3g}"
