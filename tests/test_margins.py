@@ -41,12 +41,40 @@ def test_sensitivity_peak_is_the_largest_inverse_return_difference():
     mat = np.zeros((4, 4))
     mat[:3, :3], mat[:3, 3:] = a * DT, b * DT
     e = expm(mat)
+
+    def inverse_return_difference(w):
+        z = np.exp(1j * w * DT)
+        p = np.array([np.linalg.solve(zi * np.eye(3) - e[:3, :3], e[:3, 3])[0] for zi in z])
+        c = pid.kp + pid.ki * DT / (z - 1) + pid.kd * (z - 1) / ((pid.tau_d + DT) * z - pid.tau_d)
+        return 1.0 / np.abs(1.0 + p * c)
+
     w = np.logspace(-2, math.log10(math.pi / DT), 20000)
-    z = np.exp(1j * w * DT)
-    p = np.array([np.linalg.solve(zi * np.eye(3) - e[:3, :3], e[:3, 3])[0] for zi in z])
-    c = pid.kp + pid.ki * DT / (z - 1) + pid.kd * (z - 1) / ((pid.tau_d + DT) * z - pid.tau_d)
-    ms = np.max(1.0 / np.abs(1.0 + p * c))
-    assert hs.loop_margins(plant, pid).sensitivity_peak == pytest.approx(ms, rel=1e-6)
+    i = int(np.argmax(inverse_return_difference(w)))
+    fine = np.linspace(w[i - 1], w[i + 1], 4001)  # the peak, 10^4 times finer than the grid
+    ms = np.max(inverse_return_difference(fine))
+    assert hs.loop_margins(plant, pid).sensitivity_peak == pytest.approx(ms, rel=1e-9)
+    # a grid 10× coarser than the default still finds it: the refinement, not the grid, sets Ms
+    assert hs.loop_margins(plant, pid, n_freq=200).sensitivity_peak == pytest.approx(ms, rel=1e-9)
+
+
+@pytest.mark.parametrize("ctrl", [hs.PID(), hs.PIDFF(), hs.PID(kp=10.0, ki=50.0, kd=4.0, tau_d=1e-4),
+                                  hs.PID.paper_literal()])
+@pytest.mark.parametrize("delay", [0, 1])
+def test_one_stability_margins_call_gives_control_margin_s_choice(ctrl, delay):
+    """loop_margins calls python-control's stability_margins once (returnall) and picks from it
+    what control.margin would return: the same four numbers, on stable and unstable loops."""
+    import warnings
+
+    import control
+
+    from hydroservo.analysis.margins import margin_choice, open_loop
+
+    loop = open_loop(hs.PlantParams(), ctrl, DT, delay)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        expected = control.margin(loop)
+        got = margin_choice(*control.stability_margins(loop, returnall=True))
+    np.testing.assert_array_equal(np.array(got), np.array(expected, dtype=float))
 
 
 def test_pressure_feedback_enters_the_loop_and_bad_inputs_are_refused():

@@ -121,15 +121,19 @@ def open_loop(plant: PlantParams, controller, dt: float = 5e-4, delay_samples: i
 
 
 def loop_margins(plant: PlantParams, controller, dt: float = 5e-4, delay_samples: int = 0,
-                 n_freq: int = 20000) -> LoopMargins:
+                 n_freq: int = 2000) -> LoopMargins:
     """Gain margin, phase margin and sensitivity peak Ms of the sampled loop of a PID or PIDFF on
-    ``plant`` (``control.margin`` and ``control.frequency_response`` on :func:`open_loop`)."""
+    ``plant`` (``control.margin`` and ``control.frequency_response`` on :func:`open_loop`).
+
+    Ms is the largest |1/(1 + L)| on a grid of ``n_freq`` log-spaced frequencies from 0.01 rad/s
+    to Nyquist, refined between the grid's neighbours of that point (:func:`_sensitivity_peak`)."""
     import control
 
     loop = open_loop(plant, controller, dt, delay_samples)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        gm, pm, wpc, wgc = control.margin(loop)
+        every = control.stability_margins(loop, returnall=True)
+    gm, pm, wpc, wgc = margin_choice(*every)
     # control.margin falls back to a frequency grid on stiff loops (1e-5 off here): refine the
     # crossings it found by root finding on the loop's own frequency response
     at = lambda w: complex(np.ravel(loop(np.exp(1j * w * dt)))[0])
@@ -139,23 +143,39 @@ def loop_margins(plant: PlantParams, controller, dt: float = 5e-4, delay_samples
     w = _refine(lambda x: abs(at(x)) - 1.0, wgc, dt)
     if w is not None:
         wgc, pm = w, math.degrees(math.pi + np.angle(at(w)))
-    lower, upper, worst_pm = _all_margins(loop, at, dt)
-    omega = np.logspace(-2, math.log10(math.pi / dt), v.integer("n_freq", n_freq, 10))
-    resp = control.frequency_response(loop, omega)
-    ms = float(np.max(1.0 / np.abs(1.0 + np.asarray(resp.complex).ravel())))
+    lower, upper, worst_pm = _all_margins(loop, at, dt, every)
+    ms = _sensitivity_peak(loop, at, dt, v.integer("n_freq", n_freq, 10))
     rho = float(np.max(np.abs(control.poles(control.feedback(loop, 1)))))
     return LoopMargins(float(dt), int(delay_samples), float(gm), float(pm), ms,
                        float(wgc) if np.isfinite(wgc) else math.nan, rho, lower, upper, worst_pm)
 
 
-def _all_margins(loop, at, dt: float) -> tuple[float, float, float]:
-    """(lower gain margin, upper gain margin, worst phase margin) over every −180° crossing and
-    every gain crossover python-control finds (``returnall``), each refined on L(e^{jωdt})."""
-    import control
+def margin_choice(gms, pms, sms, wpcs, wgcs, wms) -> tuple[float, float, float, float]:
+    """(gm, pm, wpc, wgc) as ``control.margin`` picks them from every margin
+    ``control.stability_margins(loop, returnall=True)`` found (python-control 0.10's selection
+    with ``returnall=False``: the gain margin nearest 1 in log, the phase margin smallest in
+    magnitude; inf and NaN where there is none), so that one call of ``stability_margins``
+    serves both (it is most of a margins computation; ``tests/test_margins.py`` checks the choice
+    against ``control.margin``)."""
+    gms, pms, wpcs, wgcs = (np.asarray(a, dtype=float) for a in (gms, pms, wpcs, wgcs))
+    gm, wpc = math.inf, math.nan
+    if gms.shape[0] and not np.isinf(gms).all():
+        with np.errstate(all="ignore"):
+            near = np.abs(np.log(gms))
+        k = int(np.flatnonzero(near == np.min(near))[0])
+        gm, wpc = float(gms[k]), float(wpcs[k])
+    pm, wgc = math.inf, math.nan
+    if pms.shape[0]:
+        k = int(np.flatnonzero(np.abs(pms) == np.min(np.abs(pms)))[0])
+        pm, wgc = float(pms[k]), float(wgcs[k])
+    return gm, pm, wpc, wgc
 
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        _gms, _pms, _sms, wpcs, wgcs, _wms = control.stability_margins(loop, returnall=True)
+
+def _all_margins(loop, at, dt: float, every) -> tuple[float, float, float]:
+    """(lower gain margin, upper gain margin, worst phase margin) over every −180° crossing and
+    every gain crossover python-control found (``every``: ``stability_margins(returnall=True)``),
+    each refined on L(e^{jωdt})."""
+    _gms, _pms, _sms, wpcs, wgcs, _wms = every
     crit = []
     for w0 in np.atleast_1d(wpcs):
         w = _refine(lambda x: at(x).imag, w0, dt)
@@ -176,6 +196,32 @@ def _all_margins(loop, at, dt: float) -> tuple[float, float, float]:
         if np.isfinite(w) and w > 0:
             pms.append((math.degrees(math.pi + np.angle(at(w))) + 180.0) % 360.0 - 180.0)
     return float(lower), float(upper), float(min(pms)) if pms else math.inf
+
+
+def _sensitivity_peak(loop, at, dt: float, n_freq: int) -> float:
+    """Ms = max |1/(1 + L(e^{jωdt}))| over 0.01 rad/s ≤ ω ≤ π/dt: the largest value on a grid of
+    ``n_freq`` log-spaced frequencies (``control.frequency_response``), then the maximum between
+    that point's two neighbours by bounded Brent's method on L itself. The refinement replaces
+    the 20,000-point grid used before (python-control evaluates a state-space response with one
+    linear solve per frequency: 0.75 s a loop, most of the report's margins study); a grid of
+    2,000 points (0.6 % apart) still brackets the peak of the loops met here, which are many
+    times wider."""
+    from scipy.optimize import minimize_scalar
+
+    omega = np.logspace(-2, math.log10(math.pi / dt), n_freq)
+    s = 1.0 / np.abs(1.0 + np.asarray(control_response(loop, omega)).ravel())
+    i = int(np.argmax(s))
+    lo, hi = omega[max(i - 1, 0)], omega[min(i + 1, n_freq - 1)]
+    best = minimize_scalar(lambda w: abs(1.0 + at(w)), bounds=(lo, hi), method="bounded",
+                           options={"xatol": 1e-12 * hi})
+    return float(max(s[i], 1.0 / best.fun if best.fun > 0 else math.inf))
+
+
+def control_response(loop, omega: np.ndarray) -> np.ndarray:
+    """L(e^{jωdt}) at ``omega`` (python-control's ``frequency_response``)."""
+    import control
+
+    return control.frequency_response(loop, omega).complex
 
 
 def _refine(f, w0, dt: float, span: float = 1e-2):
