@@ -54,7 +54,7 @@ class ProducedReport:
     scale: float  # the duration scale it was made with
     date: str  # the date it was made with
     stderr: str = ""  # what the command printed on stderr (nothing: it is --quiet)
-    loops: frozenset = frozenset()  # (controller, plant model, keep) of every compiled loop it called here
+    loops: frozenset = frozenset()  # (controller, plant model) of every compiled loop it called here
 
 
 def _recording(func, made: list):
@@ -89,8 +89,7 @@ def produced_report(tmp_path_factory) -> ProducedReport:
     by_tag = {**{e.tag: n for n, e in registry.controllers().items()}, **{e.tag: n for n, e in registry.plants().items()}}
 
     def recording_loop(loop, args, threads):
-        mode = "series" if isinstance(args[-1], kernel.WithLogs) else "metrics"
-        loops.add((by_tag[type(args[0])], by_tag[type(args[2])], mode))
+        loops.add((by_tag[type(args[0])], by_tag[type(args[2])]))
         return kernel.run_threaded(loop, args, threads)
     stdout, stderr = io.StringIO(), io.StringIO()
     with pytest.MonkeyPatch.context() as mp:

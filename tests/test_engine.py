@@ -393,11 +393,14 @@ def test_batch_dataframe_keeps_the_plant_parameters_it_varied():
 
 def test_warm_loops_compiles_into_the_cache_that_a_run_then_uses():
     """simulation.warm: a warmed loop is in numba's on-disk index (what a cold report's second
-    process leaves for the first) and the next run of that variant compiles nothing."""
+    process leaves for the first) and the next run of that (controller, plant model) compiles
+    nothing, whether it keeps metrics only or its series (one compiled loop serves both)."""
     from hydroservo.simulation import kernel, warm
 
-    assert warm.warm_loops([(hs.LOFC(), hs.PlantParams(), "metrics")]) == 1
+    assert warm.warm_loops([(hs.LOFC(), hs.PlantParams())]) == 1
     assert warm.cached_loops() >= 1
     before = len(kernel.run_many.overloads)
     hs.simulate_batch(hs.PlantParams(), hs.LOFC(k1=61.0), "p2p", 0.01, keep="metrics", seeds=range(2))
+    hs.simulate_batch(hs.PlantParams(), hs.LOFC(k1=61.0), "p2p", 0.01, keep="series", seeds=range(2))
+    hs.simulate(hs.PlantParams(), hs.LOFC(), "sine1", 0.01)
     assert len(kernel.run_many.overloads) == before

@@ -486,6 +486,6 @@ def test_the_second_process_compiles_every_loop_the_report_needs_after_its_first
     from hydroservo.experiments.studies import reproduction
 
     assert produced_report.loops == reproduction.report_loops()
-    later = {(c, registry.entry_for_plant(p).name, k) for c, p, k in reproduction.later_loops()}
+    later = {(c, registry.entry_for_plant(p).name) for c, p in reproduction.later_loops()}
     assert later | set(reproduction.FIRST_LOOPS) == reproduction.report_loops()
     assert not later & set(reproduction.FIRST_LOOPS)

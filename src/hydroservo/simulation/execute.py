@@ -15,7 +15,7 @@ import numpy as np
 from .. import _validate as v
 from ..signals.disturbances import Disturbance
 from ..errors import ParameterError, ParameterTypeError
-from .kernel import MetricsOnly, WithLogs, loop_for, run_threaded
+from .kernel import loop_for, run_threaded
 from ..signals.references import CallableReference, reference as named_reference
 from ..registry import ControllerEntry, PlantEntry, entry_for_controller, entry_for_plant
 from .inputs import (EVAL_CHUNK, PURE_REFERENCES, STREAM_SAMPLES, evaluate_reference, reference_rows, table_rows,
@@ -278,8 +278,8 @@ class _Group:
             force_tabs, force_index[p], force_scale[p], flow_tabs, flow_index[p], flow_scale[p],
             self.noise_y[p], self.noise_p[p], self.seeds[p], self.dt, self.nsub, self.delays[p],
             self.position_limit, self.bounds[p], self.steady_from, self.sat[p], self.floors[p],
-            acc, k0, n_total, carry, log_every if keep_series else 0, *logs, n_valid, status,
-            WithLogs() if keep_series and runs_kept > 0 and log_every > 0 else MetricsOnly()), numba.get_num_threads())
+            acc, k0, n_total, carry, log_every if keep_series and runs_kept > 0 else 0, *logs, n_valid, status),
+            numba.get_num_threads())
         if part is not None:
             self.x[part], self.carry[part], self.acc[part] = x, carry, acc
             self.n_valid[part], self.status[part] = n_valid, status

@@ -35,8 +35,11 @@ so every equation is still written once, in its kernel), and the loop keeps the 
 state, the plant's state, the metrics accumulator and copies of the two parameter arrays on its
 own stack (:mod:`hydroservo.simulation.stack`). With nothing left in memory that a store could
 alias, LLVM keeps the state in registers and hoists everything computed from parameters alone
-out of the sample loop. A run that keeps metrics only is compiled without the log branch
-(:class:`MetricsOnly`). The arithmetic, and its order, is that of the kernels: results are the
+out of the sample loop. A run that keeps metrics only runs the same compiled loop with
+``log_every = 0``: its log branch is a test of a loop invariant, which costs nothing measurable
+(0.97-1.03 of a loop compiled without the branch, FOFA, LOFC and PID, interleaved), and one
+compiled loop per (controller, plant model) instead of two takes a cold ``reproduce`` from 10
+compilations to 7. The arithmetic, and its order, is that of the kernels: results are the
 same bit for bit.
 
 Where the time goes (issue 15; docs/performance.md, "How far the loop is from a hand-written
@@ -59,8 +62,6 @@ from typing import NamedTuple
 
 import numpy as np
 from numba import njit
-from numba.core import types as nbtypes
-from numba.extending import overload
 
 from .. import status as st
 from .dispatch import (controller_init, controller_n_logged, controller_step, controller_theta_slots, plant_check,
@@ -69,36 +70,12 @@ from ..outcomes.summary import N_ACC, accumulate, reset
 from .stack import borrowed, local_params, local_state, local_zeros
 
 
-class WithLogs(NamedTuple):
-    """Mode tag of :func:`run_one`: the run keeps its series (the log branch is compiled in)."""
-
-
-class MetricsOnly(NamedTuple):
-    """Mode tag of :func:`run_one`: the run keeps its metrics only (no log branch, no store into
-    memory in the sample loop, so LLVM hoists the parameter loads out of it)."""
-
-
-def keeps_logs(mode):
-    """True for :class:`WithLogs`: a compile-time constant of the loop (compiled code only)."""
-    raise NotImplementedError("called from compiled code only")
-
-
-@overload(keeps_logs)
-def _keeps_logs(mode):
-    keep = isinstance(mode, nbtypes.NamedTuple) and mode.instance_class is WithLogs
-
-    def impl(mode):
-        return keep
-
-    return impl
-
-
 @njit(cache=True)
 def run_one(ctag, cp, ptag, pp, x0, ref, force_tab, force_scale, flow_tab, flow_scale,
             noise_y, noise_p, seed, dt, nsub, delay, position_limit, tracking_bound, steady_from, sat_level,
-            th1_floor, acc, k0, n_total, carry, mode, log_every, x_log, y_log, est_log, u_log, aux_log, root_log):
-    """One closed-loop run. Logs go to the ``*_log`` arrays when ``mode`` is :class:`WithLogs`
-    (row k // log_every for every k divisible by ``log_every``). Returns (n_valid, status code).
+            th1_floor, acc, k0, n_total, carry, log_every, x_log, y_log, est_log, u_log, aux_log, root_log):
+    """One closed-loop run. Logs go to the ``*_log`` arrays when ``log_every`` > 0 (row
+    k // log_every for every k divisible by ``log_every``; 0: metrics only, the arrays unread). Returns (n_valid, status code).
 
     The controller's state, the plant's and the metrics accumulator are arrays on this
     function's stack (:mod:`hydroservo.simulation.stack`), of the sizes their declarations
@@ -114,7 +91,7 @@ def run_one(ctag, cp, ptag, pp, x0, ref, force_tab, force_scale, flow_tab, flow_
     slots and θ̂'s slots come from the same declaration, as constants of the dispatch
     (:func:`~hydroservo.simulation.dispatch.controller_theta_slots`)."""
     n = ref.shape[0]
-    logs = keeps_logs(mode)
+    logs = log_every > 0
     cp = local_params(ctag, cp)  # read-only copies: no store can alias them, LLVM keeps them in registers
     pp = local_params(ptag, pp)
     force_tab = borrowed(force_tab)  # held by the caller: no reference counting per sample
@@ -210,14 +187,12 @@ def run_one(ctag, cp, ptag, pp, x0, ref, force_tab, force_scale, flow_tab, flow_
 def run_many(ctag, cps, ptag, pps, x0s, refs, ref_index, force_tabs, force_index, force_scale,
              flow_tabs, flow_index, flow_scale,
              noise_y, noise_p, seeds, dt, nsub, delays, position_limit, tracking_bounds, steady_from, sat_levels,
-             th1_floors, accs, k0, n_total, carries, log_every, x_logs, y_logs, est_logs, u_logs, aux_logs, root_logs, n_valid, status,
-             mode):
+             th1_floors, accs, k0, n_total, carries, log_every, x_logs, y_logs, est_logs, u_logs, aux_logs, root_logs, n_valid, status):
     """:func:`run_one` for every row of the per-run arrays, on the calling thread, without the GIL
     (:func:`run_threaded` calls it from several threads, each on its own rows).
 
-    ``mode`` is :class:`WithLogs` or :class:`MetricsOnly` (and agrees with the logs: zero rows
-    for metrics only): a type, so each compiled loop holds the one :func:`run_one` it calls, and a
-    loop is compiled only for the modes that are used.
+    One compiled loop serves runs that keep their series and runs that keep metrics only (zero
+    log rows, or ``log_every`` 0: :func:`run_one` then never reads the logs).
 
     Every run has the same controller and plant model (the dispatch tags). External inputs
     are rows of shared tables (run i reads ``force_tabs[force_index[i]]`` scaled by
@@ -234,7 +209,7 @@ def run_many(ctag, cps, ptag, pps, x0s, refs, ref_index, force_tabs, force_index
                            force_tabs[force_index[i]], force_scale[i], flow_tabs[flow_index[i]], flow_scale[i],
                            noise_y[i], noise_p[i], seeds[i], dt, nsub, delays[i], position_limit,
                            tracking_bounds[i], steady_from, sat_levels[i], th1_floors[i], accs[i], k0, n_total,
-                           carries[i], mode, every, x_logs[j], y_logs[j], est_logs[j], u_logs[j], aux_logs[j],
+                           carries[i], every, x_logs[j], y_logs[j], est_logs[j], u_logs[j], aux_logs[j],
                            root_logs[j])
         n_valid[i] = nv
         status[i] = code
@@ -284,7 +259,7 @@ def run_threaded(loop, args: tuple, threads: int) -> None:
     piece is one call of the same compiled loop on views of the per-run arrays
     (:data:`PER_RUN`), taken by the next free thread of a pool; the loop releases the GIL, so
     the pieces run at once. Why threads here and not numba's ``prange``: a ``parallel=True``
-    loop is compiled separately from the serial one, for every (controller, plant model, mode),
+    loop is compiled separately from the serial one, for every (controller, plant model),
     and its parallel lowering costs seconds per compilation (a cold ``reproduce`` compiled ten
     of them); one compiled loop now serves every thread count. Each run is still computed by
     one thread from its own seed, so the results do not depend on ``threads`` (tested).

@@ -1,7 +1,7 @@
 """Compile the closed loop ahead of its use, so that another process can do it.
 
 numba compiles :func:`~hydroservo.simulation.kernel.run_many` once per (controller, plant
-model, mode) and keeps it in its on-disk cache; a process that later needs the same loop loads
+model) and keeps it in its on-disk cache; a process that later needs the same loop loads
 it from there (milliseconds) instead of compiling it (seconds). A cold ``hydroservo reproduce``
 uses that: a second process compiles the loops the report needs later (:func:`warm_loops`)
 while the first compiles and runs the first ones (:func:`hydroservo.experiments.studies.reproduction.run_studies`).
@@ -13,15 +13,16 @@ __all__ = ["warm_loops", "cached_loops"]
 
 
 def warm_loops(variants) -> int:
-    """Compile (or load from numba's cache) the loop of each ``(controller, plant, keep)``: one
-    two-sample :func:`~hydroservo.simulate_batch` call of sine2 on one thread each, whose array
-    types are those of any run of that controller, plant model and ``keep``. Returns how many."""
+    """Compile (or load from numba's cache) the loop of each ``(controller, plant)``: one
+    two-sample metrics-only :func:`~hydroservo.simulate_batch` call of sine2 on one thread each,
+    whose array types are those of any run of that controller and plant model (series or
+    metrics only: one compiled loop serves both). Returns how many."""
     from .batch import simulate_batch
     from .settings import PAPER_DT
 
     n = 0
-    for controller, plant, keep in variants:
-        simulate_batch(plant, controller, "sine2", duration=2 * PAPER_DT, keep=keep, threads=1)
+    for controller, plant in variants:
+        simulate_batch(plant, controller, "sine2", duration=2 * PAPER_DT, keep="metrics", threads=1)
         n += 1
     return n
 

@@ -405,7 +405,7 @@ def run_studies(*, duration_scale: float = 1.0, progress: bool = False, threads:
     warm = None
     if concurrent and cached_loops() < len(later):  # a cold cache: a second process compiles these
         begin(f"compiling {len(later)} of the report's loops in a second process")
-        warm = Beside(functools.partial(warm_loops, [(registry.controller_entry(c).make(), p, k) for c, p, k in later]))
+        warm = Beside(functools.partial(warm_loops, [(registry.controller_entry(c).make(), p) for c, p in later]))
     # the printed PID's 1 µs run goes beside the other simulations, except with a cold cache: its
     # loop is one of the FIRST_LOOPS this process compiles, so it runs here first
     pid_here = not quick and warm is not None
@@ -448,33 +448,31 @@ def run_studies(*, duration_scale: float = 1.0, progress: bool = False, threads:
 
 
 def report_loops() -> set:
-    """Every compiled loop the report runs, as (controller, plant model, keep) registry names:
-    the planned runs (:func:`plan`), the robustness, fairness and family studies' metrics-only
-    runs on the paper's plant, and the printed PID's (``tests/test_report.py`` checks this
-    against the loops a report calls)."""
-    loops = {(s.controller, registry.entry_for_plant(s.make_plant()).name, "series" if s.series else "metrics")
-             for s in plan()}
-    return loops | {(c, "ideal_valve", "metrics") for c in (*CONTROLLERS, *FAMILY_CONTROLLERS)}
+    """Every compiled loop the report runs, as (controller, plant model) registry names (one
+    compiled loop serves a pair's series and metrics-only runs): the planned runs (:func:`plan`),
+    and the robustness, fairness and family studies' runs on the paper's plant and the printed
+    PID's (``tests/test_report.py`` checks this against the loops a report calls)."""
+    loops = {(s.controller, registry.entry_for_plant(s.make_plant()).name) for s in plan()}
+    return loops | {(c, "ideal_valve") for c in (*CONTROLLERS, *FAMILY_CONTROLLERS)}
 
 
 #: The loops the report needs first (the printed PID's, then the main studies' first batches):
 #: this process compiles them while :func:`later_loops` are compiled beside it.
-FIRST_LOOPS = (("pid", "ideal_valve", "metrics"), ("fofa", "ideal_valve", "metrics"), ("lofc", "ideal_valve", "metrics"))
-#: The order a cold report reaches the other loops in (measured): the servo-valve runs, then the
-#: series runs, then the family's new controllers; the second process starts from the last.
-_NEED_ORDER = (("servo_valve", "metrics"), ("ideal_valve", "series"), ("ideal_valve", "metrics"))
+FIRST_LOOPS = (("pid", "ideal_valve"), ("fofa", "ideal_valve"), ("lofc", "ideal_valve"))
+#: The order a cold report reaches the other loops' plant models in (measured): the servo-valve
+#: runs, then the family's new controllers; the second process starts from the last.
+_NEED_ORDER = ("servo_valve", "ideal_valve")
 
 
 def later_loops() -> list[tuple]:
     """The report's other loops (:func:`report_loops` less :data:`FIRST_LOOPS`) as (controller
-    name, plant, keep), the latest needed first, so that the second process compiles first what
-    this one would reach last."""
+    name, plant), the latest needed first, so that the second process compiles first what this
+    one would reach last."""
     from ...plants.servo_valve import ServoValvePlantParams
 
     plants = {"ideal_valve": PlantParams(), "servo_valve": ServoValvePlantParams(tau_v=VALVE_TAUS[-1])}
-    later = sorted(report_loops() - set(FIRST_LOOPS), key=lambda v: (_NEED_ORDER.index((v[1], v[2])), v[0]),
-                   reverse=True)
-    return [(c, plants[model], keep) for c, model, keep in later]
+    later = sorted(report_loops() - set(FIRST_LOOPS), key=lambda v: (_NEED_ORDER.index(v[1]), v[0]), reverse=True)
+    return [(c, plants[model]) for c, model in later]
 
 
 def pareto_study():
