@@ -16,11 +16,15 @@ __all__ = ["EVAL_CHUNK", "STREAM_SAMPLES", "PURE_REFERENCES", "sample_times", "e
            "reference_rows", "table_rows"]
 
 
-_CACHE_SIZE = 8
 _reference_cache: dict = {}
 _table_cache: dict = {}
 #: Arrays larger than this are not remembered (a 20 s run at 1 µs would keep ~1 GB alive).
 _CACHE_MAX_BYTES = 64 * 2**20
+#: What each cache may hold in all [bytes]; the least recently used entries go first. A budget,
+#: not a count: the fairness study's envelope samples 38 distinct sampling periods, each its own
+#: reference and disturbance table, visited once per controller; a cache of 8 entries evicted
+#: each before its next use, and the inputs were evaluated 4 times over (0.8 s of the study).
+_CACHE_BUDGET_BYTES = 128 * 2**20
 #: Samples per slice when an analytic input is evaluated slice by slice (element-wise
 #: functions: the values are those of one call on the whole grid, without its full-size
 #: time grid and temporaries).
@@ -28,10 +32,11 @@ EVAL_CHUNK = 2**18
 
 
 def _cached(cache: dict, key, make):
-    """``make()``, remembered under ``key`` (a few recent entries; unhashable keys and arrays
-    over :data:`_CACHE_MAX_BYTES` are not kept). The arrays are read-only: callers share them."""
+    """``make()``, remembered under ``key`` (the most recently used entries, up to
+    :data:`_CACHE_BUDGET_BYTES` in all; unhashable keys and arrays over :data:`_CACHE_MAX_BYTES`
+    are not kept). The arrays are read-only: callers share them."""
     try:
-        hit = cache.get(key)
+        hit = cache.pop(key, None)
     except TypeError:
         return make()
     if hit is None:
@@ -39,9 +44,10 @@ def _cached(cache: dict, key, make):
         if hit.nbytes > _CACHE_MAX_BYTES:
             return hit
         hit.setflags(write=False)
-        if len(cache) >= _CACHE_SIZE:
-            cache.pop(next(iter(cache)))
-        cache[key] = hit
+        held = sum(a.nbytes for a in cache.values())
+        while cache and held + hit.nbytes > _CACHE_BUDGET_BYTES:
+            held -= cache.pop(next(iter(cache))).nbytes
+    cache[key] = hit  # (re)inserted last: the dict's order is the order of use
     return hit
 
 
