@@ -13,7 +13,11 @@ import pytest
 
 import hydroservo as hs
 from hydroservo import registry
+from hydroservo.analysis.margins import loop_margins
+from hydroservo.config import load_config
 from hydroservo.controllers import interface
+from hydroservo.controllers import pid as pid_design
+from hydroservo.experiments.tuning.constraints import margin_violation
 from hydroservo.fields import ParamSet, param, paramset
 from hydroservo.simulation.settings import RunSettings
 
@@ -116,8 +120,11 @@ def test_the_gains_follow_the_rule_on_another_plant():
     assert f.beta1 == hs.FOFA().beta1 and f.L == hs.FOFA().L
     for k in ("k1", "k2", "kL", "omega0"):
         assert getattr(lo, k) == pytest.approx(interface.scaled_rate(getattr(hs.LOFC(), k), r_omega))
-    assert p.kp == pytest.approx(hs.PID().kp / (r_speed * r_omega))
-    assert p.tau_d == pytest.approx(hs.PID().tau_d / r_omega)
+    d = pid_design.loop_design(HEAVY, hs.PID())  # C'(s) = a·C(s/b), a = g·b/r_q
+    assert d.a == pytest.approx(d.g * d.b / pid_design.flow_gain_ratio(HEAVY), rel=1e-14)
+    assert p == hs.PID(**pid_design.shape_scaled(hs.PID(), d.a, d.b), u_max=HEAVY.u_max)
+    assert p.kp == pytest.approx(hs.PID().kp * d.a) and p.ki == pytest.approx(hs.PID().ki * d.a * d.b)
+    assert p.kd == pytest.approx(hs.PID().kd * d.a / d.b) and p.tau_d == pytest.approx(hs.PID().tau_d / d.b)
 
 
 def test_every_builtin_designs_for_a_plant_and_a_controller_without_for_plant_is_refused(monkeypatch):
@@ -142,14 +149,8 @@ def _references(plant):
     return {"sine2": hs.reference("sine2", amplitude=a), "p2p": hs.reference("p2p", waypoints=((1.0, a), (8.0, 0.0)))}
 
 
-#: The default PID is held to 6 dB / 30° (issue 14): measured, its design loses tracking on both
-#: cylinders (sine2 at 4.4-4.6 s, p2p at 1.7 s); PIDFF, the same margins plus feed-forward, tracks.
-_PID_SLOW = pytest.mark.xfail(strict=True, reason="measured: PID.for_plant loses tracking (sine2 at 4.4-4.6 s, p2p "
-                              "at 1.7 s): the margin-held loop crosses over at ≈ 2 rad/s")
-
-
 @pytest.mark.parametrize("plant", [HEAVY, MEDIUM], ids=["450kg", "100kg"])
-@pytest.mark.parametrize("name", [pytest.param("pid", marks=_PID_SLOW), "fofa", "lofc", "pidff"])
+@pytest.mark.parametrize("name", ["pid", "fofa", "lofc", "pidff"])
 def test_designed_controllers_track_other_cylinders(name, plant):
     """The evidence of the doc: sine2 and p2p of amplitude stroke/4, noise-free, Ts = 0.5 ms."""
     controller = registry.design_for(name, plant)
@@ -159,3 +160,78 @@ def test_designed_controllers_track_other_cylinders(name, plant):
         steady = hs.metrics(res)["steady_max_abs_error"]
         bound = 2e-2 * plant.stroke / 4.0 if name in ("pid", "pidff") else 1e-5
         assert steady <= bound, (case, steady)
+
+
+# --------------------------------------------------------------------------- the PID design search
+ROOT = __import__("pathlib").Path(__file__).resolve().parent.parent
+CYLINDERS = {p.stem: load_config(p).plant for p in sorted((ROOT / "examples" / "cylinders").glob("*.toml"))}
+#: The published cylinders whose linearised loop a PID can hold (hopsan_position_servo has B = Ct = 0).
+DAMPED = [name for name, plant in CYLINDERS.items() if plant.B > 0 or plant.Ct > 0]
+
+
+def _violation(plant, controller) -> float:
+    return max(margin_violation(loop_margins(plant, controller, 5e-4, d)) for d in (0, 1))
+
+
+def test_the_published_set_has_one_undamped_cylinder_and_the_rest_damped():
+    assert set(CYLINDERS) - set(DAMPED) == {"hopsan_position_servo"} and len(DAMPED) >= 2
+
+
+@pytest.mark.parametrize("name", DAMPED)
+@pytest.mark.parametrize("cls", [hs.PID, hs.PIDFF], ids=["pid", "pidff"])
+def test_the_designed_loop_meets_the_margin_rule_on_each_damped_cylinder(cls, name):
+    """6 dB / 30°, delay 0 and 1, Ts = 0.5 ms, on the full-resolution margins of the plant's own
+    linearisation; PIDFF's own loop shape cannot on Esposito's cylinder (a DesignWarning)."""
+    plant = CYLINDERS[name]
+    d = pid_design.loop_design(plant, cls())
+    if cls is hs.PIDFF and name == "esposito_ex17_2":
+        assert not d.meets_margins and d.reason
+        with pytest.warns(pid_design.DesignWarning, match="margin violation"):
+            cls.for_plant(plant)
+        return
+    assert d.meets_margins and not d.reason
+    assert _violation(plant, cls.for_plant(plant)) == 0.0
+
+
+@pytest.mark.parametrize("name", DAMPED)
+def test_the_search_takes_the_largest_admissible_loop_gain_at_the_fastest_admissible_frequency(name):
+    """g is the largest that meets the rule (g·(1 + 2·rtol) breaks it, unless g = 1); b is the
+    first of r_ω·DESIGN_B_STEP^k with an admissible g (none of the scanned g meets it at b/step)."""
+    plant, base = CYLINDERS[name], hs.PID()
+    d = pid_design.loop_design(plant, base)
+    r_omega, r_q = interface.plant_time_scales(plant)[0], pid_design.flow_gain_ratio(plant)
+    assert d.b <= r_omega and d.g <= 1.0
+    assert pid_design.design_violation(plant, base, d.a, d.b) == 0.0
+    if d.g < 1.0:
+        g_up = d.g * (1.0 + 2.0 * pid_design.DESIGN_G_RTOL)
+        assert pid_design.design_violation(plant, base, g_up * d.b / r_q, d.b) > 0.0
+    if d.b < r_omega:
+        faster = min(d.b / pid_design.DESIGN_B_STEP, r_omega)
+        j_max = round(math.log(pid_design.DESIGN_G_MIN) / math.log(pid_design.DESIGN_G_STEP))
+        for j in range(j_max + 1):
+            g = pid_design.DESIGN_G_STEP ** j
+            assert pid_design.design_violation(plant, base, g * faster / r_q, faster) > 0.0
+
+
+def test_an_undamped_cylinder_gets_the_smallest_loop_and_a_warning():
+    """No PID with kp, ki, kd ≥ 0 stabilises an undamped resonance (pid_design.undamped)."""
+    plant = CYLINDERS["hopsan_position_servo"]
+    assert pid_design.undamped(plant) and not any(pid_design.undamped(CYLINDERS[n]) for n in DAMPED)
+    assert not pid_design.undamped(hs.PlantParams())
+    d = pid_design.loop_design(plant, hs.PID())
+    assert (d.g, d.b) == (pid_design.DESIGN_G_MIN, 1.0) and not d.meets_margins and "undamped" in d.reason
+    with pytest.warns(pid_design.DesignWarning, match="undamped"):
+        c = hs.PID.for_plant(plant)
+    assert c == hs.PID(**pid_design.shape_scaled(hs.PID(), d.a, d.b), u_max=plant.u_max)
+    assert loop_margins(plant, c, 5e-4, 0).spectral_radius > 1.0  # measured: and so it is not stable
+
+
+def test_another_plant_model_is_designed_on_its_paper_model_core():
+    from hydroservo.plants.servo_valve import ServoValvePlantParams
+
+    sv = ServoValvePlantParams(**{f.name: getattr(MEDIUM, f.name) for f in dataclasses.fields(hs.PlantParams)},
+                               tau_v=2e-3)
+    assert pid_design.design_plant(sv) == MEDIUM and pid_design.design_plant(MEDIUM) is MEDIUM
+    assert hs.PID.for_plant(sv) == hs.PID.for_plant(MEDIUM)
+    with pytest.raises(hs.ParameterTypeError, match="plant"):
+        loop_margins(sv, hs.PID())  # the margins themselves stay the paper model's only
