@@ -188,11 +188,24 @@ def test_the_designed_controllers_complete_every_cylinder(name):
         assert r["steady_max_abs_error"] <= bound, r
 
 
-@pytest.mark.xfail(strict=True, reason="measured: PID.for_plant, held to 6 dB / 30° (issue 14), loses tracking on "
-                   "sine2 and p2p on all three published cylinders (its crossover, ≈ 2 rad/s on the paper's plant, "
-                   "is too slow for a stroke-sized reference)")
-def test_the_designed_pid_completes_every_cylinder():
-    assert all(r["status"] == "ok" for r in STORED["runs"] if r["controller"] == "pid")
+#: The published cylinder no PID on the position error holds (B = Ct = 0: an undamped resonance;
+#: hydroservo.controllers.pid.undamped): its designed PID is the family's smallest loop, with a DesignWarning.
+UNDAMPED = "hopsan_position_servo"
+
+
+def test_the_designed_pid_completes_every_damped_cylinder_within_a_few_per_cent():
+    """PID.for_plant meets 6 dB / 30° on each damped cylinder (tests/test_for_plant.py) and tracks
+    there; the paper's plant keeps the class default (18 % / 15 %, REPORT.md "Equal design effort")."""
+    mine = [r for r in STORED["runs"] if r["controller"] == "pid" and r["cylinder"] not in ("paper", UNDAMPED)]
+    assert len(mine) == 2 * (len(FILES) - 1)
+    for r in mine:
+        assert r["status"] == "ok" and r["steady_max_abs_error"] <= 0.05 * r["amplitude"], r
+
+
+def test_on_the_undamped_cylinder_the_designed_pid_loses_tracking():
+    """Measured, and expected: its linearised loop is unstable for every PID (the honest negative result)."""
+    mine = [r for r in STORED["runs"] if r["controller"] == "pid" and r["cylinder"] == UNDAMPED]
+    assert mine and all(r["status"] != "ok" for r in mine)
 
 
 def test_the_report_section_is_generated_from_the_stored_runs(produced_report):

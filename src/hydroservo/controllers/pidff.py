@@ -79,9 +79,11 @@ class PIDFF(OffsetBlendParams):
 
     @classmethod
     def for_plant(cls, plant: PlantParams, tolerance=None, **changes) -> PIDFF:
-        """PIDFF designed for ``plant``: its feedback gains scaled by the plant's time scales with
-        :meth:`PID.for_plant`'s rule (:func:`~hydroservo.controllers.pid.feedback_design`) and kv,
-        ka of :func:`feedforward_gains` (``changes`` win). ``tolerance`` is checked and otherwise
+        """PIDFF designed for ``plant``: its feedback gains by :meth:`PID.for_plant`'s rule
+        (:func:`~hydroservo.controllers.pid.feedback_design`: the PIDFF default's own loop shape
+        moved in frequency and gain until its loop meets 6 dB / 30° on the plant, a
+        :class:`~hydroservo.controllers.pid.DesignWarning` where none does) and kv, ka of
+        :func:`feedforward_gains` (``changes`` win). ``tolerance`` is checked and otherwise
         unused (a PIDFF has no Ω_θ)."""
         from ..simulation.single import check_plant
         from .interface import check_tolerance
