@@ -6,18 +6,26 @@ Each controller designed by ``for_plant`` on the paper's cylinder and the two of
 ``tests/test_for_plant.py`` (sine2 of amplitude stroke/4 and a p2p move to stroke/4 and back,
 noise-free, Ts = 0.5 ms, the paper's d(t)): the final-5 s max |e|. Then the same with the
 class-default gains (θ0, Ω_θ, Ps, u_max from the design), and the scaling rules that were
-tried and rejected.
+tried and rejected. Last, the PID design table: on the paper's plant and each published cylinder
+of ``examples/cylinders/`` (references sized to it, ``hs.reference(name, plant=...)``, as the
+cylinders study), PID and PIDFF designed by the previous rule and by ``for_plant``: gains, the
+design's (b, g), gain and phase margins and Ms (delay 0 and 1), and the final-5 s max |e|.
 """
 
 from __future__ import annotations
 
 import math
 import sys
+import warnings
 from pathlib import Path
 
 import hydroservo as hs
 from hydroservo import registry
+from hydroservo.analysis.margins import loop_margins
+from hydroservo.config import load_config
 from hydroservo.controllers.interface import plant_time_scales, scaled_rate, valve_speed
+from hydroservo.controllers.pid import loop_design
+from hydroservo.controllers.pidff import feedforward_gains
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 from test_for_plant import HEAVY, MEDIUM, _references  # noqa: E402  (the test's cylinders and references)
@@ -53,7 +61,58 @@ def rejected(plant) -> dict:
             pe_filter=fofa.pe_filter * r_w, pe_norm=fofa.pe_norm * (r_v * r_w**2) ** 2),
         "PID invariant in units of ω_h": pid.replace(kp=pid.kp * r_w / r_v, ki=pid.ki * r_w**2 / r_v,
                                                     kd=pid.kd / r_v, tau_d=pid.tau_d / r_w, u_max=plant.u_max),
+        "PID, the previous rule (kp, ki, kd ÷ r_v·r_ω, τ_d ÷ r_ω)": previous_rule(pid, plant),
     }
+
+
+def previous_rule(base, plant):
+    """The rule for_plant had before the design search: kp, ki, kd ÷ (r_v·r_ω), τ_d ÷ r_ω."""
+    r_w, r_v = plant_time_scales(plant)
+    k = 1.0 / (r_v * r_w)
+    out = base.replace(kp=base.kp * k, ki=base.ki * k, kd=base.kd * k, tau_d=base.tau_d / r_w, u_max=plant.u_max)
+    return out.replace(**dict(zip(("kv", "ka"), feedforward_gains(plant)))) if isinstance(base, hs.PIDFF) else out
+
+
+def _sized(plant, controller) -> str:
+    """Final-5 s max |e| on sine2 and p2p sized to ``plant``, and its share of the amplitude."""
+    out = []
+    for case in ("sine2", "p2p"):
+        ref = hs.reference(case, plant=plant)
+        amp = float(ref.amplitude) if hasattr(ref, "amplitude") else max(abs(w[1]) for w in ref.waypoints)
+        res = hs.simulate(plant, controller, ref)
+        e = hs.metrics(res)["steady_max_abs_error"]
+        out.append(f"{e:.2g} m ({100 * e / amp:.2g} %)" if res.status == "ok" else f"{res.status} at {res.t_stop:.2f} s")
+    return " / ".join(out)
+
+
+def _margins(plant, controller) -> str:
+    out = []
+    for d in (0, 1):
+        m = loop_margins(plant, controller, 5e-4, d)
+        out.append(f"delay {d}: {m.upper_gain_margin_db:.1f} dB, {m.worst_phase_margin:.0f}°, Ms {m.sensitivity_peak:.2f}"
+                   + ("" if m.stable else " UNSTABLE"))
+    return "; ".join(out)
+
+
+def design_table() -> None:
+    """PID and PIDFF on the paper's plant and each published cylinder, before and after."""
+    root = Path(__file__).resolve().parents[1]
+    plants = {"paper": hs.PlantParams()}
+    plants.update({p.stem: load_config(p).plant for p in sorted((root / "examples" / "cylinders").glob("*.toml"))})
+    for label, plant in plants.items():
+        for cls in (hs.PID, hs.PIDFF):
+            with warnings.catch_warnings(record=True) as caught:
+                warnings.simplefilter("always")
+                after = cls.for_plant(plant)
+            d = loop_design(plant, cls())
+            for when, c in (("before", previous_rule(cls(), plant)), ("after", after)):
+                extra = f", b = {d.b:.3g}, g = {d.g:.3g}" if when == "after" else ""
+                print(f"{label} {cls.__name__} {when}: kp = {c.kp:.4g}, ki = {c.ki:.4g}, kd = {c.kd:.4g}, "
+                      f"tau_d = {c.tau_d:.3g}{extra}")
+                print(f"    {_margins(plant, c)}")
+                print(f"    sine2 / p2p: {_sized(plant, c)}")
+            for w in caught:
+                print(f"    warning: {w.message}")
 
 
 def main() -> None:
@@ -65,9 +124,11 @@ def main() -> None:
         for name in ("fofa", "lofc", "pid"):
             print(f"  {name} for_plant:      {steady(plant, registry.design_for(name, plant))}")
             print(f"  {name} default gains:  {steady(plant, default_gains(name, plant))}")
+        print(f"  pidff for_plant:    {steady(plant, registry.design_for('pidff', plant))}")
         if plant != hs.PlantParams():
             for rule, ctrl in rejected(plant).items():
                 print(f"  rejected: {rule}: {steady(plant, ctrl)}")
+    design_table()
 
 
 if __name__ == "__main__":
