@@ -220,8 +220,9 @@ def test_an_undamped_cylinder_gets_the_smallest_loop_and_a_warning():
     assert not pid_design.undamped(hs.PlantParams())
     d = pid_design.loop_design(plant, hs.PID())
     assert (d.g, d.b) == (pid_design.DESIGN_G_MIN, 1.0) and not d.meets_margins and "undamped" in d.reason
-    with pytest.warns(pid_design.DesignWarning, match="undamped"):
+    with pytest.warns(hs.DesignWarning, match="undamped"):  # exported: a user can filter it
         c = hs.PID.for_plant(plant)
+    assert issubclass(hs.DesignWarning, hs.HydroservoWarning)
     assert c == hs.PID(**pid_design.shape_scaled(hs.PID(), d.a, d.b), u_max=plant.u_max)
     assert loop_margins(plant, c, 5e-4, 0).spectral_radius > 1.0  # measured: and so it is not stable
 

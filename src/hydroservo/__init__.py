@@ -40,6 +40,7 @@ from .analysis.identification import IdentificationResult, identify
 from .experiments.excitation import excitation
 from .analysis.feasibility import Feasibility, feasibility
 from .analysis.margins import LoopMargins, loop_margins
+from .controllers.pid import DesignWarning
 
 from ._version import __version__
 
@@ -51,6 +52,6 @@ __all__ = [
     "simulate", "simulate_open_loop", "DigitalController", "Scenario", "ScenarioOutcome", "run_scenarios", "RunSettings", "simulate_batch", "BatchResult", "SimulationResult", "OpenLoopResult",
     "metrics", "assess", "RunWarning", "Sweep", "load_sweep_file", "run_sweep", "load_sweep", "tune",
     "levant_differentiator", "project_rate", "projected_update", "feasibility", "Feasibility", "loop_margins", "LoopMargins",
-    "HydroservoError", "ParameterError", "ParameterTypeError", "ConfigError", "HydroservoWarning",
+    "HydroservoError", "ParameterError", "ParameterTypeError", "ConfigError", "HydroservoWarning", "DesignWarning",
     "identify", "IdentificationResult", "excitation",
 ]
