@@ -6,7 +6,7 @@ arrays out. Nothing here is public; the two front ends validate and shape.
 from __future__ import annotations
 
 import contextlib
-import math
+import functools
 from dataclasses import dataclass, field
 
 import numba
@@ -26,10 +26,17 @@ from .settings import default_tracking_bound, tracking_bound_cap
 from ..outcomes.summary import ACC_NAMES, N_ACC, saturation_level, steady_start
 from ..status import Status
 
+#: The named references as objects, made once per name (frozen: every call with the name shares one).
+_NAMED_REFERENCES: dict = {}
+
+
 def as_reference(ref):
     """A name, a reference object (with ``evaluate``) or a callable, as a reference object."""
     if isinstance(ref, str):
-        return named_reference(ref)
+        hit = _NAMED_REFERENCES.get(ref)
+        if hit is None:
+            hit = _NAMED_REFERENCES[ref] = named_reference(ref)  # an unknown name raises: nothing kept
+        return hit
     if hasattr(ref, "evaluate"):
         return ref
     if callable(ref):
@@ -39,8 +46,18 @@ def as_reference(ref):
 
 def kernel_seed(seed: int | None) -> int:
     """The 32-bit seed of the loop's generator, from the user's seed via numpy's SeedSequence
-    (so that any non-negative integer works and nearby seeds give unrelated streams)."""
+    (so that any non-negative integer works and nearby seeds give unrelated streams); remembered
+    per seed (a SeedSequence costs more than a short run's other preparations)."""
+    if seed is None:  # a fresh entropy draw: nothing to remember
+        return _kernel_seed(None)
+    return _kernel_seed_of(int(seed))
+
+
+def _kernel_seed(seed: int | None) -> int:
     return int(np.random.SeedSequence(seed).generate_state(1, dtype=np.uint32)[0])
+
+
+_kernel_seed_of = functools.lru_cache(maxsize=4096)(_kernel_seed)
 
 
 def check_seed(field_name: str, seed) -> int:
@@ -180,7 +197,7 @@ def execute(runs: list[Run], n: int, dt: float, nsub: int, position_limit: float
     ref_objs, ref_index = _distinct_references(runs)
     refs = [evaluate_reference(ref, n=n, dt=dt) for ref in ref_objs]
     # one reference (a long run's case): a view, not a copy of its n × 4 floats
-    refs_arr = refs[0][np.newaxis] if len(refs) == 1 and refs[0].flags.writeable else np.stack(refs)
+    refs_arr = refs[0][np.newaxis] if len(refs) == 1 and refs[0].flags.writeable else _stacked(refs)
     bounds = np.array([r.tracking_bound if r.tracking_bound is not None
                        else default_tracking_bound(refs_arr[ref_index[i], :, 0], r.plant,
                                                    refs_arr[ref_index[i], 0, 0] - r.x0[0])
@@ -201,11 +218,12 @@ def execute(runs: list[Run], n: int, dt: float, nsub: int, position_limit: float
             size = chunk or len(idx)
             for start in range(0, len(idx), size):
                 part = idx[start:start + size]
-                g_acc, g_nv, g_st, logs = _run_group([runs[i] for i in part], refs_arr, ref_index[part],
-                                                     [a[part] if a.ndim == 1 else a for a in inputs], dt, nsub,
-                                                     position_limit, bounds[part], steady_from, keep_series,
+                sel = slice(None) if len(part) == m else part  # every run, in order: views, not copies
+                g_acc, g_nv, g_st, logs = _run_group(runs if len(part) == m else [runs[i] for i in part], refs_arr,
+                                                     ref_index[sel], [a[sel] if a.ndim == 1 else a for a in inputs],
+                                                     dt, nsub, position_limit, bounds[sel], steady_from, keep_series,
                                                      log_every, rows)
-                acc[part], n_valid[part], status[part] = g_acc, g_nv, g_st
+                acc[sel], n_valid[sel], status[sel] = g_acc, g_nv, g_st
                 if logs is not None:
                     for j, i in enumerate(part):
                         series[i] = {name: arr[j] for name, arr in logs.items()}
@@ -215,6 +233,8 @@ def execute(runs: list[Run], n: int, dt: float, nsub: int, position_limit: float
                dt / (2 * nsub), bounds)
 
 
+#: The loop's mode tags (:class:`~hydroservo.simulation.kernel.WithLogs`, ``MetricsOnly``), made once.
+_WITH_LOGS, _METRICS_ONLY = WithLogs(), MetricsOnly()
 #: Names of the logged series, in the kernel's argument order.
 SERIES = ("x", "y_meas", "logged", "u", "aux", "valve_root")
 
@@ -237,20 +257,20 @@ class _Group:
         ce, pe = runs[0].controller_entry, runs[0].plant_entry
         self.runs, self.ce, self.pe = runs, ce, pe
         g = len(runs)
-        self.cps = np.stack([r.controller.to_array() for r in runs])
-        self.pps = np.stack([r.plant.to_array() for r in runs])
+        self.cps = _stacked([r.controller.to_array() for r in runs])
+        self.pps = _stacked([r.plant.to_array() for r in runs])
         for arr, entry in ((self.cps, ce), (self.pps, pe)):  # the loop copies exactly the declared length
             size = params_size(entry)
             if size is not None and arr.shape[1] != size:
                 raise ParameterTypeError(f"{entry.cls.__name__}.to_array()", f"{arr.shape[1]} values",
                                          f"the {size} values its class's layout packs (SLOTS, N_PACKED)")
-        self.x = np.stack([r.x0 for r in runs])  # the plant state: x(0), then where a segment left it
+        self.x = _stacked([r.x0 for r in runs])  # the plant state: x(0), then where a segment left it
         self.noise_y = np.array([r.noise_std for r in runs])
         self.noise_p = np.array([r.pressure_noise_std for r in runs])
         self.seeds = np.array([kernel_seed(r.seed) for r in runs], dtype=np.int64)
         self.delays = np.array([r.delay_samples for r in runs], dtype=np.int64)
         self.sat = np.array([saturation_level(r.plant.u_max) for r in runs])
-        self.floors = np.array([_theta1_floor(r.controller) for r in runs])
+        self.floors = np.array([_theta1_floor(r.controller, r.controller_entry) for r in runs])
         self.carry = np.zeros((g, ce.state_size + 1))  # controller state and u_{k-1} between segments
         self.acc = np.zeros((g, N_ACC))
         self.n_valid = np.zeros(g, dtype=np.int64)
@@ -261,25 +281,24 @@ class _Group:
     def call(self, refs, ref_index, inputs, k0, n_total, keep_series=False, log_every=1, rows=0, part=None):
         """Samples ``k0 …`` (as many as ``refs`` has rows) of the runs ``part`` (indices into the
         group; None: all), whose inputs these tables hold; the logs when ``keep_series``."""
-        p = slice(None) if part is None else part
         ce, pe = self.ce, self.pe
-        g = self.cps[p].shape[0]
-        nl = len(ce.logged)
-        nx = len(pe.state_names)
+        per_run = (self.cps, self.pps, self.x, ref_index, *inputs[1:3], *inputs[4:6], self.noise_y, self.noise_p,
+                   self.seeds, self.delays, self.bounds, self.sat, self.floors, self.acc, self.carry, self.n_valid,
+                   self.status)
+        if part is not None:  # copies of the rows of ``part``; the state and outputs are written back
+            per_run = tuple(a[part] for a in per_run)
+        (cps, pps, x, ref_index, force_index, force_scale, flow_index, flow_scale, noise_y, noise_p, seeds, delays,
+         bounds, sat, floors, acc, carry, n_valid, status) = per_run
         # one row per run and per kept sample; empty (0, 0, ...) when only metrics are kept
-        runs_kept, rows_kept = (g, rows) if keep_series else (0, 0)
-        widths = {"x": nx, "logged": nl}  # the 2-D series; the others are one value per sample
+        runs_kept, rows_kept = (cps.shape[0], rows) if keep_series else (0, 0)
+        widths = {"x": len(pe.state_names), "logged": len(ce.logged)}  # the 2-D series; the others: a value a sample
         logs = _log_arrays(runs_kept, rows_kept, widths)
-        x, carry, acc = self.x[p], self.carry[p], self.acc[p]  # copies where part is given: written back
-        n_valid, status = self.n_valid[p], self.status[p]
-        force_tabs, force_index, force_scale, flow_tabs, flow_index, flow_scale = inputs
         run_threaded(loop_for(ce, pe), (
-            ce.tag(), self.cps[p], pe.tag(), self.pps[p], x, refs, ref_index[p],
-            force_tabs, force_index[p], force_scale[p], flow_tabs, flow_index[p], flow_scale[p],
-            self.noise_y[p], self.noise_p[p], self.seeds[p], self.dt, self.nsub, self.delays[p],
-            self.position_limit, self.bounds[p], self.steady_from, self.sat[p], self.floors[p],
-            acc, k0, n_total, carry, log_every if keep_series else 0, *logs, n_valid, status,
-            WithLogs() if keep_series and runs_kept > 0 and log_every > 0 else MetricsOnly()), numba.get_num_threads())
+            ce.tag(), cps, pe.tag(), pps, x, refs, ref_index, inputs[0], force_index, force_scale, inputs[3],
+            flow_index, flow_scale, noise_y, noise_p, seeds, self.dt, self.nsub, delays, self.position_limit, bounds,
+            self.steady_from, sat, floors, acc, k0, n_total, carry, log_every if keep_series else 0, *logs, n_valid,
+            status, _WITH_LOGS if keep_series and runs_kept > 0 and log_every > 0 else _METRICS_ONLY),
+            numba.get_num_threads())
         if part is not None:
             self.x[part], self.carry[part], self.acc[part] = x, carry, acc
             self.n_valid[part], self.status[part] = n_valid, status
@@ -293,21 +312,31 @@ def _log_arrays(runs: int, rows: int, widths: dict) -> tuple:
     the OS and the next call's first writes faulted them in again): a third of the call. One buffer of the whole
     log is one allocation, which the allocator keeps for the next call (and NumPy advises for huge pages from
     4 MiB); no faults were counted. The values written are the same."""
-    shapes = [(runs, rows, widths[name]) if name in widths else (runs, rows) for name in SERIES]
-    buffer = np.empty(sum(math.prod(shape) for shape in shapes))
+    cells = runs * rows
+    shapes = [((runs, rows, widths[name]), cells * widths[name]) if name in widths else ((runs, rows), cells)
+              for name in SERIES]
+    buffer = np.empty(sum(size for _, size in shapes))
     out, start = [], 0
-    for shape in shapes:  # plain ints: NumPy's prod and cumsum cost more than a short run's logs save
-        size = math.prod(shape)
+    for shape, size in shapes:  # plain ints: NumPy's prod and cumsum cost more than a short run's logs save
         out.append(buffer[start:start + size].reshape(shape))
         start += size
     return tuple(out)
 
 
-def _theta1_floor(ctrl) -> float:
+def _stacked(rows: list) -> np.ndarray:
+    """``np.stack(rows)``: a new array with one leading row per entry; a single entry without
+    ``np.stack``'s overhead (a short run's case)."""
+    if len(rows) == 1:
+        return np.array(rows[0], ndmin=np.ndim(rows[0]) + 1)
+    return np.stack(rows)
+
+
+def _theta1_floor(ctrl, entry=None) -> float:
     """θ̂1 at or below which the estimate counts as pinned at its lower bound: −inf for a
-    controller that declares no θ̂ (its state declaration) or has no ``theta_min``."""
+    controller that declares no θ̂ (its state declaration) or has no ``theta_min``
+    (``entry``: its registry entry, if the caller has it)."""
     lo = getattr(ctrl, "theta_min", None)
-    if lo is None or not entry_for_controller(ctrl).state.theta_hat:
+    if lo is None or not (entry or entry_for_controller(ctrl)).state.theta_hat:
         return -np.inf
     return lo[0] + 1e-12 * max(1.0, abs(lo[0]))
 

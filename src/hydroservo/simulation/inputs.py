@@ -114,6 +114,7 @@ def _grouped(specs: list, evaluate):
             rows.append(evaluate(key, func, name))
         index[i], scale[i] = keys[key], sc
     tabs = (rows[0][np.newaxis] if len(rows) == 1 and rows[0].flags.writeable
+            else np.array(rows[0], ndmin=2) if len(rows) == 1 and rows[0].ndim == 1  # np.stack, for less
             else np.stack(rows) if rows else np.zeros((1, 0)))
     return tabs, index, scale
 

@@ -74,11 +74,14 @@ class RunSettings(ParamSet):
         return None if self.disturbance == "none" else self.disturbance
 
 
+#: The field declarations of :class:`RunSettings`, read once (every run checks its values against them).
+_RUN_SPECS = field_specs(RunSettings)
+
+
 def check_run_value(name: str, value, label: str | None = None):
     """Validate one value of a :class:`RunSettings` field (e.g. one run's ``noise_std`` in a
     batch), naming it ``label`` in the error; returns the normalised value."""
-    spec = field_specs(RunSettings)[name]
-    out = spec.validate(label or name, value)
+    out = _RUN_SPECS[name].validate(label or name, value)
     if name == "delay_samples" and out > 1:
         raise ParameterError(label or name, value, "0 (the paper's timing) or 1 (one sample of computation delay)")
     if name == "substeps" and out is not None:
@@ -100,7 +103,7 @@ def default_tracking_bound(positions, plant, initial_error: float = 0.0) -> floa
     plus the run's initial error |x_d(0) − y(0)| (a run that starts away from the reference is
     reaching, not lost)."""
     x = np.asarray(positions, dtype=float)
-    span = float(np.ptp(x)) if x.size else 0.0
+    span = float(x.max() - x.min()) if x.size else 0.0  # np.ptp, without its overhead
     bound = min(max(TRACKING_FRACTION * span, TRACKING_FLOOR), tracking_bound_cap(plant))
     return bound + abs(float(initial_error))
 

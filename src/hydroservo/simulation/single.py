@@ -13,6 +13,8 @@ value becomes non-finite, when |y| exceeds ``position_limit``, or when |e| = |x_
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit
 
@@ -87,7 +89,7 @@ def run_options(*, duration, dt, substeps, position_limit, steady_window, plants
     nsub = resolve_substeps(plants, dt, substeps)
     position_limit = check_run_value("position_limit", position_limit)
     steady_window = check_run_value("steady_window", steady_window)
-    if not np.isfinite(steady_window / dt):
+    if not math.isfinite(steady_window / dt):
         raise ParameterError("steady_window", steady_window, f"a window of a finite number of samples of dt = {dt} s")
     return n, nsub, position_limit, steady_window
 
