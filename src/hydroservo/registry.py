@@ -14,6 +14,7 @@ from __future__ import annotations
 
 from collections import namedtuple
 from dataclasses import dataclass, field
+from functools import cached_property
 
 from .errors import ParameterError, ParameterTypeError
 
@@ -115,12 +116,14 @@ class ControllerState:
         """The slot index of ``name``."""
         return getattr(self.slots, name)
 
-    @property
+    @cached_property
     def x_hat_slots(self) -> tuple:
+        """x̂'s slot indices (found once per declaration: its fields are frozen)."""
         return tuple(self.index(n) for n in self.x_hat)
 
-    @property
+    @cached_property
     def theta_hat_slots(self) -> tuple:
+        """θ̂'s slot indices (found once per declaration)."""
         return tuple(self.index(n) for n in self.theta_hat)
 
     @property

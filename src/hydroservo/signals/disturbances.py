@@ -10,6 +10,7 @@ the compiled loop; any other function of time is tabulated on the RK4 stage grid
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from typing import Callable
 
@@ -36,6 +37,12 @@ class SineDisturbance:
 
     def __call__(self, t):
         return self.amplitude * np.sin(self.omega * np.asarray(t, dtype=float) + self.phase)
+
+    @functools.cached_property
+    def unit(self) -> "SineDisturbance":
+        """The sine of amplitude 1 with this one's frequency and phase (the loop's shared table;
+        made once per instance: the fields are frozen)."""
+        return SineDisturbance(1.0, self.omega, self.phase)
 
 
 def paper_disturbance(t):
@@ -104,8 +111,8 @@ class Disturbance:
             per = plant.flow_per_lumped_disturbance
             if isinstance(self.lumped, SineDisturbance):
                 sine = self.lumped
-                unit = SineDisturbance(1.0, sine.omega, sine.phase)
-                flow_parts.append((("sine", sine.omega, sine.phase), unit, sine.amplitude * per, "disturbance.lumped"))
+                flow_parts.append((("sine", sine.omega, sine.phase), sine.unit, sine.amplitude * per,
+                                   "disturbance.lumped"))
             else:
                 flow_parts.append((("callable", id(self.lumped)), self.lumped, per, "disturbance.lumped"))
         if self.flow_error is not None:

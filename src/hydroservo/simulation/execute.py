@@ -22,7 +22,7 @@ from .inputs import (EVAL_CHUNK, PURE_REFERENCES, STREAM_SAMPLES, evaluate_refer
                      tables)
 from .memory import check_memory, estimate_bytes
 from .stack import params_size
-from .settings import default_tracking_bound, tracking_bound_cap
+from .settings import default_tracking_bound, position_span, tracking_bound_cap, tracking_bound_of_span
 from ..outcomes.summary import ACC_NAMES, N_ACC, saturation_level, steady_start
 from ..status import Status
 
@@ -198,10 +198,11 @@ def execute(runs: list[Run], n: int, dt: float, nsub: int, position_limit: float
     refs = [evaluate_reference(ref, n=n, dt=dt) for ref in ref_objs]
     # one reference (a long run's case): a view, not a copy of its n × 4 floats
     refs_arr = refs[0][np.newaxis] if len(refs) == 1 and refs[0].flags.writeable else _stacked(refs)
+    # the default bound reads the span of x_d: once per distinct reference, where some run needs it
+    spans = [position_span(ref[:, 0]) for ref in refs] if any(r.tracking_bound is None for r in runs) else None
     bounds = np.array([r.tracking_bound if r.tracking_bound is not None
-                       else default_tracking_bound(refs_arr[ref_index[i], :, 0], r.plant,
-                                                   refs_arr[ref_index[i], 0, 0] - r.x0[0])
-                       for i, r in enumerate(runs)])
+                       else tracking_bound_of_span(spans[j], r.plant, refs[j][0, 0] - r.x0[0])
+                       for j, r in zip(ref_index.tolist(), runs)])
     # every input is evaluated (and so checked) before any run starts
     inputs = (*tables([f for f, _ in specs], n, dt, nsub), *tables([q for _, q in specs], n, dt, nsub))
     steady_from = steady_start(n, dt, steady_window)

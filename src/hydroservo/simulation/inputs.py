@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import ParameterError
+from ..signals.disturbances import evaluate_signal
 from ..signals.references import MultiSine, PointToPoint, Sine
 
 __all__ = ["EVAL_CHUNK", "STREAM_SAMPLES", "PURE_REFERENCES", "sample_times", "evaluate_reference", "tables",
@@ -122,8 +123,6 @@ def _grouped(specs: list, evaluate):
 def tables(specs: list, n: int, dt: float, nsub: int):
     """Shared input tables on the half-sub-step grid t = j·dt/(2·nsub) of samples 0 … n−1,
     one per distinct key, with each run's table index and scale (0: no input)."""
-    from ..signals.disturbances import evaluate_signal
-
     size, h = 2 * (n - 1) * nsub + 1, dt / (2 * nsub)
     t_grid = None
 
@@ -140,8 +139,6 @@ def tables(specs: list, n: int, dt: float, nsub: int):
 
 def _evaluate_signal_sliced(name: str, func, size: int, h: float) -> np.ndarray:
     """An element-wise signal on ``t_j = j·h``, ``j < size``, slice by slice into one array."""
-    from ..signals.disturbances import evaluate_signal
-
     if size <= EVAL_CHUNK:
         return evaluate_signal(name, func, sample_times(size, h))
     out = np.empty(size)
@@ -170,8 +167,6 @@ def reference_rows(ref, n: int, dt: float, a: int, b: int) -> np.ndarray:
 def table_rows(specs: list, n: int, dt: float, nsub: int, a: int, b: int):
     """:func:`tables` restricted to the grid points of samples ``a … b−1`` and the step after
     the last of them (sine tables only): (tables, index, scale)."""
-    from ..signals.disturbances import evaluate_signal
-
     size, h = 2 * (n - 1) * nsub + 1, dt / (2 * nsub)
     g0, g1 = 2 * a * nsub, min(size, 2 * b * nsub + 1)
     return _grouped(specs, lambda key, func, name: _chunks(

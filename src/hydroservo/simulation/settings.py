@@ -102,8 +102,19 @@ def default_tracking_bound(positions, plant, initial_error: float = 0.0) -> floa
     that large is no longer tracking whatever the reference; a plant without a stroke has no cap),
     plus the run's initial error |x_d(0) − y(0)| (a run that starts away from the reference is
     reaching, not lost)."""
+    return tracking_bound_of_span(position_span(positions), plant, initial_error)
+
+
+def position_span(positions) -> float:
+    """The peak-to-peak range of the positions x_d(t_k) (0 for none): what
+    :func:`default_tracking_bound` reads of a reference."""
     x = np.asarray(positions, dtype=float)
-    span = float(x.max() - x.min()) if x.size else 0.0  # np.ptp, without its overhead
+    return float(x.max() - x.min()) if x.size else 0.0  # np.ptp's value, without its overhead
+
+
+def tracking_bound_of_span(span: float, plant, initial_error: float = 0.0) -> float:
+    """:func:`default_tracking_bound` of a reference whose positions span ``span`` [m]
+    (:func:`position_span`): computed once per reference for the runs that share it."""
     bound = min(max(TRACKING_FRACTION * span, TRACKING_FLOOR), tracking_bound_cap(plant))
     return bound + abs(float(initial_error))
 

@@ -104,11 +104,15 @@ def build_result(run: Run, raw, i: int, n: int, dt: float, nsub: int, steady_win
     m_valid = int(raw.n_valid[i])
     code = int(raw.status[i])
     rows = -(-m_valid // every)  # logged rows that hold valid samples
+
+    def kept(a):  # the rows of the logged samples that are valid (the array itself where that is all of it)
+        return a if every == 1 and a.shape[0] == rows else a[::every][:rows]
+
     t_all = np.arange(n) * dt
-    t = t_all[::every][:rows]
+    t = kept(t_all)
     s = raw.series[i]
     x = s["x"][:rows]
-    force, force_rate, flow = (a[::every][:rows] for a in raw.inputs_at_samples(i))
+    force, force_rate, flow = (kept(a) for a in raw.inputs_at_samples(i))
     x_ob = paper_states_kernel(np.ascontiguousarray(x[:, :3]), force, force_rate, flow, run.plant.to_array())
     ce = run.controller_entry
     logged = s["logged"][:rows]
@@ -116,7 +120,7 @@ def build_result(run: Run, raw, i: int, n: int, dt: float, nsub: int, steady_win
     est = ce.has_estimates
     status = Status.from_code(code)
     return SimulationResult(
-        t=t, x_ref=raw.x_ref[i][::every][:rows], x=x, x_ob=x_ob, y_meas=s["y_meas"][:rows], u=s["u"][:rows],
+        t=t, x_ref=kept(raw.x_ref[i]), x=x, x_ob=x_ob, y_meas=s["y_meas"][:rows], u=s["u"][:rows],
         x_hat=x_hat, theta_hat=theta_hat,
         aux=s["aux"][:rows], valve_root=s["valve_root"][:rows] if est else None,
         status=status, t_stop=raw.t_stop(i, n, dt),
