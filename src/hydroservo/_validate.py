@@ -13,6 +13,8 @@ from .errors import ParameterError, ParameterTypeError
 
 def real(field: str, value: object) -> float:
     """Return ``value`` as a finite float or raise naming ``field``."""
+    if type(value) is float and math.isfinite(value):  # the common case, without the ABC checks below
+        return value
     if isinstance(value, bool) or not isinstance(value, (Real, np.floating, np.integer)):
         raise ParameterTypeError(field, value, "a real number")
     v = float(value)
@@ -70,6 +72,8 @@ def positive_vector(field: str, value: object, n: int) -> tuple[float, ...]:
 
 
 def integer(field: str, value: object, minimum: int) -> int:
+    if type(value) is int and value >= minimum:  # the common case
+        return value
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
         raise ParameterTypeError(field, value, "an integer")
     if int(value) < minimum:

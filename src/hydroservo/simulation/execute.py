@@ -18,11 +18,11 @@ from ..errors import ParameterError, ParameterTypeError
 from .kernel import MetricsOnly, WithLogs, loop_for, run_threaded
 from ..signals.references import CallableReference, reference as named_reference
 from ..registry import ControllerEntry, PlantEntry, entry_for_controller, entry_for_plant
-from .inputs import (EVAL_CHUNK, PURE_REFERENCES, STREAM_SAMPLES, evaluate_reference, reference_rows, table_rows,
-                     tables)
+from .inputs import (EVAL_CHUNK, PURE_REFERENCES, STREAM_SAMPLES, evaluate_reference, reference_rows, reference_span,
+                     table_rows, tables)
 from .memory import check_memory, estimate_bytes
 from .stack import params_size
-from .settings import default_tracking_bound, position_span, tracking_bound_cap, tracking_bound_of_span
+from .settings import default_tracking_bound, tracking_bound_cap, tracking_bound_of_span
 from ..outcomes.summary import ACC_NAMES, N_ACC, saturation_level, steady_start
 from ..status import Status
 
@@ -199,7 +199,8 @@ def execute(runs: list[Run], n: int, dt: float, nsub: int, position_limit: float
     # one reference (a long run's case): a view, not a copy of its n × 4 floats
     refs_arr = refs[0][np.newaxis] if len(refs) == 1 and refs[0].flags.writeable else _stacked(refs)
     # the default bound reads the span of x_d: once per distinct reference, where some run needs it
-    spans = [position_span(ref[:, 0]) for ref in refs] if any(r.tracking_bound is None for r in runs) else None
+    spans = ([reference_span(obj, ref) for obj, ref in zip(ref_objs, refs)]
+             if any(r.tracking_bound is None for r in runs) else None)
     bounds = np.array([r.tracking_bound if r.tracking_bound is not None
                        else tracking_bound_of_span(spans[j], r.plant, refs[j][0, 0] - r.x0[0])
                        for j, r in zip(ref_index.tolist(), runs)])
@@ -207,13 +208,14 @@ def execute(runs: list[Run], n: int, dt: float, nsub: int, position_limit: float
     inputs = (*tables([f for f, _ in specs], n, dt, nsub), *tables([q for _, q in specs], n, dt, nsub))
     steady_from = steady_start(n, dt, steady_window)
 
-    acc = np.zeros((m, N_ACC))
-    n_valid = np.zeros(m, dtype=np.int64)
-    status = np.zeros(m, dtype=np.int64)
     series: list | None = [None] * m if keep_series else None
     groups: dict[tuple, list[int]] = {}
     for i, r in enumerate(runs):
         groups.setdefault((r.controller_entry.name, r.plant_entry.name), []).append(i)
+    if len(groups) > 1 or (chunk or m) < m:  # the outputs gathered from several calls
+        acc = np.zeros((m, N_ACC))
+        n_valid = np.zeros(m, dtype=np.int64)
+        status = np.zeros(m, dtype=np.int64)
     with thread_count(threads):
         for idx in groups.values():
             size = chunk or len(idx)
@@ -224,13 +226,16 @@ def execute(runs: list[Run], n: int, dt: float, nsub: int, position_limit: float
                                                      ref_index[sel], [a[sel] if a.ndim == 1 else a for a in inputs],
                                                      dt, nsub, position_limit, bounds[sel], steady_from, keep_series,
                                                      log_every, rows)
-                acc[sel], n_valid[sel], status[sel] = g_acc, g_nv, g_st
+                if len(part) == m:  # one call of every run: its outputs are the call's
+                    acc, n_valid, status = g_acc, g_nv, g_st
+                else:
+                    acc[sel], n_valid[sel], status[sel] = g_acc, g_nv, g_st
                 if logs is not None:
                     for j, i in enumerate(part):
                         series[i] = {name: arr[j] for name, arr in logs.items()}
                 if progress is not None:
                     progress(len(part))
-    return Raw(acc, n_valid, status, [refs_arr[j] for j in ref_index], series, log_every, inputs, nsub,
+    return Raw(acc, n_valid, status, [refs_arr[j] for j in ref_index.tolist()], series, log_every, inputs, nsub,
                dt / (2 * nsub), bounds)
 
 
@@ -299,7 +304,7 @@ class _Group:
             flow_index, flow_scale, noise_y, noise_p, seeds, self.dt, self.nsub, delays, self.position_limit, bounds,
             self.steady_from, sat, floors, acc, k0, n_total, carry, log_every if keep_series else 0, *logs, n_valid,
             status, _WITH_LOGS if keep_series and runs_kept > 0 and log_every > 0 else _METRICS_ONLY),
-            numba.get_num_threads())
+            numba.get_num_threads() if cps.shape[0] > 1 else 1)  # one run: the calling thread
         if part is not None:
             self.x[part], self.carry[part], self.acc[part] = x, carry, acc
             self.n_valid[part], self.status[part] = n_valid, status

@@ -12,8 +12,9 @@ import numpy as np
 from ..errors import ParameterError
 from ..signals.disturbances import evaluate_signal
 from ..signals.references import MultiSine, PointToPoint, Sine
+from .settings import position_span
 
-__all__ = ["EVAL_CHUNK", "STREAM_SAMPLES", "PURE_REFERENCES", "sample_times", "evaluate_reference", "tables",
+__all__ = ["EVAL_CHUNK", "STREAM_SAMPLES", "PURE_REFERENCES", "sample_times", "evaluate_reference", "reference_span", "tables",
            "reference_rows", "table_rows"]
 
 
@@ -76,6 +77,25 @@ def evaluate_reference(ref, t: np.ndarray | None = None, *, n: int | None = None
     return _cached(_reference_cache, (ref, n, float(dt)), lambda: _evaluate_pure(ref, n, dt))
 
 
+_span_cache: dict = {}
+
+
+def reference_span(ref, x_ref: np.ndarray) -> float:
+    """The peak-to-peak range of the positions ``x_ref[:, 0]`` of the evaluated reference ``ref``
+    (:func:`~hydroservo.simulation.settings.position_span`), remembered with a remembered
+    evaluation of the package's analytic references (a read-only array of :func:`evaluate_reference`'s
+    cache, kept alive here with its span, so its id names it)."""
+    if type(ref) not in PURE_REFERENCES or x_ref.flags.writeable:
+        return position_span(x_ref[:, 0])
+    hit = _span_cache.get(id(x_ref))
+    if hit is None or hit[0] is not x_ref:
+        hit = (x_ref, position_span(x_ref[:, 0]))
+        if len(_span_cache) >= _CACHE_SIZE:
+            _span_cache.pop(next(iter(_span_cache)))
+        _span_cache[id(x_ref)] = hit
+    return hit[1]
+
+
 def _evaluate_pure(ref, n: int, dt: float) -> np.ndarray:
     """An analytic reference (element-wise in t), slice by slice into one (n, 4) array."""
     if n <= EVAL_CHUNK:
@@ -102,10 +122,12 @@ def _grouped(specs: list, evaluate):
     """One table per distinct key of ``specs`` (``evaluate(key, func, name)`` makes it), with each
     run's table index and scale (0: no input): (tables, index, scale). A single writeable table is
     a view, not a copy (a long run's case)."""
-    keys: dict = {}
-    rows: list[np.ndarray] = []
     index = np.zeros(len(specs), dtype=np.int64)
     scale = np.zeros(len(specs))
+    if all(spec is None for spec in specs):  # no input at all (e.g. the paper's external force)
+        return np.zeros((1, 0)), index, scale
+    keys: dict = {}
+    rows: list[np.ndarray] = []
     for i, spec in enumerate(specs):
         if spec is None:
             continue
