@@ -107,3 +107,21 @@ def test_a_replaced_controller_or_plant_is_simulated_with_its_own_values():
     assert not np.array_equal(a.u, b.u)
     assert np.array_equal(a.u, c.u) and np.array_equal(a.x, c.x) and np.array_equal(a.x_ob, c.x_ob)
     assert np.array_equal(a.summary, c.summary)
+
+
+def test_the_span_cache_keeps_no_array_alive():
+    import gc
+    import weakref
+
+    from hydroservo.simulation import inputs
+
+    ref = Sine(amplitude=0.123)
+    x = evaluate_reference(ref, n=2001, dt=5e-4)
+    span = reference_span(ref, x)
+    gone = weakref.ref(x)
+    inputs._reference_cache.clear()
+    del x
+    gc.collect()
+    assert gone() is None
+    again = evaluate_reference(ref, n=2001, dt=5e-4)  # a new array: its span computed again, the same
+    assert reference_span(ref, again) == span == float(np.ptp(again[:, 0]))

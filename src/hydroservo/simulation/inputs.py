@@ -7,6 +7,8 @@ them than it needs. :mod:`hydroservo.simulation.execute` lays them out for the k
 
 from __future__ import annotations
 
+import weakref
+
 import numpy as np
 
 from ..errors import ParameterError
@@ -82,14 +84,15 @@ _span_cache: dict = {}
 
 def reference_span(ref, x_ref: np.ndarray) -> float:
     """The peak-to-peak range of the positions ``x_ref[:, 0]`` of the evaluated reference ``ref``
-    (:func:`~hydroservo.simulation.settings.position_span`), remembered with a remembered
+    (:func:`~hydroservo.simulation.settings.position_span`), remembered for a remembered
     evaluation of the package's analytic references (a read-only array of :func:`evaluate_reference`'s
-    cache, kept alive here with its span, so its id names it)."""
+    cache, named by its id and held by a weak reference: an entry whose array is gone, or whose id
+    another array has taken since, is computed again, and no array is kept alive here)."""
     if type(ref) not in PURE_REFERENCES or x_ref.flags.writeable:
         return position_span(x_ref[:, 0])
     hit = _span_cache.get(id(x_ref))
-    if hit is None or hit[0] is not x_ref:
-        hit = (x_ref, position_span(x_ref[:, 0]))
+    if hit is None or hit[0]() is not x_ref:
+        hit = (weakref.ref(x_ref), position_span(x_ref[:, 0]))
         if len(_span_cache) >= _CACHE_SIZE:
             _span_cache.pop(next(iter(_span_cache)))
         _span_cache[id(x_ref)] = hit
