@@ -7,12 +7,16 @@ them than it needs. :mod:`hydroservo.simulation.execute` lays them out for the k
 
 from __future__ import annotations
 
+import weakref
+
 import numpy as np
 
 from ..errors import ParameterError
+from ..signals.disturbances import evaluate_signal
 from ..signals.references import MultiSine, PointToPoint, Sine
+from .settings import position_span
 
-__all__ = ["EVAL_CHUNK", "STREAM_SAMPLES", "PURE_REFERENCES", "sample_times", "evaluate_reference", "tables",
+__all__ = ["EVAL_CHUNK", "STREAM_SAMPLES", "PURE_REFERENCES", "sample_times", "evaluate_reference", "reference_span", "tables",
            "reference_rows", "table_rows"]
 
 
@@ -81,6 +85,28 @@ def evaluate_reference(ref, t: np.ndarray | None = None, *, n: int | None = None
     return _cached(_reference_cache, (ref, n, float(dt)), lambda: _evaluate_pure(ref, n, dt))
 
 
+_span_cache: dict = {}
+#: Spans remembered (weak references: an entry costs a few bytes whatever its array's size).
+_SPAN_CACHE_SIZE = 256
+
+
+def reference_span(ref, x_ref: np.ndarray) -> float:
+    """The peak-to-peak range of the positions ``x_ref[:, 0]`` of the evaluated reference ``ref``
+    (:func:`~hydroservo.simulation.settings.position_span`), remembered for a remembered
+    evaluation of the package's analytic references (a read-only array of :func:`evaluate_reference`'s
+    cache, named by its id and held by a weak reference: an entry whose array is gone, or whose id
+    another array has taken since, is computed again, and no array is kept alive here)."""
+    if type(ref) not in PURE_REFERENCES or x_ref.flags.writeable:
+        return position_span(x_ref[:, 0])
+    hit = _span_cache.get(id(x_ref))
+    if hit is None or hit[0]() is not x_ref:
+        hit = (weakref.ref(x_ref), position_span(x_ref[:, 0]))
+        if len(_span_cache) >= _SPAN_CACHE_SIZE:
+            _span_cache.pop(next(iter(_span_cache)))
+        _span_cache[id(x_ref)] = hit
+    return hit[1]
+
+
 def _evaluate_pure(ref, n: int, dt: float) -> np.ndarray:
     """An analytic reference (element-wise in t), slice by slice into one (n, 4) array."""
     if n <= EVAL_CHUNK:
@@ -107,10 +133,12 @@ def _grouped(specs: list, evaluate):
     """One table per distinct key of ``specs`` (``evaluate(key, func, name)`` makes it), with each
     run's table index and scale (0: no input): (tables, index, scale). A single writeable table is
     a view, not a copy (a long run's case)."""
-    keys: dict = {}
-    rows: list[np.ndarray] = []
     index = np.zeros(len(specs), dtype=np.int64)
     scale = np.zeros(len(specs))
+    if all(spec is None for spec in specs):  # no input at all (e.g. the paper's external force)
+        return np.zeros((1, 0)), index, scale
+    keys: dict = {}
+    rows: list[np.ndarray] = []
     for i, spec in enumerate(specs):
         if spec is None:
             continue
@@ -120,6 +148,7 @@ def _grouped(specs: list, evaluate):
             rows.append(evaluate(key, func, name))
         index[i], scale[i] = keys[key], sc
     tabs = (rows[0][np.newaxis] if len(rows) == 1 and rows[0].flags.writeable
+            else np.array(rows[0], ndmin=2) if len(rows) == 1 and rows[0].ndim == 1  # np.stack, for less
             else np.stack(rows) if rows else np.zeros((1, 0)))
     return tabs, index, scale
 
@@ -127,8 +156,6 @@ def _grouped(specs: list, evaluate):
 def tables(specs: list, n: int, dt: float, nsub: int):
     """Shared input tables on the half-sub-step grid t = j·dt/(2·nsub) of samples 0 … n−1,
     one per distinct key, with each run's table index and scale (0: no input)."""
-    from ..signals.disturbances import evaluate_signal
-
     size, h = 2 * (n - 1) * nsub + 1, dt / (2 * nsub)
     t_grid = None
 
@@ -145,8 +172,6 @@ def tables(specs: list, n: int, dt: float, nsub: int):
 
 def _evaluate_signal_sliced(name: str, func, size: int, h: float) -> np.ndarray:
     """An element-wise signal on ``t_j = j·h``, ``j < size``, slice by slice into one array."""
-    from ..signals.disturbances import evaluate_signal
-
     if size <= EVAL_CHUNK:
         return evaluate_signal(name, func, sample_times(size, h))
     out = np.empty(size)
@@ -175,8 +200,6 @@ def reference_rows(ref, n: int, dt: float, a: int, b: int) -> np.ndarray:
 def table_rows(specs: list, n: int, dt: float, nsub: int, a: int, b: int):
     """:func:`tables` restricted to the grid points of samples ``a … b−1`` and the step after
     the last of them (sine tables only): (tables, index, scale)."""
-    from ..signals.disturbances import evaluate_signal
-
     size, h = 2 * (n - 1) * nsub + 1, dt / (2 * nsub)
     g0, g1 = 2 * a * nsub, min(size, 2 * b * nsub + 1)
     return _grouped(specs, lambda key, func, name: _chunks(

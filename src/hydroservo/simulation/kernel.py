@@ -58,7 +58,6 @@ import math
 import os
 import types
 from concurrent.futures import ThreadPoolExecutor
-from typing import NamedTuple
 
 import numpy as np
 from numba import njit

@@ -13,6 +13,8 @@ value becomes non-finite, when |y| exceeds ``position_limit``, or when |e| = |x_
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit
 
@@ -87,7 +89,7 @@ def run_options(*, duration, dt, substeps, position_limit, steady_window, plants
     nsub = resolve_substeps(plants, dt, substeps)
     position_limit = check_run_value("position_limit", position_limit)
     steady_window = check_run_value("steady_window", steady_window)
-    if not np.isfinite(steady_window / dt):
+    if not math.isfinite(steady_window / dt):
         raise ParameterError("steady_window", steady_window, f"a window of a finite number of samples of dt = {dt} s")
     return n, nsub, position_limit, steady_window
 
@@ -102,11 +104,15 @@ def build_result(run: Run, raw, i: int, n: int, dt: float, nsub: int, steady_win
     m_valid = int(raw.n_valid[i])
     code = int(raw.status[i])
     rows = -(-m_valid // every)  # logged rows that hold valid samples
+
+    def kept(a):  # the rows of the logged samples that are valid (the array itself where that is all of it)
+        return a if every == 1 and a.shape[0] == rows else a[::every][:rows]
+
     t_all = np.arange(n) * dt
-    t = t_all[::every][:rows]
+    t = kept(t_all)
     s = raw.series[i]
     x = s["x"][:rows]
-    force, force_rate, flow = (a[::every][:rows] for a in raw.inputs_at_samples(i))
+    force, force_rate, flow = (kept(a) for a in raw.inputs_at_samples(i))
     x_ob = paper_states_kernel(np.ascontiguousarray(x[:, :3]), force, force_rate, flow, run.plant.to_array())
     ce = run.controller_entry
     logged = s["logged"][:rows]
@@ -114,7 +120,7 @@ def build_result(run: Run, raw, i: int, n: int, dt: float, nsub: int, steady_win
     est = ce.has_estimates
     status = Status.from_code(code)
     return SimulationResult(
-        t=t, x_ref=raw.x_ref[i][::every][:rows], x=x, x_ob=x_ob, y_meas=s["y_meas"][:rows], u=s["u"][:rows],
+        t=t, x_ref=kept(raw.x_ref[i]), x=x, x_ob=x_ob, y_meas=s["y_meas"][:rows], u=s["u"][:rows],
         x_hat=x_hat, theta_hat=theta_hat,
         aux=s["aux"][:rows], valve_root=s["valve_root"][:rows] if est else None,
         status=status, t_stop=raw.t_stop(i, n, dt),
