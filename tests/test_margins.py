@@ -88,3 +88,46 @@ def test_pressure_feedback_enters_the_loop_and_bad_inputs_are_refused():
         hs.loop_margins(hs.ServoValvePlantParams(), hs.PID())
     with pytest.raises(hs.ParameterError, match="delay_samples"):
         hs.loop_margins(plant, hs.PID(), delay_samples=2)
+
+
+def test_the_batched_response_is_python_control_s():
+    import control
+
+    from hydroservo.analysis.margins import frequency_response, open_loop
+
+    for ctrl, delay in ((hs.PID(), 0), (hs.PIDFF(kp_L=1e-9), 1)):
+        loop = open_loop(hs.PlantParams(), ctrl, DT, delay)
+        w = np.logspace(-6, math.log10(math.pi / DT) - 1e-9, 300)
+        expected = np.asarray(control.frequency_response(loop, w).complex).ravel()
+        np.testing.assert_allclose(frequency_response(loop, w, DT), expected, rtol=1e-12, atol=0.0)
+
+
+def test_a_low_crossover_python_control_misses_is_found_and_judged():
+    """A weak PID on a stiff cylinder (the previous for_plant rule on examples/cylinders/
+    esposito_ex17_2.toml) crosses over at 0.73 rad/s, below python-control's own grid, with
+    about 16° of phase margin: python-control reports no crossover; loop_margins finds it, and
+    the tuner's margin rule (30°) refuses the loop."""
+    import warnings
+    from pathlib import Path
+
+    import control
+
+    from hydroservo.analysis.margins import open_loop
+    from hydroservo.config import load_config
+    from hydroservo.experiments.tuning.constraints import margin_violation
+
+    plant = load_config(Path(__file__).resolve().parent.parent / "examples" / "cylinders" / "esposito_ex17_2.toml").plant
+    weak = hs.PID(kp=8.78, ki=22.9, kd=0.662, tau_d=1.6e-6, u_max=10.0)
+    loop = open_loop(plant, weak, DT, 0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        assert len(control.stability_margins(loop, returnall=True)[4]) == 0  # python-control: none
+    # an independent look: |L| on a plain grid, and the phase where it crosses 1
+    w = np.logspace(-6, math.log10(math.pi / DT) - 1e-9, 20000)
+    resp = np.array([complex(np.ravel(loop(np.exp(1j * x * DT)))[0]) for x in w[::20]])
+    i = np.flatnonzero(np.diff(np.sign(np.abs(resp) - 1.0)))
+    assert len(i) == 1
+    pm_grid = 180.0 + math.degrees(np.angle(resp[i[0]]))
+    m = hs.loop_margins(plant, weak, DT, 0)
+    assert m.worst_phase_margin == pytest.approx(pm_grid, abs=1.0) and 10.0 < m.worst_phase_margin < 20.0
+    assert margin_violation(m) > 0.0

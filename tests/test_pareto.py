@@ -161,7 +161,7 @@ def test_infeasible_pid_candidates_are_not_on_the_front():
     for i in res.front:
         ctrl = res.controller_at(int(i))
         for d in (0, 1):
-            m = hs.loop_margins(hs.PlantParams(), ctrl, delay_samples=d, n_freq=10)  # Ms unused: a coarse grid
+            m = hs.loop_margins(hs.PlantParams(), ctrl, delay_samples=d)
             assert m.stable and m.upper_gain_margin >= gm * (1 - 1e-3)
             assert not m.lower_gain_margin > (1 + 1e-3) / gm
             assert m.worst_phase_margin >= MIN_PHASE_MARGIN_DEG * (1 - 1e-3)

@@ -121,12 +121,18 @@ def open_loop(plant: PlantParams, controller, dt: float = 5e-4, delay_samples: i
 
 
 def loop_margins(plant: PlantParams, controller, dt: float = 5e-4, delay_samples: int = 0,
-                 n_freq: int = 2000) -> LoopMargins:
+                 n_freq: int = 4000) -> LoopMargins:
     """Gain margin, phase margin and sensitivity peak Ms of the sampled loop of a PID or PIDFF on
-    ``plant`` (``control.margin`` and ``control.frequency_response`` on :func:`open_loop`).
+    ``plant`` (``control.stability_margins`` on :func:`open_loop`, checked on a frequency grid).
 
-    Ms is the largest |1/(1 + L)| on a grid of ``n_freq`` log-spaced frequencies from 0.01 rad/s
-    to Nyquist, refined between the grid's neighbours of that point (:func:`_sensitivity_peak`)."""
+    ``gain_margin`` and ``phase_margin`` are python-control's choice (:func:`margin_choice`);
+    the lower and upper gain margins and the worst phase margin are over every crossing
+    python-control finds and every one that a grid of ``n_freq`` log-spaced frequencies from
+    :data:`GRID_LOW` to Nyquist brackets (python-control's own grid starts near the loop's
+    poles and zeros and can miss a low crossover: a weak PID on a stiff cylinder, crossing at
+    0.73 rad/s with 16° of phase margin, was reported with no crossover at all). Ms is the
+    largest |1/(1 + L)| on the same grid, refined between the grid's neighbours of that point
+    (:func:`_sensitivity_peak`). Each crossing is refined by root finding on L(e^{jωdt})."""
     import control
 
     loop = open_loop(plant, controller, dt, delay_samples)
@@ -143,11 +149,19 @@ def loop_margins(plant: PlantParams, controller, dt: float = 5e-4, delay_samples
     w = _refine(lambda x: abs(at(x)) - 1.0, wgc, dt)
     if w is not None:
         wgc, pm = w, math.degrees(math.pi + np.angle(at(w)))
-    lower, upper, worst_pm = _all_margins(loop, at, dt, every)
-    ms = _sensitivity_peak(loop, at, dt, v.integer("n_freq", n_freq, 10))
+    omega = np.logspace(math.log10(GRID_LOW), math.log10(math.pi / dt * (1 - 1e-9)),
+                        v.integer("n_freq", n_freq, 10))
+    resp = frequency_response(loop, omega, dt)
+    lower, upper, worst_pm = _all_margins(loop, at, dt, every, omega, resp)
+    ms = _sensitivity_peak(at, omega, resp)
     rho = float(np.max(np.abs(control.poles(control.feedback(loop, 1)))))
     return LoopMargins(float(dt), int(delay_samples), float(gm), float(pm), ms,
                        float(wgc) if np.isfinite(wgc) else math.nan, rho, lower, upper, worst_pm)
+
+
+#: Lowest frequency of :func:`loop_margins`' grid [rad/s]: below a PID's integral corner and any
+#: crossover of a loop that tracks anything.
+GRID_LOW = 1e-6
 
 
 def margin_choice(gms, pms, sms, wpcs, wgcs, wms) -> tuple[float, float, float, float]:
@@ -171,16 +185,58 @@ def margin_choice(gms, pms, sms, wpcs, wgcs, wms) -> tuple[float, float, float, 
     return gm, pm, wpc, wgc
 
 
-def _all_margins(loop, at, dt: float, every) -> tuple[float, float, float]:
+def frequency_response(loop, omega: np.ndarray, dt: float) -> np.ndarray:
+    """L(e^{jωdt}) = C (zI − A)⁻¹ B + D of the discrete SISO state-space ``loop`` at every ω of
+    ``omega``, by one batched linear solve: the arithmetic of python-control's
+    ``StateSpace.__call__`` (a solve per frequency; equal to it bit for bit where compared,
+    ``tests/test_margins.py``), without its per-frequency Python loop (29 µs a point against 3)."""
+    a, b, c, d = (np.asarray(m, dtype=float) for m in (loop.A, loop.B, loop.C, loop.D))
+    n = a.shape[0]
+    z = np.exp(1j * omega * dt)
+    x = np.linalg.solve(z[:, None, None] * np.eye(n) - a, np.broadcast_to(b.astype(complex), (z.size, n, 1)))
+    return (c @ x)[:, 0, 0] + d[0, 0]
+
+
+def _grid_roots(f, values: np.ndarray, omega: np.ndarray, keep=None) -> list[float]:
+    """The roots of ``f`` (a real function of ω) in every bracket of ``omega`` where ``values``
+    (f on the grid) changes sign, by Brent's method; ``keep(i)`` selects brackets by index."""
+    from scipy.optimize import brentq
+
+    out = []
+    for i in np.flatnonzero(np.sign(values[:-1]) * np.sign(values[1:]) < 0):
+        if keep is None or keep(i):
+            out.append(brentq(f, omega[i], omega[i + 1], xtol=1e-14 * omega[i], rtol=1e-15))
+    return out
+
+
+def _merged(found, extra) -> list[float]:
+    """The finite frequencies of ``found``, and those of ``extra`` that are none of them (1e-6
+    relative)."""
+    out = [float(w) for w in found if np.isfinite(w)]
+    for w in extra:
+        if not any(abs(w - u) <= 1e-6 * max(w, u) for u in out):
+            out.append(float(w))
+    return out
+
+
+def _all_margins(loop, at, dt: float, every, omega: np.ndarray, resp: np.ndarray) -> tuple[float, float, float]:
     """(lower gain margin, upper gain margin, worst phase margin) over every −180° crossing and
-    every gain crossover python-control found (``every``: ``stability_margins(returnall=True)``),
-    each refined on L(e^{jωdt})."""
+    every gain crossover that python-control found (``every``: ``stability_margins(returnall=True)``)
+    or that the grid ``omega`` brackets (``resp``: L on it), each refined on L(e^{jωdt})."""
     _gms, _pms, _sms, wpcs, wgcs, _wms = every
+
+    def refined(f, w0):
+        w = _refine(f, w0, dt)
+        return w0 if w is None else w
+
+    phase = lambda x: at(x).imag
+    gain = lambda x: abs(at(x)) - 1.0
+    wpcs = _merged([refined(phase, w0) for w0 in np.atleast_1d(wpcs)],
+                   _grid_roots(phase, resp.imag, omega, keep=lambda i: resp.real[i] < 0 or resp.real[i + 1] < 0))
+    wgcs = _merged([refined(gain, w0) for w0 in np.atleast_1d(wgcs)], _grid_roots(gain, np.abs(resp) - 1.0, omega))
     crit = []
-    for w0 in np.atleast_1d(wpcs):
-        w = _refine(lambda x: at(x).imag, w0, dt)
-        w = w0 if w is None else w
-        if np.isfinite(w) and w >= 0:
+    for w in wpcs:
+        if w >= 0:
             val = at(w)
             if val.real < 0 and abs(val) > 0:
                 crit.append(1.0 / abs(val))
@@ -189,39 +245,22 @@ def _all_margins(loop, at, dt: float, every) -> tuple[float, float, float]:
         crit.append(1.0 / abs(nyq))
     lower = max([k for k in crit if k < 1.0], default=0.0)
     upper = min([k for k in crit if k > 1.0], default=math.inf)
-    pms = []
-    for w0 in np.atleast_1d(wgcs):
-        w = _refine(lambda x: abs(at(x)) - 1.0, w0, dt)
-        w = w0 if w is None else w
-        if np.isfinite(w) and w > 0:
-            pms.append((math.degrees(math.pi + np.angle(at(w))) + 180.0) % 360.0 - 180.0)
+    pms = [(math.degrees(math.pi + np.angle(at(w))) + 180.0) % 360.0 - 180.0 for w in wgcs if w > 0]
     return float(lower), float(upper), float(min(pms)) if pms else math.inf
 
 
-def _sensitivity_peak(loop, at, dt: float, n_freq: int) -> float:
-    """Ms = max |1/(1 + L(e^{jωdt}))| over 0.01 rad/s ≤ ω ≤ π/dt: the largest value on a grid of
-    ``n_freq`` log-spaced frequencies (``control.frequency_response``), then the maximum between
-    that point's two neighbours by bounded Brent's method on L itself. The refinement replaces
-    the 20,000-point grid used before (python-control evaluates a state-space response with one
-    linear solve per frequency: 0.75 s a loop, most of the report's margins study); a grid of
-    2,000 points (0.6 % apart) still brackets the peak of the loops met here, which are many
-    times wider."""
+def _sensitivity_peak(at, omega: np.ndarray, resp: np.ndarray) -> float:
+    """Ms = max |1/(1 + L(e^{jωdt}))| over the grid ``omega`` (``resp``: L on it): its largest
+    value there, then the maximum between that point's two neighbours by bounded Brent's method
+    on L itself (the grid only has to bracket the peak)."""
     from scipy.optimize import minimize_scalar
 
-    omega = np.logspace(-2, math.log10(math.pi / dt), n_freq)
-    s = 1.0 / np.abs(1.0 + np.asarray(control_response(loop, omega)).ravel())
+    s = 1.0 / np.abs(1.0 + resp)
     i = int(np.argmax(s))
-    lo, hi = omega[max(i - 1, 0)], omega[min(i + 1, n_freq - 1)]
+    lo, hi = omega[max(i - 1, 0)], omega[min(i + 1, omega.size - 1)]
     best = minimize_scalar(lambda w: abs(1.0 + at(w)), bounds=(lo, hi), method="bounded",
                            options={"xatol": 1e-12 * hi})
     return float(max(s[i], 1.0 / best.fun if best.fun > 0 else math.inf))
-
-
-def control_response(loop, omega: np.ndarray) -> np.ndarray:
-    """L(e^{jωdt}) at ``omega`` (python-control's ``frequency_response``)."""
-    import control
-
-    return control.frequency_response(loop, omega).complex
 
 
 def _refine(f, w0, dt: float, span: float = 1e-2):

@@ -174,7 +174,7 @@ def design_violation(plant: PlantParams, base, a: float, b: float) -> float:
     c = base.replace(**shape_scaled(base, a, b))
     worst = 0.0
     for delay in (1, 0):
-        worst = max(worst, margin_violation(loop_margins(plant, c, PAPER_DT, delay, n_freq=10)))
+        worst = max(worst, margin_violation(loop_margins(plant, c, PAPER_DT, delay)))
         if worst > 0.0:
             break
     return worst

@@ -87,7 +87,7 @@ def _has_margins(plant) -> bool:
 def _margins_of(plant, ctrl, dt, delay):
     from ...analysis.margins import loop_margins
 
-    return loop_margins(plant, ctrl, dt, delay, n_freq=10)  # Ms unused here: a coarse grid
+    return loop_margins(plant, ctrl, dt, delay)  # the full grid: it also finds the crossings python-control misses
 
 
 def _margin_loops(objective, stability_loops) -> list[tuple]:

@@ -103,7 +103,7 @@ def loop_violation(ctrl, design: DesignSet, *, min_gain_margin_db: float = MIN_G
         for d in (0, 1):
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", UserWarning)  # python-control: frequencies above Nyquist
-                m = loop_margins(plant, ctrl, dt, d, n_freq=10)
+                m = loop_margins(plant, ctrl, dt, d)
             worst = max(worst, margin_violation(m, min_gain_margin_db, min_phase_margin_deg))
             if worst >= 3.0:  # unstable: no need to look further
                 return worst
