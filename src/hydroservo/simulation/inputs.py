@@ -28,7 +28,8 @@ _CACHE_MAX_BYTES = 64 * 2**20
 #: not a count: the fairness study's envelope samples 38 distinct sampling periods, each its own
 #: reference and disturbance table, visited once per controller; a cache of 8 entries evicted
 #: each before its next use, and the inputs were evaluated 4 times over (0.8 s of the study).
-_CACHE_BUDGET_BYTES = 128 * 2**20
+#: Its 39 references take 61 MB (a warm report's peak: 528-544 MB before, 610 MB with this budget).
+_CACHE_BUDGET_BYTES = 64 * 2**20
 #: Samples per slice when an analytic input is evaluated slice by slice (element-wise
 #: functions: the values are those of one call on the whole grid, without its full-size
 #: time grid and temporaries).
