@@ -266,7 +266,7 @@ def test_fofa_with_a_negative_theta1_range_needs_the_flag():
 # --------------------------------------------------------------------------- the three controllers
 
 
-_PID_SINE1 = pytest.mark.xfail(strict=True, reason="measured: the default PID, held to 6 dB / 30° (crossover ≈ 2 rad/s), "
+_PID_SINE1 = pytest.mark.xfail(strict=True, reason="measured: the default PID, held to 6 dB / 30° (lowest gain crossover 4.0 rad/s), "
                                "loses tracking on sine1 (π rad/s) at 4.2 s")
 
 

@@ -76,7 +76,7 @@ def test_the_model_based_defaults_and_pidff_stay_far_inside(plant, case):
 
 def test_the_margin_held_pid_loses_tracking_on_sine1_and_stays_inside_elsewhere(plant):
     b = hs.simulate_batch(plant, hs.PID(), ["sine1", "sine2", "p2p"], duration=15.0)
-    assert list(b.status) == ["lost_tracking", "ok", "ok"]  # crossover ≈ 2 rad/s against sine1's π rad/s
+    assert list(b.status) == ["lost_tracking", "ok", "ok"]  # lowest gain crossover 4.0 rad/s, near sine1's π rad/s
 
 
 def test_a_sweep_row_and_the_tuner_count_it_as_a_failure():

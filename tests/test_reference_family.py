@@ -21,7 +21,7 @@ from hydroservo.experiments.studies import family as fm
 from hydroservo.report.sections.family import family_sentence, family_table
 
 #: Measured failures of the defaults on feasible references (status and time, or final max |e|).
-_SLOW = "the margin-held loop (6 dB / 30°, crossover ≈ 2 rad/s) lags the reference past the tracking bound"
+_SLOW = "the margin-held loop (6 dB / 30°, lowest gain crossover 4.0 rad/s) lags the reference past the tracking bound"
 XFAIL: dict = {
     ("pid", "sine from rest 0.05 m 0.5 Hz"): "lost_tracking at 0.79 s; " + _SLOW,
     ("pid", "sine from rest 0.05 m 2 Hz"): "lost_tracking at 0.03 s; " + _SLOW,
