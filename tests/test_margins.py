@@ -131,3 +131,19 @@ def test_a_low_crossover_python_control_misses_is_found_and_judged():
     m = hs.loop_margins(plant, weak, DT, 0)
     assert m.worst_phase_margin == pytest.approx(pm_grid, abs=1.0) and 10.0 < m.worst_phase_margin < 20.0
     assert margin_violation(m) > 0.0
+
+
+def test_every_gain_crossover_of_the_default_pid_is_listed():
+    """The default PID's loop crosses |L| = 1 three times (the test reasons of its lost-tracking
+    xfails quote the lowest); an independent grid finds the same three."""
+    from hydroservo.analysis.margins import open_loop
+
+    m = hs.loop_margins(hs.PlantParams(), hs.PID(), DT, 0)
+    loop = open_loop(hs.PlantParams(), hs.PID(), DT, 0)
+    w = np.logspace(-3, math.log10(math.pi / DT) - 1e-9, 3000)
+    mag = np.abs([complex(np.ravel(loop(np.exp(1j * x * DT)))[0]) for x in w])
+    brackets = np.flatnonzero(np.diff(np.sign(mag - 1.0)))
+    assert len(m.gain_crossovers) == len(brackets) == 3
+    for k, wc in zip(brackets, m.gain_crossovers):
+        assert w[k] <= wc <= w[k + 1]
+    assert m.gain_crossovers[0] == pytest.approx(4.0, abs=0.01) and m.crossover == pytest.approx(m.gain_crossovers[-1])

@@ -54,6 +54,8 @@ class LoopMargins:
         Of a stable loop: the smallest critical gain factor above 1 (inf: none).
     worst_phase_margin : float
         The smallest phase margin [deg] over every gain crossover (wrapped to (−180°, 180°]).
+    gain_crossovers : tuple of float
+        Every gain-crossover frequency |L| = 1 found [rad/s], ascending.
 
     ``gain_margin`` and ``phase_margin`` are python-control's single numbers (``control.margin``,
     refined): for a conditionally stable loop ``gain_margin`` may be the *lower* margin (< 1).
@@ -69,6 +71,7 @@ class LoopMargins:
     lower_gain_margin: float = 0.0
     upper_gain_margin: float = math.inf
     worst_phase_margin: float = math.nan
+    gain_crossovers: tuple = ()
 
     @property
     def stable(self) -> bool:
@@ -152,11 +155,11 @@ def loop_margins(plant: PlantParams, controller, dt: float = 5e-4, delay_samples
     omega = np.logspace(math.log10(GRID_LOW), math.log10(math.pi / dt * (1 - 1e-9)),
                         v.integer("n_freq", n_freq, 10))
     resp = frequency_response(loop, omega, dt)
-    lower, upper, worst_pm = _all_margins(loop, at, dt, every, omega, resp)
+    lower, upper, worst_pm, crossings = _all_margins(loop, at, dt, every, omega, resp)
     ms = _sensitivity_peak(at, omega, resp)
     rho = float(np.max(np.abs(control.poles(control.feedback(loop, 1)))))
     return LoopMargins(float(dt), int(delay_samples), float(gm), float(pm), ms,
-                       float(wgc) if np.isfinite(wgc) else math.nan, rho, lower, upper, worst_pm)
+                       float(wgc) if np.isfinite(wgc) else math.nan, rho, lower, upper, worst_pm, crossings)
 
 
 #: Lowest frequency of :func:`loop_margins`' grid [rad/s]: below a PID's integral corner and any
@@ -219,8 +222,8 @@ def _merged(found, extra) -> list[float]:
     return out
 
 
-def _all_margins(loop, at, dt: float, every, omega: np.ndarray, resp: np.ndarray) -> tuple[float, float, float]:
-    """(lower gain margin, upper gain margin, worst phase margin) over every −180° crossing and
+def _all_margins(loop, at, dt: float, every, omega: np.ndarray, resp: np.ndarray) -> tuple[float, float, float, tuple]:
+    """(lower gain margin, upper gain margin, worst phase margin, the gain crossovers ascending) over every −180° crossing and
     every gain crossover that python-control found (``every``: ``stability_margins(returnall=True)``)
     or that the grid ``omega`` brackets (``resp``: L on it), each refined on L(e^{jωdt})."""
     _gms, _pms, _sms, wpcs, wgcs, _wms = every
@@ -245,8 +248,9 @@ def _all_margins(loop, at, dt: float, every, omega: np.ndarray, resp: np.ndarray
         crit.append(1.0 / abs(nyq))
     lower = max([k for k in crit if k < 1.0], default=0.0)
     upper = min([k for k in crit if k > 1.0], default=math.inf)
-    pms = [(math.degrees(math.pi + np.angle(at(w))) + 180.0) % 360.0 - 180.0 for w in wgcs if w > 0]
-    return float(lower), float(upper), float(min(pms)) if pms else math.inf
+    wgcs = sorted(w for w in wgcs if w > 0)
+    pms = [(math.degrees(math.pi + np.angle(at(w))) + 180.0) % 360.0 - 180.0 for w in wgcs]
+    return float(lower), float(upper), float(min(pms)) if pms else math.inf, tuple(wgcs)
 
 
 def _sensitivity_peak(at, omega: np.ndarray, resp: np.ndarray) -> float:
