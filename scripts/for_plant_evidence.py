@@ -24,7 +24,7 @@ from hydroservo import registry
 from hydroservo.analysis.margins import loop_margins
 from hydroservo.config import load_config
 from hydroservo.controllers.interface import plant_time_scales, scaled_rate, valve_speed
-from hydroservo.controllers.pid import loop_design
+from hydroservo.controllers.pid_design import loop_design
 from hydroservo.controllers.pidff import feedforward_gains
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))

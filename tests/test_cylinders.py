@@ -189,7 +189,7 @@ def test_the_designed_controllers_complete_every_cylinder(name):
 
 
 #: The published cylinder no PID on the position error holds (B = Ct = 0: an undamped resonance;
-#: hydroservo.controllers.pid.undamped): its designed PID is the family's smallest loop, with a DesignWarning.
+#: hydroservo.controllers.pid_design.undamped): its designed PID is the family's smallest loop, with a DesignWarning.
 UNDAMPED = "hopsan_position_servo"
 
 

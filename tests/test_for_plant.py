@@ -16,7 +16,7 @@ from hydroservo import registry
 from hydroservo.analysis.margins import loop_margins
 from hydroservo.config import load_config
 from hydroservo.controllers import interface
-from hydroservo.controllers import pid as pid_design
+from hydroservo.controllers import pid_design
 from hydroservo.experiments.tuning.constraints import margin_violation
 from hydroservo.fields import ParamSet, param, paramset
 from hydroservo.simulation.settings import RunSettings

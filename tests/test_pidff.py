@@ -85,7 +85,7 @@ def test_feedforward_gains_are_the_inverse_of_the_linearised_plant():
 def test_for_plant_and_its_changes():
     p = hs.PlantParams(kt=1.2 * hs.PlantParams().kt, Ps=4e6)
     c = hs.PIDFF.for_plant(p, kp=3.0)
-    from hydroservo.controllers.pid import feedback_design
+    from hydroservo.controllers.pid_design import feedback_design
 
     # feedback: PID.for_plant's rule on PIDFF's own gains
     assert (c.kv, c.ka) == feedforward_gains(p) and c.kp == 3.0 and c.ki == feedback_design(hs.PIDFF(), p)["ki"]

@@ -40,7 +40,7 @@ from .analysis.identification import IdentificationResult, identify
 from .experiments.excitation import excitation
 from .analysis.feasibility import Feasibility, feasibility
 from .analysis.margins import LoopMargins, loop_margins
-from .controllers.pid import DesignWarning
+from .controllers.pid_design import DesignWarning
 
 from ._version import __version__
 

@@ -2,22 +2,15 @@
 
 from __future__ import annotations
 
-import dataclasses
-import functools
-import math
-import warnings
-from dataclasses import dataclass
 from typing import NamedTuple
-
-import numpy as np
 
 from numba import njit
 
 from .. import status
-from ..errors import HydroservoWarning
 from ..fields import param, paramset
 from ..plants.cylinder import PlantParams, saturate
 from ..registry import ControllerState, register_controller
+from .pid_design import feedback_design
 from .prefilter import BLEND_STATE, OffsetBlendParams, offset_blend
 
 #: PID's state: the error integral, the previous error, the filtered derivative, a flag set at
@@ -57,16 +50,17 @@ class PID(OffsetBlendParams):
         kp' = a·kp, ki' = a·b·ki, kd' = a·kd/b, tau_d' = tau_d/b, with b ≤ r_ω (the plant's ω_h
         over the paper plant's) and a = g·b/r_q, g ≤ 1, the fastest and then largest that meet
         the margin rule (6 dB / 30°, delay 0 and 1, Ts = 0.5 ms) on the plant's linearisation
-        (:func:`loop_design`); and the plant's u_max. For the paper's plant a = b = 1: the class
-        default. A plant no loop of the family holds (an undamped one) gets the family's
-        smallest loop and a :class:`DesignWarning`. ``tolerance`` is checked as for FOFA and
-        otherwise unused (a PID has no Ω_θ). ``changes`` override fields.
+        (:func:`~hydroservo.controllers.pid_design.loop_design`); and the plant's u_max. For the
+        paper's plant a = b = 1: the class default. A plant no loop of the family holds (an
+        undamped one) gets the family's smallest loop and a :class:`~hydroservo.DesignWarning`.
+        ``tolerance`` is checked as for FOFA and otherwise unused (a PID has no Ω_θ).
+        ``changes`` override fields.
 
         Parameters
         ----------
         plant : PlantParams
             The nominal plant (another registered plant model is designed on its paper-model core,
-            :func:`design_plant`).
+            :func:`~hydroservo.controllers.pid_design.design_plant`).
         tolerance : float or None
             Checked, unused.
         **changes
@@ -89,175 +83,6 @@ class PID(OffsetBlendParams):
 
 
 S = PID.SLOTS
-
-
-#: Design search (docs/interpretation.md, "Designing for a plant: for_plant"): the frequency
-#: factors tried are b = r_ω·DESIGN_B_STEP^k, k = 0, 1, ..., down to min(1, r_ω).
-DESIGN_B_STEP = 0.5
-#: The loop-gain factors scanned at each b: g = DESIGN_G_STEP^j, j = 0, 1, ..., down to DESIGN_G_MIN.
-DESIGN_G_STEP = 2.0 ** -0.5
-#: Smallest loop-gain factor scanned: below it the low gain crossover falls onto the PID's own
-#: integral corner and the phase margin there is lost (measured: g ≤ 0.2 already breaks 30°).
-DESIGN_G_MIN = 1.0 / 16.0
-#: Relative width to which the largest admissible g is bracketed (the design takes the lower, admissible end).
-DESIGN_G_RTOL = 1e-2
-
-
-class DesignWarning(HydroservoWarning):
-    """``for_plant`` found no loop of its family that meets the margin rule on the plant."""
-
-
-@dataclass(frozen=True)
-class LoopDesign:
-    """Result of the PID design search :func:`loop_design`: C'(s) = a·C(s/b), a = g·b/r_q.
-
-    Attributes
-    ----------
-    a : float
-        Gain factor of the controller (kp' = a·kp).
-    b : float
-        Frequency factor (the controller's corner frequencies × b).
-    g : float
-        Loop-gain factor: the designed loop is g × the base loop, in units of b.
-    violation : float
-        :func:`~hydroservo.experiments.tuning.constraints.margin_violation` of the design, the worst
-        of delay 0 and 1 at the paper's Ts (0: the margin rule is met).
-    reason : str
-        Empty when the rule is met; else why not, as the :class:`DesignWarning` says.
-    """
-
-    a: float
-    b: float
-    g: float
-    violation: float
-    reason: str = ""
-
-    @property
-    def meets_margins(self) -> bool:
-        return self.violation == 0.0
-
-
-def shape_scaled(base, a: float, b: float) -> dict:
-    """kp, ki, kd, τ_d of C'(s) = a·C(s/b) for the PID C(s) = kp + ki/s + kd·s/(τ_d·s + 1) of
-    ``base``: kp' = a·kp, ki' = a·b·ki, kd' = a·kd/b, τ_d' = τ_d/b (the loop's shape moved by b in
-    frequency and a in gain; a = b = 1 returns ``base``'s gains unchanged)."""
-    return dict(kp=base.kp * a, ki=base.ki * (a * b), kd=base.kd * (a / b), tau_d=base.tau_d / b)
-
-
-def flow_gain_ratio(plant: PlantParams) -> float:
-    """r_q: the valve's flow gain per volt over the cylinder area, kt·√Ps/A [m/(s·V)] (eq. 5 at
-    P_L = 0: the velocity gain of the linearised plant), over the paper plant's (1 there)."""
-    paper = PlantParams()
-    return (plant.kt * math.sqrt(plant.Ps) / plant.A) / (paper.kt * math.sqrt(paper.Ps) / paper.A)
-
-
-def design_plant(plant: PlantParams) -> PlantParams:
-    """The paper-model plant the PID is designed on: ``plant`` itself, or for another plant model
-    (a :class:`PlantParams` subclass: servo valve, two chambers) its paper-model core, the same
-    fields without the model's own (the linearisation of :func:`hydroservo.loop_margins` is the
-    paper model's; the spool lag or the chamber split is left out of the design)."""
-    from ..registry import PAPER_PLANT, entry_for_plant
-
-    if entry_for_plant(plant).name == PAPER_PLANT:
-        return plant
-    return PlantParams(**{f.name: getattr(plant, f.name) for f in dataclasses.fields(PlantParams)})
-
-
-def design_violation(plant: PlantParams, base, a: float, b: float) -> float:
-    """The margin rule's violation (0: met) of ``base`` scaled by (a, b) on ``plant``: the worst of
-    one sample of delay and none at the paper's Ts (the delayed loop first: it is the one that
-    usually fails, and a failure needs no second loop)."""
-    from ..analysis.margins import loop_margins
-    from ..experiments.tuning.constraints import margin_violation
-    from ..simulation.settings import PAPER_DT
-
-    c = base.replace(**shape_scaled(base, a, b))
-    worst = 0.0
-    for delay in (1, 0):
-        worst = max(worst, margin_violation(loop_margins(plant, c, PAPER_DT, delay)))
-        if worst > 0.0:
-            break
-    return worst
-
-
-def undamped(plant: PlantParams) -> bool:
-    """Whether the linearised plant at rest has a resonance on the imaginary axis (B = Ct = 0: the
-    critically-centred valve adds no damping at u = 0). No PID with kp, ki, kd ≥ 0 stabilises it:
-    the root locus leaves the pole jω_h at the angle ∠C(jω_h) ∈ (−90°, 90°), into the right
-    half-plane (and sampling only adds lag), so the design search is skipped."""
-    from ..analysis.linear import linearize
-
-    lam = np.linalg.eigvals(linearize(plant)[0])
-    return bool(any(abs(x) > 0.0 and abs(x.real) <= 1e-12 * abs(x) for x in lam))
-
-
-@functools.lru_cache(maxsize=256)
-def loop_design(plant: PlantParams, base) -> LoopDesign:
-    """The (a, b) of the PID design of :meth:`PID.for_plant` for ``base``'s loop on ``plant`` (a
-    paper-model plant, :func:`design_plant`).
-
-    The family is the base loop's shape moved in frequency and gain, C'(s) = a·C(s/b) with
-    a = g·b/r_q: for the plant G(s) = (r_q·K_q/A)·P(s/r_ω) of a cylinder whose resonance is
-    r_ω times the paper's (r_q: :func:`flow_gain_ratio`), L'(b·σ) = g·L(σ) below the resonance,
-    i.e. g = 1 keeps the loop the base's in units of b (L invariant in units of ω_h at b = r_ω).
-    The search, each candidate judged by :func:`design_violation`:
-
-    1. b = r_ω·DESIGN_B_STEP^k, k = 0, 1, ..., down to min(1, r_ω): the fastest first (tracking
-       error at a reference frequency ω falls as 1/(g·b²): the integral term, a·b·ki, dominates
-       there);
-    2. at each b, g = 1 if it meets the rule, else the first g = DESIGN_G_STEP^j ≥ DESIGN_G_MIN
-       that does, refined by bisection against the g above it (which did not) to DESIGN_G_RTOL;
-       the design is the first b with an admissible g, at the largest admissible g found;
-    3. none (or an undamped plant, :func:`undamped`): b = min(1, r_ω), g = DESIGN_G_MIN, the
-       smallest loop of the family, with ``reason`` set (a :class:`DesignWarning`).
-
-    For the paper's plant r_ω = r_q = 1 and the class-default loop meets the rule, so a = b = 1.
-    """
-    from .interface import plant_time_scales
-
-    r_omega = plant_time_scales(plant)[0]
-    r_q = flow_gain_ratio(plant)
-    b_last = min(1.0, r_omega)
-    if undamped(plant):
-        reason = "its linearised resonance is undamped (B = Ct = 0): no PID on the position error stabilises it"
-        a = DESIGN_G_MIN * b_last / r_q
-        return LoopDesign(a, b_last, DESIGN_G_MIN, design_violation(plant, base, a, b_last), reason)
-    b = r_omega
-    while True:
-        above = None  # the last g scanned that broke the rule
-        g = 1.0
-        while g >= DESIGN_G_MIN * (1.0 - 1e-12):
-            if design_violation(plant, base, g * b / r_q, b) == 0.0:
-                if above is not None:  # bisect [g, above] on a log scale to DESIGN_G_RTOL
-                    lo, hi = g, above
-                    while hi / lo > 1.0 + DESIGN_G_RTOL:
-                        mid = math.sqrt(lo * hi)
-                        if design_violation(plant, base, mid * b / r_q, b) == 0.0:
-                            lo = mid
-                        else:
-                            hi = mid
-                    g = lo
-                return LoopDesign(g * b / r_q, b, g, 0.0)
-            above, g = g, g * DESIGN_G_STEP
-        if b <= b_last * (1.0 + 1e-12):
-            break
-        b = max(b * DESIGN_B_STEP, b_last)
-    a = DESIGN_G_MIN * b_last / r_q
-    return LoopDesign(a, b_last, DESIGN_G_MIN, design_violation(plant, base, a, b_last),
-                      "no loop of the family meets the margin rule at Ts = 0.5 ms")
-
-
-def feedback_design(base, plant) -> dict:
-    """The PID rule of :meth:`PID.for_plant` on ``base``'s feedback gains (a PID or a PIDFF):
-    kp, ki, kd, τ_d of :func:`shape_scaled` with the (a, b) of :func:`loop_design` on
-    :func:`design_plant` of ``plant``, and the plant's u_max. Warns (:class:`DesignWarning`) when
-    the design does not meet the margin rule."""
-    design = loop_design(design_plant(plant), base)
-    if design.reason:
-        warnings.warn(f"{type(base).__name__}.for_plant: {design.reason}; the design (g = {design.g:g}, "
-                      f"b = {design.b:.4g}) has margin violation {design.violation:.3g} (6 dB / 30° not met)",
-                      DesignWarning, stacklevel=3)
-    return dict(shape_scaled(base, design.a, design.b), u_max=plant.u_max)
 
 
 class PIDTag(NamedTuple):

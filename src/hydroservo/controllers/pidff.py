@@ -20,7 +20,8 @@ from .. import status
 from ..fields import param, paramset
 from ..plants.cylinder import PlantParams, saturate
 from ..registry import register_controller
-from .pid import PID, STATE, X, feedback_design, pid_feedback, pid_init
+from .pid import PID, STATE, X, pid_feedback, pid_init
+from .pid_design import feedback_design
 from .prefilter import OffsetBlendParams, offset_blend
 
 __all__ = ["PIDFF", "feedforward_gains"]
@@ -80,9 +81,9 @@ class PIDFF(OffsetBlendParams):
     @classmethod
     def for_plant(cls, plant: PlantParams, tolerance=None, **changes) -> PIDFF:
         """PIDFF designed for ``plant``: its feedback gains by :meth:`PID.for_plant`'s rule
-        (:func:`~hydroservo.controllers.pid.feedback_design`: the PIDFF default's own loop shape
+        (:func:`~hydroservo.controllers.pid_design.feedback_design`: the PIDFF default's own loop shape
         moved in frequency and gain until its loop meets 6 dB / 30° on the plant, a
-        :class:`~hydroservo.controllers.pid.DesignWarning` where none does) and kv, ka of
+        :class:`~hydroservo.DesignWarning` where none does) and kv, ka of
         :func:`feedforward_gains` (``changes`` win). ``tolerance`` is checked and otherwise
         unused (a PIDFF has no Ω_θ)."""
         from ..simulation.single import check_plant
