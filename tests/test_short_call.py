@@ -92,7 +92,9 @@ def test_a_replaced_state_declaration_gets_its_own_slots():
 
 @pytest.mark.parametrize("row", [np.arange(3.0), [1.0, 2.0], np.ones((2, 3)), 4.0])
 def test_stacked_is_np_stack(row):
-    one = ex._stacked([row])
+    from hydroservo.simulation.inputs import stacked
+
+    one = stacked([row])
     want = np.stack([row])
     assert one.shape == want.shape and one.dtype == want.dtype and np.array_equal(one, want)
     if isinstance(row, np.ndarray):

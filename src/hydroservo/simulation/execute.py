@@ -18,11 +18,12 @@ from ..errors import ParameterError, ParameterTypeError
 from .kernel import loop_for, run_threaded
 from ..signals.references import CallableReference, reference as named_reference
 from ..registry import ControllerEntry, PlantEntry, entry_for_controller, entry_for_plant
-from .inputs import (EVAL_CHUNK, PURE_REFERENCES, STREAM_SAMPLES, evaluate_reference, reference_rows, reference_span,
+from .inputs import (EVAL_CHUNK, PURE_REFERENCES, STREAM_SAMPLES, stacked, evaluate_reference, reference_rows,
+                     reference_span,
                      table_rows, tables)
 from .memory import check_memory, estimate_bytes
 from .stack import params_size
-from .settings import default_tracking_bound, tracking_bound_cap, tracking_bound_of_span
+from .settings import tracking_bound_cap, tracking_bound_of_span
 from ..outcomes.summary import ACC_NAMES, N_ACC, saturation_level, steady_start
 from ..status import Status
 
@@ -197,7 +198,7 @@ def execute(runs: list[Run], n: int, dt: float, nsub: int, position_limit: float
     ref_objs, ref_index = _distinct_references(runs)
     refs = [evaluate_reference(ref, n=n, dt=dt) for ref in ref_objs]
     # one reference (a long run's case): a view, not a copy of its n × 4 floats
-    refs_arr = refs[0][np.newaxis] if len(refs) == 1 and refs[0].flags.writeable else _stacked(refs)
+    refs_arr = refs[0][np.newaxis] if len(refs) == 1 and refs[0].flags.writeable else stacked(refs)
     # the default bound reads the span of x_d: once per distinct reference, where some run needs it
     spans = ([reference_span(obj, ref) for obj, ref in zip(ref_objs, refs)]
              if any(r.tracking_bound is None for r in runs) else None)
@@ -261,14 +262,14 @@ class _Group:
         ce, pe = runs[0].controller_entry, runs[0].plant_entry
         self.runs, self.ce, self.pe = runs, ce, pe
         g = len(runs)
-        self.cps = _stacked([r.controller.to_array() for r in runs])
-        self.pps = _stacked([r.plant.to_array() for r in runs])
+        self.cps = stacked([r.controller.to_array() for r in runs])
+        self.pps = stacked([r.plant.to_array() for r in runs])
         for arr, entry in ((self.cps, ce), (self.pps, pe)):  # the loop copies exactly the declared length
             size = params_size(entry)
             if size is not None and arr.shape[1] != size:
                 raise ParameterTypeError(f"{entry.cls.__name__}.to_array()", f"{arr.shape[1]} values",
                                          f"the {size} values its class's layout packs (SLOTS, N_PACKED)")
-        self.x = _stacked([r.x0 for r in runs])  # the plant state: x(0), then where a segment left it
+        self.x = stacked([r.x0 for r in runs])  # the plant state: x(0), then where a segment left it
         self.noise_y = np.array([r.noise_std for r in runs])
         self.noise_p = np.array([r.pressure_noise_std for r in runs])
         self.seeds = np.array([kernel_seed(r.seed) for r in runs], dtype=np.int64)
@@ -327,14 +328,6 @@ def _log_arrays(runs: int, rows: int, widths: dict) -> tuple:
     return tuple(out)
 
 
-def _stacked(rows: list) -> np.ndarray:
-    """``np.stack(rows)``: a new array with one leading row per entry; a single entry without
-    ``np.stack``'s overhead (a short run's case)."""
-    if len(rows) == 1:
-        return np.array(rows[0], ndmin=np.ndim(rows[0]) + 1)
-    return np.stack(rows)
-
-
 def _theta1_floor(ctrl, entry=None) -> float:
     """θ̂1 at or below which the estimate counts as pinned at its lower bound: −inf for a
     controller that declares no θ̂ (its state declaration) or has no ``theta_min``
@@ -387,7 +380,7 @@ def _execute_streamed(runs, specs, n: int, dt: float, nsub: int, position_limit:
     raw, spans = _stream(runs, specs, ref_objs, ref_index, first, provisional, n, dt, nsub, position_limit,
                          steady_window, threads, need_range=not given.all())
     bounds = np.array([provisional[i] if given[i] else
-                       default_tracking_bound(np.array(spans[ref_index[i]]), r.plant, start[i])
+                       tracking_bound_of_span(spans[ref_index[i]][1] - spans[ref_index[i]][0], r.plant, start[i])
                        for i, r in enumerate(runs)])
     again = np.flatnonzero(~given & ~(raw.acc[:, _MAX_ABS_E] <= bounds))  # NaN: run again
     if again.size:

@@ -17,7 +17,7 @@ from ..signals.references import MultiSine, PointToPoint, Sine
 from .settings import position_span
 
 __all__ = ["EVAL_CHUNK", "STREAM_SAMPLES", "PURE_REFERENCES", "sample_times", "evaluate_reference", "reference_span", "tables",
-           "reference_rows", "table_rows"]
+           "reference_rows", "table_rows", "stacked"]
 
 
 _reference_cache: dict = {}
@@ -148,10 +148,16 @@ def _grouped(specs: list, evaluate):
             keys[key] = len(rows)
             rows.append(evaluate(key, func, name))
         index[i], scale[i] = keys[key], sc
-    tabs = (rows[0][np.newaxis] if len(rows) == 1 and rows[0].flags.writeable
-            else np.array(rows[0], ndmin=2) if len(rows) == 1 and rows[0].ndim == 1  # np.stack, for less
-            else np.stack(rows) if rows else np.zeros((1, 0)))
+    tabs = rows[0][np.newaxis] if len(rows) == 1 and rows[0].flags.writeable else stacked(rows)
     return tabs, index, scale
+
+
+def stacked(rows: list) -> np.ndarray:
+    """``np.stack(rows)``: a new array with one leading row per entry; a single entry without
+    ``np.stack``'s overhead (a short run's case)."""
+    if len(rows) == 1:
+        return np.array(rows[0], ndmin=np.ndim(rows[0]) + 1)
+    return np.stack(rows)
 
 
 def tables(specs: list, n: int, dt: float, nsub: int):
