@@ -147,32 +147,46 @@ def loop_design(plant: PlantParams, base) -> LoopDesign:
     r_q = flow_gain_ratio(plant)
     b_last = min(1.0, r_omega)
     if undamped(plant):
-        reason = "its linearised resonance is undamped (B = Ct = 0): no PID on the position error stabilises it"
-        a = DESIGN_G_MIN * b_last / r_q
-        return LoopDesign(a, b_last, DESIGN_G_MIN, design_violation(plant, base, a, b_last), reason)
+        return _smallest_loop(plant, base, b_last, r_q, "its linearised resonance is undamped (B = Ct = 0): no PID "
+                              "on the position error stabilises it")
     b = r_omega
     while True:
-        above = None  # the last g scanned that broke the rule
-        g = 1.0
-        while g >= DESIGN_G_MIN * (1.0 - 1e-12):
-            if design_violation(plant, base, g * b / r_q, b) == 0.0:
-                if above is not None:  # bisect [g, above] on a log scale to DESIGN_G_RTOL
-                    lo, hi = g, above
-                    while hi / lo > 1.0 + DESIGN_G_RTOL:
-                        mid = math.sqrt(lo * hi)
-                        if design_violation(plant, base, mid * b / r_q, b) == 0.0:
-                            lo = mid
-                        else:
-                            hi = mid
-                    g = lo
-                return LoopDesign(g * b / r_q, b, g, 0.0)
-            above, g = g, g * DESIGN_G_STEP
+        g = _largest_admissible_g(plant, base, b, r_q)
+        if g is not None:
+            return LoopDesign(g * b / r_q, b, g, 0.0)
         if b <= b_last * (1.0 + 1e-12):
             break
         b = max(b * DESIGN_B_STEP, b_last)
+    return _smallest_loop(plant, base, b_last, r_q, "no loop of the family meets the margin rule at Ts = 0.5 ms")
+
+
+def _largest_admissible_g(plant: PlantParams, base, b: float, r_q: float) -> float | None:
+    """Step 2 of :func:`loop_design` at the frequency factor ``b``: g = 1 if it meets the rule, else
+    the first g = DESIGN_G_STEP^j ≥ DESIGN_G_MIN that does, bisected on a log scale against the g
+    above it (which did not) to DESIGN_G_RTOL; None when no scanned g meets it."""
+    above = None  # the last g scanned that broke the rule
+    g = 1.0
+    while g >= DESIGN_G_MIN * (1.0 - 1e-12):
+        if design_violation(plant, base, g * b / r_q, b) == 0.0:
+            if above is None:
+                return g
+            lo, hi = g, above
+            while hi / lo > 1.0 + DESIGN_G_RTOL:
+                mid = math.sqrt(lo * hi)
+                if design_violation(plant, base, mid * b / r_q, b) == 0.0:
+                    lo = mid
+                else:
+                    hi = mid
+            return lo
+        above, g = g, g * DESIGN_G_STEP
+    return None
+
+
+def _smallest_loop(plant: PlantParams, base, b_last: float, r_q: float, reason: str) -> LoopDesign:
+    """Step 3 of :func:`loop_design`: the family's smallest loop (b = ``b_last``, g = DESIGN_G_MIN),
+    its violation and ``reason``."""
     a = DESIGN_G_MIN * b_last / r_q
-    return LoopDesign(a, b_last, DESIGN_G_MIN, design_violation(plant, base, a, b_last),
-                      "no loop of the family meets the margin rule at Ts = 0.5 ms")
+    return LoopDesign(a, b_last, DESIGN_G_MIN, design_violation(plant, base, a, b_last), reason)
 
 
 def feedback_design(base, plant) -> dict:
