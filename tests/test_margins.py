@@ -33,6 +33,23 @@ def test_the_previous_pid_default_as_measured():
     assert "PM" in str(m0)
 
 
+def test_the_default_pid_meets_the_margin_rule():
+    """docs/interpretation.md, "Loop margins": the default PID's table, delay 0 and 1."""
+    plant = hs.PlantParams()
+    rows = {0: (7.05, 31.4, 2.99, 0.99941), 1: (6.72, 30.8, 3.05, 0.99943)}
+    for delay, (gm_db, pm, ms, rho) in rows.items():
+        m = hs.loop_margins(plant, hs.PID(), delay_samples=delay)
+        assert round(m.upper_gain_margin_db, 2) == gm_db and round(m.worst_phase_margin, 1) == pm
+        assert round(m.sensitivity_peak, 2) == ms and round(m.spectral_radius, 5) == rho
+        assert [round(w, 1) for w in m.gain_crossovers] == [4.0, 17.8, 21.4]
+        assert m.lower_gain_margin < 1e-6  # not conditionally stable in any practical sense
+    from hydroservo.experiments.studies.fairness import tuned_controllers
+
+    previous = tuned_controllers()["pid"]
+    assert round(hs.loop_margins(plant, previous).sensitivity_peak, 1) == 29.9
+    assert round(hs.loop_margins(plant, previous, delay_samples=1).sensitivity_peak, -2) == 1800
+
+
 def test_sensitivity_peak_is_the_largest_inverse_return_difference():
     plant, pid = hs.PlantParams(), hs.PID(kp=10.0, ki=50.0, kd=4.0, tau_d=1e-4)
     from scipy.linalg import expm
