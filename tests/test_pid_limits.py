@@ -1,0 +1,111 @@
+"""What a PID with accepted margins can track on the paper's plant
+(:mod:`hydroservo.analysis.pid_limits`; docs/interpretation.md, "What a PID with accepted margins
+can track"): the numbers the docs quote, recomputed here, and the screen's promise that it never
+drops a PID the margin rule accepts.
+
+Runtime: about 15-30 s (one grid search of 11,400 PIDs and two local searches).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import hydroservo as hs
+from hydroservo.analysis.linear import pid_loop
+from hydroservo.analysis.pid_limits import gain_grid, pid_tracking_limits, screened
+from hydroservo.controllers.pid_design import design_violation
+from hydroservo.experiments.scenario import Scenario, run_scenarios
+from hydroservo.experiments.studies import family as fm
+from hydroservo.simulation.settings import PAPER_DT, TRACKING_FRACTION, RunSettings
+
+#: A sine's tracking bound as a share of its amplitude: 20 % of its span 2·A.
+SINE_BOUND = 2.0 * TRACKING_FRACTION
+
+
+@pytest.fixture(scope="module")
+def limits():
+    slow, fast = pid_tracking_limits(omegas=(math.pi, 4.0 * math.pi))
+    return slow, fast
+
+
+def _sensitivity_python_control(pid: hs.PID, omega: float) -> float:
+    """|1/(1 + L)| at ω, the worse of delay 0 and 1, from python-control's own loop objects."""
+    out = 0.0
+    for delay in (0, 1):
+        loop, _ = pid_loop(hs.PlantParams(), pid, PAPER_DT, delay)
+        z = np.exp(1j * omega * PAPER_DT)
+        out = max(out, abs(1.0 / (1.0 + complex(np.ravel(loop(z))[0]))))
+    return out
+
+
+def test_no_pid_with_accepted_margins_follows_a_2_hz_sine(limits):
+    _, fast = limits
+    assert fast.pid is not None and design_violation(hs.PlantParams(), fast.pid, 1.0, 1.0) == 0.0
+    assert fast.sensitivity == pytest.approx(_sensitivity_python_control(fast.pid, fast.omega), rel=1e-9)
+    # the docs: 0.54 at best, against the tracking bound's 0.4 of the amplitude
+    assert round(fast.sensitivity, 2) == 0.54 and fast.sensitivity > SINE_BOUND
+    assert fast.sensitivity <= fast.grid_sensitivity == pytest.approx(0.58, abs=0.005)
+
+
+def test_at_half_a_hertz_the_steady_state_is_within_reach_and_the_default_is_far_from_it(limits):
+    slow, _ = limits
+    assert slow.pid is not None and design_violation(hs.PlantParams(), slow.pid, 1.0, 1.0) == 0.0
+    assert slow.sensitivity == pytest.approx(_sensitivity_python_control(slow.pid, slow.omega), rel=1e-9)
+    assert round(slow.sensitivity, 2) == 0.31 and slow.sensitivity < SINE_BOUND
+    assert round(slow.grid_sensitivity, 2) == 0.43
+    # the default PID (chosen for completion on the selection study's design set) leaves 0.85 at 0.5 Hz
+    assert round(_sensitivity_python_control(hs.PID(), math.pi), 2) == 0.85
+    assert round(slow.pid.ki / hs.PID().ki, 1) == 4.4  # the difference: four times the integral gain
+
+
+def test_the_start_from_rest_is_what_the_half_hertz_pid_still_loses(limits):
+    slow, _ = limits
+    best = slow.pid
+    ref = fm.sine_from_rest(0.05, 0.5)
+    r = hs.simulate(hs.PlantParams(), best, ref, duration=fm.DURATION)
+    assert r.status == "lost_tracking" and r.t_stop < 1.0  # within the first half cycle
+    # with the paper's ramped sine1 (same 0.5 Hz) it completes where the default loses tracking
+    assert hs.simulate(hs.PlantParams(), best, "sine1").status == "ok"
+    assert hs.simulate(hs.PlantParams(), hs.PID(), "sine1").status == "lost_tracking"
+
+
+def test_the_half_hertz_pid_on_the_family_against_the_default(limits):
+    """docs: it completes 13 of the 22 references (the default 14), losing the 1 cm sine at 2 Hz,
+    with a final error 1.2-4.5× smaller where both complete."""
+    slow, _ = limits
+    runs = {}
+    for name, ctrl in (("default", hs.PID()), ("best", slow.pid)):
+        scen = [Scenario(hs.PlantParams(), ctrl, ref, RunSettings(duration=fm.DURATION, steady_window=fm.WINDOW), 0,
+                         label=label) for label, ref in fm.family().items()]
+        runs[name] = {sc.label: o for sc, o in zip(scen, run_scenarios(scen, on_error="record"))}
+    done = {k: {lab for lab, o in r.items() if o.ok} for k, r in runs.items()}
+    assert len(done["default"]) == 14 and len(done["best"]) == 13 and len(runs["best"]) == 22
+    assert done["default"] - done["best"] == {"sine from rest 0.01 m 2 Hz"}
+    ratios = [runs["default"][lab].metrics["steady_max_abs_error"] / runs["best"][lab].metrics["steady_max_abs_error"]
+              for lab in done["default"] & done["best"]]
+    assert round(min(ratios), 1) == 1.2 and round(max(ratios), 1) == 4.5
+
+
+def test_the_screen_never_drops_a_pid_the_rule_accepts():
+    rng = np.random.default_rng(7)
+    d = hs.PID()
+    # around the default, ×/÷ 1.6 on each gain: both sides of the rule's boundary
+    gains = np.exp(rng.uniform(-np.log(1.6), np.log(1.6), size=(40, 3))) * np.array([d.kp, d.ki, d.kd])
+    gains = np.vstack([[d.kp, d.ki, d.kd], gains])
+    kept = screened(hs.PlantParams(), gains, d.tau_d, PAPER_DT)
+    accepted = np.array([design_violation(hs.PlantParams(), d.replace(kp=g[0], ki=g[1], kd=g[2]), 1.0, 1.0) == 0.0
+                         for g in gains])
+    assert accepted.sum() >= 5 and (~accepted).sum() >= 5  # the sample holds both kinds
+    assert np.all(kept[accepted])
+    assert kept[0] and accepted[0]  # the class default meets the rule
+
+
+@pytest.mark.parametrize("field, bad", [("kp", [-1.0]), ("ki", []), ("kd", [math.nan])])
+def test_bad_grid_is_refused_naming_the_field(field, bad):
+    axes = dict(kp=[1.0], ki=[1.0], kd=[1.0])
+    axes[field] = bad
+    with pytest.raises(hs.ParameterError, match=rf"^{field} = "):
+        gain_grid(**axes)
