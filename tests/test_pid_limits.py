@@ -10,11 +10,14 @@ from __future__ import annotations
 
 import math
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
 import hydroservo as hs
 from hydroservo.analysis.linear import pid_loop
+from hydroservo.config import load_config
 from hydroservo.analysis.pid_limits import gain_grid, pid_tracking_limits, screened
 from hydroservo.controllers.pid_design import design_violation
 from hydroservo.experiments.scenario import Scenario, run_scenarios
@@ -87,6 +90,14 @@ def test_the_half_hertz_pid_on_the_family_against_the_default(limits):
     ratios = [runs["default"][lab].metrics["steady_max_abs_error"] / runs["best"][lab].metrics["steady_max_abs_error"]
               for lab in done["default"] & done["best"]]
     assert round(min(ratios), 1) == 1.2 and round(max(ratios), 1) == 4.5
+
+
+def test_on_the_undamped_cylinder_no_pid_of_the_grid_is_even_stable():
+    """hopsan_position_servo (B = Ct = 0, its valve critically centred in eq. 5): the linearised
+    resonance sits on the imaginary axis and no PID moves it left (docs)."""
+    plant = load_config(Path(__file__).parents[1] / "examples" / "cylinders" / "hopsan_position_servo.toml").plant
+    (lim,) = pid_tracking_limits(plant, omegas=(math.pi,))
+    assert lim.candidates == 11_400 and lim.screened == 0 and lim.pid is None and lim.sensitivity == math.inf
 
 
 def test_the_screen_never_drops_a_pid_the_rule_accepts():
