@@ -9,6 +9,7 @@ import dataclasses
 import itertools
 import math
 
+import numpy as np
 import pytest
 
 import hydroservo as hs
@@ -178,19 +179,51 @@ def test_the_published_set_has_one_undamped_cylinder_and_the_rest_damped():
 
 
 @pytest.mark.parametrize("name", DAMPED)
-@pytest.mark.parametrize("cls", [hs.PID, hs.PIDFF], ids=["pid", "pidff"])
-def test_the_designed_loop_meets_the_margin_rule_on_each_damped_cylinder(cls, name):
+def test_the_designed_pid_loop_meets_the_margin_rule_on_each_damped_cylinder(name):
     """6 dB / 30°, delay 0 and 1, Ts = 0.5 ms, on the full-resolution margins of the plant's own
-    linearisation; PIDFF's own loop shape cannot on Esposito's cylinder (a DesignWarning)."""
+    linearisation."""
     plant = CYLINDERS[name]
-    d = pid_design.loop_design(plant, cls())
-    if cls is hs.PIDFF and name == "esposito_ex17_2":
-        assert not d.meets_margins and d.reason
-        with pytest.warns(pid_design.DesignWarning, match="margin violation"):
-            cls.for_plant(plant)
-        return
+    d = pid_design.loop_design(plant, hs.PID())
     assert d.meets_margins and not d.reason
-    assert _violation(plant, cls.for_plant(plant)) == 0.0
+    assert _violation(plant, hs.PID.for_plant(plant)) == 0.0
+
+
+@pytest.mark.parametrize("name", sorted(CYLINDERS))
+def test_the_designed_pidff_loop_meets_the_margin_rule_on_every_cylinder(name, recwarn):
+    """With the load-pressure feedback of pid_design.pressure_feedback, on the undamped cylinder too,
+    and no DesignWarning; without it, PIDFF's own loop shape cannot on Esposito's cylinder."""
+    plant = CYLINDERS[name]
+    c = hs.PIDFF.for_plant(plant)
+    assert not [w for w in recwarn if issubclass(w.category, pid_design.DesignWarning)]
+    assert c.kp_L > 0.0 and _violation(plant, c) == 0.0
+    if name == "esposito_ex17_2":
+        assert not pid_design.loop_design(plant, hs.PIDFF()).meets_margins  # kp_L = 0: ≈ 21° at best
+
+
+@pytest.mark.parametrize("name", sorted(CYLINDERS))
+def test_the_pressure_feedback_lifts_the_damping_to_the_paper_plants(name):
+    """kp_L acts on eq. (2) as the extra leakage K_q·kp_L (K_q = kt·√Ps): the plant with that leakage
+    has the paper plant's damping ratio; the paper's plant, as damped as itself, gets none."""
+    plant = CYLINDERS[name]
+    kp_l = pid_design.pressure_feedback(plant)
+    zeta = pid_design.damping_ratio(plant.replace(Ct=plant.Ct + plant.kt * math.sqrt(plant.Ps) * kp_l))
+    assert zeta == pytest.approx(pid_design.damping_ratio(hs.PlantParams()), rel=1e-6)
+    assert pid_design.pressure_feedback(hs.PlantParams()) == 0.0
+    assert pid_design.damping_ratio(hs.PlantParams()) == pytest.approx(0.131, abs=5e-4)
+    # the same ζ from the closed form of the linearised mode, B and the leakage together
+    c = plant.pressure_gain
+    p1, p0 = plant.B / plant.m + c * plant.Ct, c * (plant.A ** 2 / plant.m + plant.Ct * plant.B / plant.m)
+    lam = np.roots([1.0, p1, p0])  # s² + p1·s + p0 of the (ẏ, P_L) block at rest
+    assert pid_design.damping_ratio(plant) == pytest.approx(-lam[0].real / abs(lam[0]), rel=1e-9)
+
+
+def test_a_user_kp_l_is_designed_with():
+    plant = CYLINDERS["esposito_ex17_2"]
+    with pytest.warns(pid_design.DesignWarning):  # PIDFF's own shape alone cannot hold this one
+        c = hs.PIDFF.for_plant(plant, kp_L=0.0)
+    assert c.kp_L == 0.0 and c.ka == pytest.approx(hs.controllers.pidff.feedforward_gains(plant)[1])
+    with pytest.raises(hs.ParameterError, match="PIDFF.kp_L"):
+        hs.PIDFF.for_plant(plant, kp_L=-1.0)
 
 
 @pytest.mark.parametrize("name", DAMPED)

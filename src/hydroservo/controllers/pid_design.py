@@ -16,7 +16,7 @@ from ..errors import HydroservoWarning
 from ..plants.cylinder import PlantParams
 
 __all__ = ["DesignWarning", "LoopDesign", "loop_design", "feedback_design", "shape_scaled", "flow_gain_ratio",
-           "design_plant", "design_violation", "undamped"]
+           "design_plant", "design_violation", "undamped", "damping_ratio", "pressure_feedback"]
 
 
 #: Design search (docs/interpretation.md, "Designing for a plant: for_plant"): the frequency
@@ -119,6 +119,37 @@ def undamped(plant: PlantParams) -> bool:
     return bool(any(abs(x) > 0.0 and abs(x.real) <= 1e-12 * abs(x) for x in lam))
 
 
+def damping_ratio(plant: PlantParams) -> float:
+    """ζ of the hydraulic mode of ``plant`` linearised at rest (the complex pair of eqs. 1, 2, 5:
+    −Re λ / |λ|); 1 where the mode is not oscillatory."""
+    from ..analysis.linear import linearize
+
+    lam = np.linalg.eigvals(linearize(plant)[0])
+    pair = lam[np.abs(lam.imag) > 0.0]
+    return float(-pair[0].real / abs(pair[0])) if pair.size else 1.0
+
+
+def pressure_feedback(plant: PlantParams) -> float:
+    """The load-pressure feedback kp_L [V/Pa] of :meth:`PIDFF.for_plant`: the gain that lifts the
+    damping ratio of ``plant``'s hydraulic mode to the paper plant's (ζ = 0.13), 0 where it is
+    that damped already (so 0 on the paper's plant).
+
+    The feedback u = … − kp_L·P_L enters eq. (5) at P_L = 0 as the flow −K_q·kp_L·P_L
+    (K_q = kt·√Ps): the leakage C_t of eq. (2) grows by K_q·kp_L. The added leakage is the root
+    of ζ(C_t + ΔC_t) = ζ_paper on the plant's own linearisation (:func:`damping_ratio`)."""
+    from scipy.optimize import brentq
+
+    target = damping_ratio(PlantParams())
+    if damping_ratio(plant) >= target:
+        return 0.0
+    f = lambda dc: damping_ratio(plant.replace(Ct=plant.Ct + dc)) - target  # noqa: E731
+    hi = max(plant.Ct, 1e-15)
+    while f(hi) < 0.0:  # ζ grows with the leakage: bracket the root
+        hi *= 4.0
+    dc = brentq(f, 0.0, hi, xtol=1e-6 * hi, rtol=1e-12)
+    return float(dc / (plant.kt * math.sqrt(plant.Ps)))
+
+
 @functools.lru_cache(maxsize=256)
 def loop_design(plant: PlantParams, base) -> LoopDesign:
     """The (a, b) of the PID design of :meth:`PID.for_plant` for ``base``'s loop on ``plant`` (a
@@ -136,8 +167,9 @@ def loop_design(plant: PlantParams, base) -> LoopDesign:
     2. at each b, g = 1 if it meets the rule, else the first g = DESIGN_G_STEP^j ≥ DESIGN_G_MIN
        that does, refined by bisection against the g above it (which did not) to DESIGN_G_RTOL;
        the design is the first b with an admissible g, at the largest admissible g found;
-    3. none (or an undamped plant, :func:`undamped`): b = min(1, r_ω), g = DESIGN_G_MIN, the
-       smallest loop of the family, with ``reason`` set (a :class:`DesignWarning`).
+    3. none (or an undamped plant, :func:`undamped`, under a base without load-pressure
+       feedback kp_L): b = min(1, r_ω), g = DESIGN_G_MIN, the smallest loop of the family, with
+       ``reason`` set (a :class:`DesignWarning`).
 
     For the paper's plant r_ω = r_q = 1 and the class-default loop meets the rule, so a = b = 1.
     """
@@ -146,7 +178,7 @@ def loop_design(plant: PlantParams, base) -> LoopDesign:
     r_omega = plant_time_scales(plant)[0]
     r_q = flow_gain_ratio(plant)
     b_last = min(1.0, r_omega)
-    if undamped(plant):
+    if undamped(plant) and not getattr(base, "kp_L", 0.0):  # pressure feedback damps what the plant does not
         return _smallest_loop(plant, base, b_last, r_q, "its linearised resonance is undamped (B = Ct = 0): no PID "
                               "on the position error stabilises it")
     b = r_omega

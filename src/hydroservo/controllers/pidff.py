@@ -16,12 +16,13 @@ from typing import NamedTuple
 
 from numba import njit
 
+from .. import _validate as v
 from .. import status
 from ..fields import param, paramset
 from ..plants.cylinder import PlantParams, saturate
 from ..registry import register_controller
 from .pid import PID, STATE, X, pid_feedback, pid_init
-from .pid_design import feedback_design
+from .pid_design import design_plant, feedback_design, pressure_feedback
 from .prefilter import OffsetBlendParams, offset_blend
 
 __all__ = ["PIDFF", "feedforward_gains"]
@@ -80,18 +81,30 @@ class PIDFF(OffsetBlendParams):
 
     @classmethod
     def for_plant(cls, plant: PlantParams, tolerance=None, **changes) -> PIDFF:
-        """PIDFF designed for ``plant``: its feedback gains by :meth:`PID.for_plant`'s rule
-        (:func:`~hydroservo.controllers.pid_design.feedback_design`: the PIDFF default's own loop shape
-        moved in frequency and gain until its loop meets 6 dB / 30° on the plant, a
-        :class:`~hydroservo.DesignWarning` where none does) and kv, ka of
-        :func:`feedforward_gains` (``changes`` win). ``tolerance`` is checked and otherwise
-        unused (a PIDFF has no Ω_θ)."""
+        """PIDFF designed for ``plant``.
+
+        * kp_L: :func:`~hydroservo.controllers.pid_design.pressure_feedback`, the load-pressure
+          feedback that lifts the plant's hydraulic damping ratio to the paper plant's (0 where
+          the plant is that damped: on the paper's plant, so ``PIDFF.for_plant(PlantParams()) ==
+          PIDFF()``); a ``kp_L`` in ``changes`` is designed with instead.
+        * kp, ki, kd, τ_d: :meth:`PID.for_plant`'s rule
+          (:func:`~hydroservo.controllers.pid_design.feedback_design`: the PIDFF default's own
+          loop shape moved in frequency and gain until its loop, with that kp_L, meets 6 dB / 30°
+          on the plant; a :class:`~hydroservo.DesignWarning` where none does).
+        * kv, ka: :func:`feedforward_gains`, ka plus kp_L·m/A (the feedback takes kp_L·P_L off
+          the voltage that accelerating the mass needs, P_L = m·ẍ_d/A: it is fed forward).
+
+        ``changes`` win. ``tolerance`` is checked and otherwise unused (a PIDFF has no Ω_θ)."""
         from ..simulation.single import check_plant
         from .interface import check_tolerance
 
         check_tolerance(cls.__name__, tolerance)
         kv, ka = feedforward_gains(check_plant(plant))
-        return cls(**{**feedback_design(cls(), plant), "kv": kv, "ka": ka, **changes})
+        kp_l = (v.nonnegative(f"{cls.__name__}.kp_L", changes["kp_L"]) if "kp_L" in changes
+                else pressure_feedback(design_plant(plant)))
+        # the feedback takes kp_L·P_L off u; accelerating the mass needs P_L = m·ẍ_d/A: fed forward
+        ka += kp_l * plant.m / plant.A
+        return cls(**{**feedback_design(cls(kp_L=kp_l), plant), "kv": kv, "ka": ka, "kp_L": kp_l, **changes})
 
     def pid(self) -> PID:
         """The feedback part alone, as a :class:`~hydroservo.PID`."""
