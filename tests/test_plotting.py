@@ -301,3 +301,24 @@ def test_thinned_line_keeps_the_extremes_of_every_bin(n, bins):
         whole, kept = y[b * k:(b + 1) * k], yy[(which >= b * k) & (which < (b + 1) * k)]
         assert np.nanmin(whole) == np.nanmin(kept) and np.nanmax(whole) == np.nanmax(kept)
     assert np.array_equal(which[which >= bins * k], np.arange(bins * k, n))
+
+
+# --------------------------------------------------------------------------- the PNG writer
+
+
+@pytest.mark.parametrize("alpha", [255, None])
+def test_write_png_is_lossless_and_records_the_resolution(tmp_path, alpha):
+    """:func:`hydroservo.plotting.style.write_png` reads back pixel for pixel (RGB for an opaque
+    image, RGBA otherwise) with its dpi, as Pillow reads it."""
+    from PIL import Image
+
+    from hydroservo.plotting.style import write_png
+
+    rgba = np.random.default_rng(1).integers(0, 256, (37, 53, 4), dtype=np.uint8)
+    if alpha is not None:
+        rgba[..., 3] = alpha
+    write_png(tmp_path / "x.png", rgba, 120)
+    with Image.open(tmp_path / "x.png") as image:
+        assert image.mode == ("RGB" if alpha == 255 else "RGBA")
+        assert np.array_equal(np.asarray(image.convert("RGBA")), rgba)
+        assert np.allclose(image.info["dpi"], 120, atol=0.02)
