@@ -116,3 +116,32 @@ def test_the_shared_mathtext_cache_draws_the_same_pixels_and_parses_each_string_
     assert info.misses > 0 and info.hits >= info.misses  # the second figure parsed nothing again
     for a, b in zip(plain, shared):
         assert a.read_bytes() == b.read_bytes()
+
+
+def test_a_drawn_figure_is_freed_at_once_and_the_collector_left_as_it_was(tmp_path):
+    """:func:`hydroservo.report.drawing._draw_job` draws with the cyclic collector off and then
+    collects the youngest generation: the figure (held in reference cycles) is gone when it
+    returns, and the collector is on again, or still off where the caller had turned it off."""
+    import gc
+    import weakref
+
+    from hydroservo.report import drawing
+
+    made = []
+    original = plotting.plot_pid_stability
+
+    def keep(*args, **kwargs):
+        fig = original(*args, **kwargs)
+        made.append(weakref.ref(fig))
+        return fig
+
+    plotting.plot_pid_stability = keep
+    try:
+        for enabled in (True, False):
+            (gc.enable if enabled else gc.disable)()
+            drawing._draw_job(_jobs(1)[0], tmp_path)
+            assert gc.isenabled() is enabled
+            assert made[-1]() is None
+    finally:
+        plotting.plot_pid_stability = original
+        gc.enable()

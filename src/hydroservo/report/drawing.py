@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import contextlib
 import functools
+import gc
 import inspect
 import multiprocessing
 import os
@@ -53,9 +54,30 @@ def default_workers() -> int:
     return max(1, min(2, os.cpu_count() or 1))
 
 
+@contextlib.contextmanager
+def _young_garbage_collected():
+    """Within the block, no cyclic garbage collection; after it, one of the youngest generation.
+
+    A figure is some 10⁵ Python objects held in reference cycles (artists and their figure), so
+    drawing one triggered collections of every generation, and each full one walked the whole
+    heap of the process (the studies' records, numba's objects): about a second in each drawing
+    process for the report. With the collector off, everything the figure made stays in the
+    youngest generation, which one collection then frees (the figure's cycles) without visiting
+    the older objects."""
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if enabled:
+            gc.enable()
+        gc.collect(0)
+
+
 def _draw_job(job, figdir) -> str:
     name, func_name, args, kwargs = job
-    getattr(plotting, func_name)(*args, path=Path(figdir) / name, **kwargs)
+    with _young_garbage_collected():
+        getattr(plotting, func_name)(*args, path=Path(figdir) / name, **kwargs)
     return name
 
 
