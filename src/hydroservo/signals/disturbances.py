@@ -4,8 +4,10 @@ The paper specifies its disturbance as the lumped term d(t) = 2 sin t of eq. (6)
 maps physical inputs onto d; the map is inverted exactly by putting d on the flow error,
 ``Q_E = d · m V_t / (4 A β_e)`` with L = 0 (docs/interpretation.md, "Disturbance").
 
-A sinusoidal lumped disturbance (:class:`SineDisturbance`, the paper's) is evaluated inside
-the compiled loop; any other function of time is tabulated on the RK4 stage grid.
+Every input is tabulated on the RK4 stage grid before the compiled loop runs (the loop reads
+tables). A sinusoidal lumped disturbance (:class:`SineDisturbance`, the paper's) is tabulated
+once as its unit sine and shared, scaled, by the runs that differ only in amplitude; the table
+is remembered across calls (:func:`hydroservo.simulation.inputs.tables`).
 """
 
 from __future__ import annotations
@@ -75,7 +77,8 @@ class Disturbance:
     ----------
     lumped : callable, optional
         d(t) of eq. (6) [m/s³], realised as the flow error ``d·mV_t/(4Aβ_e)`` (eq. 7).
-        A :class:`SineDisturbance` is evaluated inside the compiled loop.
+        A :class:`SineDisturbance` is tabulated as its unit sine, shared by the runs and calls
+        that use it.
     force : callable, optional
         External force L(t) [N] of eq. (1).
     flow_error : callable, optional
