@@ -180,7 +180,8 @@ def loop_design(plant: PlantParams, base) -> LoopDesign:
     b_last = min(1.0, r_omega)
     if undamped(plant) and not getattr(base, "kp_L", 0.0):  # pressure feedback damps what the plant does not
         return _smallest_loop(plant, base, b_last, r_q, "its linearised resonance is undamped (B = Ct = 0): no PID "
-                              "on the position error stabilises it")
+                              "on the position error stabilises it (PIDFF.for_plant adds the load-pressure "
+                              "feedback kp_L that damps it)")
     b = r_omega
     while True:
         g = _largest_admissible_g(plant, base, b, r_q)
