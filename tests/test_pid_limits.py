@@ -50,6 +50,7 @@ def test_no_pid_with_accepted_margins_follows_a_2_hz_sine(limits):
     assert fast.sensitivity == pytest.approx(_sensitivity_python_control(fast.pid, fast.omega), rel=1e-9)
     # the docs: 0.54 at best, against the tracking bound's 0.4 of the amplitude
     assert round(fast.sensitivity, 2) == 0.54 and fast.sensitivity > SINE_BOUND
+    assert round(_sensitivity_python_control(hs.PID(), 4.0 * math.pi), 2) == 0.76  # the default
     assert fast.sensitivity <= fast.grid_sensitivity == pytest.approx(0.58, abs=0.005)
 
 
@@ -98,6 +99,26 @@ def test_on_the_undamped_cylinder_no_pid_of_the_grid_is_even_stable():
     plant = load_config(Path(__file__).parents[1] / "examples" / "cylinders" / "hopsan_position_servo.toml").plant
     (lim,) = pid_tracking_limits(plant, omegas=(math.pi,))
     assert lim.candidates == 11_400 and lim.screened == 0 and lim.pid is None and lim.sensitivity == math.inf
+
+
+#: The references of the family the default PID loses (tests/test_reference_family.py).
+LOST = ["sine from rest 0.05 m 0.5 Hz", "sine from rest 0.15 m 0.5 Hz", "sine from rest 0.3 m 0.5 Hz",
+        "sine from rest 0.05 m 2 Hz", "multisine", "chirp 0.01 m 0.1-2 Hz"]
+
+
+def test_in_simulation_no_pid_that_could_meet_the_margins_completes_the_sines_from_rest():
+    """docs: every PID of the grid that passes the screens (a superset of those meeting 6 dB / 30°)
+    run on the nonlinear plant: none completes the 0.5 Hz and 2 Hz sines from rest or the
+    multisine; 27 that meet the rule complete the chirp (with half the default's ki or less, and a lower kp)."""
+    refs = fm.family()
+    out = {c.reference: c for c in hs.pid_completions([refs[n] for n in LOST], duration=fm.DURATION)}
+    for name in LOST[:-1]:
+        assert out[name].screened == 933 and out[name].completed == 0 and out[name].admissible == ()
+    chirp = out["chirp 0.01 m 0.1-2 Hz"]
+    assert chirp.completed == 44 and len(chirp.admissible) == 27
+    assert max(p.ki for p in chirp.admissible) <= hs.PID().ki / 2 and max(p.kp for p in chirp.admissible) < hs.PID().kp
+    for p in chirp.admissible[:3]:  # the batch's verdict, run alone
+        assert hs.simulate(hs.PlantParams(), p, refs["chirp 0.01 m 0.1-2 Hz"], duration=fm.DURATION).status == "ok"
 
 
 def test_the_screen_never_drops_a_pid_the_rule_accepts():

@@ -22,16 +22,18 @@ from hydroservo.report.sections.family import family_sentence, family_table
 
 #: Measured failures of the defaults on feasible references (status and time, or final max |e|).
 _SLOW = "the margin-held loop (6 dB / 30°, lowest gain crossover 4.0 rad/s) lags the reference past the tracking bound"
-#: docs/interpretation.md, "What a PID with accepted margins can track" (tests/test_pid_limits.py)
-_AT_2_HZ = "; no PID meeting 6 dB / 30° found below |S| = 0.54 at 2 Hz, against the 0.4 the bound allows"
-_FROM_REST = "; a PID with |S(jπ)| = 0.31 and the margins met exists, and loses it too, at the start from rest"
+#: docs/interpretation.md, "What a PID with accepted margins can track" (tests/test_pid_limits.py:
+#: hs.pid_completions and hs.pid_tracking_limits)
+_NONE = "; no PID of an 11,400-point grid that could meet 6 dB / 30° completes it in simulation (the structure's limit)"
+_AT_2_HZ = "; none found below |S| = 0.54 at 2 Hz either, against the 0.4 the bound allows"
+_TUNING = "; 27 PIDs of the grid meeting 6 dB / 30° complete it (ki ≤ half the default's): the default's tuning"
 XFAIL: dict = {
-    ("pid", "sine from rest 0.05 m 0.5 Hz"): "lost_tracking at 0.79 s; " + _SLOW + _FROM_REST,
-    ("pid", "sine from rest 0.05 m 2 Hz"): "lost_tracking at 0.03 s; " + _SLOW + _AT_2_HZ,
-    ("pid", "sine from rest 0.15 m 0.5 Hz"): "lost_tracking at 0.80 s; " + _SLOW + _FROM_REST,
-    ("pid", "sine from rest 0.3 m 0.5 Hz"): "lost_tracking at 0.80 s; " + _SLOW + _FROM_REST,
-    ("pid", "multisine"): "lost_tracking at 1.45 s; " + _SLOW,
-    ("pid", "chirp 0.01 m 0.1-2 Hz"): "lost_tracking at 2.55 s; " + _SLOW + _AT_2_HZ,
+    ("pid", "sine from rest 0.05 m 0.5 Hz"): "lost_tracking at 0.79 s; " + _SLOW + _NONE,
+    ("pid", "sine from rest 0.05 m 2 Hz"): "lost_tracking at 0.03 s; " + _SLOW + _NONE + _AT_2_HZ,
+    ("pid", "sine from rest 0.15 m 0.5 Hz"): "lost_tracking at 0.80 s; " + _SLOW + _NONE,
+    ("pid", "sine from rest 0.3 m 0.5 Hz"): "lost_tracking at 0.80 s; " + _SLOW + _NONE,
+    ("pid", "multisine"): "lost_tracking at 1.45 s; " + _SLOW + _NONE,
+    ("pid", "chirp 0.01 m 0.1-2 Hz"): "lost_tracking at 2.55 s; " + _SLOW + _TUNING,
     ("pidff", "sine from rest 0.05 m 2 Hz"): "lost_tracking at 0.04 s; feed-forward of ẋ_d(0) cannot move a "
                                              "cylinder at rest; " + _SLOW,
 }

@@ -40,7 +40,7 @@ from .analysis.identification import IdentificationResult, identify
 from .experiments.excitation import excitation
 from .analysis.feasibility import Feasibility, feasibility
 from .analysis.margins import LoopMargins, loop_margins
-from .analysis.pid_limits import PidLimit, pid_tracking_limits
+from .analysis.pid_limits import PidCompletions, PidLimit, pid_completions, pid_tracking_limits
 from .controllers.pid_design import DesignWarning
 
 from ._version import __version__
@@ -53,7 +53,7 @@ __all__ = [
     "simulate", "simulate_open_loop", "DigitalController", "Scenario", "ScenarioOutcome", "run_scenarios", "RunSettings", "simulate_batch", "BatchResult", "SimulationResult", "OpenLoopResult",
     "metrics", "assess", "RunWarning", "Sweep", "load_sweep_file", "run_sweep", "load_sweep", "tune",
     "levant_differentiator", "project_rate", "projected_update", "feasibility", "Feasibility", "loop_margins", "LoopMargins",
-    "pid_tracking_limits", "PidLimit",
+    "pid_tracking_limits", "PidLimit", "pid_completions", "PidCompletions",
     "HydroservoError", "ParameterError", "ParameterTypeError", "ConfigError", "HydroservoWarning", "DesignWarning",
     "identify", "IdentificationResult", "excitation",
 ]

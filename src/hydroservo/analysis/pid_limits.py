@@ -10,6 +10,9 @@ admissible |S(jω)| exceeds 0.4, no PID of the grid that an engineer would accep
 sine, in the linearisation, whatever its tuning: a limit of the structure, not of a search
 (docs/interpretation.md, "What a PID with accepted margins can track").
 
+:func:`pid_completions` asks the same of the nonlinear plant in simulation: which PIDs of the
+grid that pass the screens complete a given reference, and which of those meet the rule.
+
 The search is exhaustive over the grid and exact where it matters: every candidate is first
 screened by necessary conditions computed for all at once (the closed loop stable at the gain
 factors 1, 1/2 and 2 that 6 dB either way implies, and no crossing on a frequency grid that
@@ -33,7 +36,8 @@ from ..plants.cylinder import PlantParams
 from .linear import pid_controller_ss, plant_ss
 from .margins import frequency_response
 
-__all__ = ["PidLimit", "pid_tracking_limits", "gain_grid", "screened", "DEFAULT_GRID"]
+__all__ = ["PidLimit", "pid_tracking_limits", "PidCompletions", "pid_completions", "gain_grid", "screened",
+           "DEFAULT_GRID"]
 
 #: The documented grid [V/m, V/(m·s), V·s/m, s]: kp over three decades, ki and kd over four, each
 #: with 0, at the class default's derivative filter τ_d = 29 µs (a corner at 35,000 rad/s: against
@@ -172,6 +176,17 @@ def screened(plant: PlantParams, gains: np.ndarray, tau_d: float, dt: float) -> 
     return keep
 
 
+def _checked(plant, dt, grid):
+    """(plant, dt, the (n, 3) gains, the τ_d values) of a search, checked (defaults: the paper's
+    plant, :data:`DEFAULT_GRID`)."""
+    plant = PlantParams() if plant is None else plant
+    if not isinstance(plant, PlantParams):
+        raise ParameterError("plant", plant, "a hydroservo.PlantParams")
+    grid = dict(DEFAULT_GRID if grid is None else grid)
+    taus = tuple(float(v.nonnegative("tau_d", t)) for t in grid["tau_d"])
+    return plant, v.positive("dt", dt), gain_grid(grid["kp"], grid["ki"], grid["kd"]), taus
+
+
 def pid_tracking_limits(plant: PlantParams | None = None, omegas=(math.pi, 4 * math.pi), *, dt: float = 5e-4,
                         grid: dict | None = None, refine: bool = True) -> list[PidLimit]:
     """For each ω of ``omegas`` [rad/s], the smallest |S(jω)| (the worse of delay 0 and 1) that a
@@ -181,13 +196,7 @@ def pid_tracking_limits(plant: PlantParams | None = None, omegas=(math.pi, 4 * m
     the grid's best; ``grid_sensitivity`` keeps the grid's own value."""
     from ..controllers.pid_design import design_violation
 
-    plant = PlantParams() if plant is None else plant
-    if not isinstance(plant, PlantParams):
-        raise ParameterError("plant", plant, "a hydroservo.PlantParams")
-    dt = v.positive("dt", dt)
-    grid = dict(DEFAULT_GRID if grid is None else grid)
-    gains = gain_grid(grid["kp"], grid["ki"], grid["kd"])
-    taus = tuple(float(v.nonnegative("tau_d", t)) for t in grid["tau_d"])
+    plant, dt, gains, taus = _checked(plant, dt, grid)
     omegas = [float(v.positive("omega", w)) for w in np.atleast_1d(omegas)]
     pools = []  # (tau_d, screened gains, |S| at each ω)
     for tau in taus:
@@ -247,3 +256,58 @@ def _refined(plant: PlantParams, pid: PID, sens: float, omega: float, dt: float)
         if not moved:
             steps *= 2
     return sens, pid
+
+
+@dataclass(frozen=True)
+class PidCompletions:
+    """Which PIDs of a grid that could meet the margin rule complete one reference.
+
+    Attributes
+    ----------
+    reference : str
+        The reference's name.
+    candidates : int
+        PIDs in the grid.
+    screened : int
+        Those left by the screens (:func:`screened`): every PID of the grid that meets the rule is
+        among them.
+    completed : int
+        Of those, the runs that complete (status ``ok``: no stop, ``lost_tracking`` included).
+    admissible : tuple of PID
+        Of those, the PIDs that meet the margin rule.
+    """
+
+    reference: str
+    candidates: int
+    screened: int
+    completed: int
+    admissible: tuple
+
+
+def pid_completions(references, plant: PlantParams | None = None, *, duration: float | None = None,
+                    dt: float = 5e-4, grid: dict | None = None) -> list[PidCompletions]:
+    """For each reference of ``references`` (objects or names of :func:`hydroservo.reference`),
+    run every PID of ``grid`` (:data:`DEFAULT_GRID`) that passes the screens on ``plant`` (the
+    package's simulator, one metrics-only batch per reference, noise-free, ``duration``: the
+    reference's default if None) and keep those whose run completes and which meet the margin
+    rule. An empty ``admissible`` says that no PID of the grid an engineer would accept follows
+    that reference on that plant, in simulation, not only in the linearisation."""
+    from ..controllers.pid_design import design_violation
+    from ..signals.references import reference as named_reference
+    from ..simulation.batch import simulate_batch
+
+    plant, dt, gains, taus = _checked(plant, dt, grid)
+    pids = [PID(kp=float(g[0]), ki=float(g[1]), kd=float(g[2]), tau_d=tau)
+            for tau in taus for g in gains[screened(plant, gains, tau, dt)]]
+    out = []
+    for ref in references:
+        ref = named_reference(ref) if isinstance(ref, str) else ref
+        done = []
+        if pids:
+            kw = {} if duration is None else {"duration": v.positive("duration", duration)}
+            runs = simulate_batch(plant, pids, ref, dt=dt, keep="metrics", **kw)
+            done = [p for p, ok in zip(pids, np.asarray(runs.ok)) if ok]
+        admissible = tuple(p for p in done if design_violation(plant, p, 1.0, 1.0) == 0.0)
+        out.append(PidCompletions(getattr(ref, "name", "reference"), gains.shape[0] * len(taus), len(pids),
+                                  len(done), admissible))
+    return out
