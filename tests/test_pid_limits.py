@@ -121,6 +121,14 @@ def test_in_simulation_no_pid_that_could_meet_the_margins_completes_the_sines_fr
         assert hs.simulate(hs.PlantParams(), p, refs["chirp 0.01 m 0.1-2 Hz"], duration=fm.DURATION).status == "ok"
 
 
+def test_nor_does_a_pidff_with_any_feedback_of_the_grid_complete_the_2_hz_sine_from_rest():
+    """PIDFF's one failure in the family: its feed-forward with every screened feedback of the grid."""
+    (c,) = hs.pid_completions([fm.family()["sine from rest 0.05 m 2 Hz"]], duration=fm.DURATION, base=hs.PIDFF())
+    assert c.screened == 933 and c.completed == 0 and c.admissible == ()
+    with pytest.raises(hs.ParameterError, match="^base = "):
+        hs.pid_completions(["sine2"], base=hs.PIDFF(kp_L=1e-9))
+
+
 def test_the_screen_never_drops_a_pid_the_rule_accepts():
     rng = np.random.default_rng(7)
     d = hs.PID()

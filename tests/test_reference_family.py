@@ -35,7 +35,8 @@ XFAIL: dict = {
     ("pid", "multisine"): "lost_tracking at 1.45 s; " + _SLOW + _NONE,
     ("pid", "chirp 0.01 m 0.1-2 Hz"): "lost_tracking at 2.55 s; " + _SLOW + _TUNING,
     ("pidff", "sine from rest 0.05 m 2 Hz"): "lost_tracking at 0.04 s; feed-forward of ẋ_d(0) cannot move a "
-                                             "cylinder at rest; " + _SLOW,
+                                             "cylinder at rest; " + _SLOW + "; with PIDFF's feed-forward, no "
+                                             "feedback of the grid that could meet 6 dB / 30° completes it either",
 }
 
 

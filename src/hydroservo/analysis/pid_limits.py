@@ -285,19 +285,28 @@ class PidCompletions:
 
 
 def pid_completions(references, plant: PlantParams | None = None, *, duration: float | None = None,
-                    dt: float = 5e-4, grid: dict | None = None) -> list[PidCompletions]:
+                    dt: float = 5e-4, grid: dict | None = None, base: PID | None = None) -> list[PidCompletions]:
     """For each reference of ``references`` (objects or names of :func:`hydroservo.reference`),
     run every PID of ``grid`` (:data:`DEFAULT_GRID`) that passes the screens on ``plant`` (the
     package's simulator, one metrics-only batch per reference, noise-free, ``duration``: the
     reference's default if None) and keep those whose run completes and which meet the margin
     rule. An empty ``admissible`` says that no PID of the grid an engineer would accept follows
-    that reference on that plant, in simulation, not only in the linearisation."""
+    that reference on that plant, in simulation, not only in the linearisation.
+
+    ``base`` (default ``PID()``) is the controller whose feedback gains kp, ki, kd, τ_d the grid
+    replaces: a :class:`~hydroservo.PIDFF` without pressure feedback (kp_L = 0, so that its loop is
+    the PID's the screens judge) keeps its feed-forward."""
     from ..controllers.pid_design import design_violation
     from ..signals.references import reference as named_reference
     from ..simulation.batch import simulate_batch
 
+    from ..controllers import PIDFF
+
     plant, dt, gains, taus = _checked(plant, dt, grid)
-    pids = [PID(kp=float(g[0]), ki=float(g[1]), kd=float(g[2]), tau_d=tau)
+    base = PID() if base is None else base
+    if not isinstance(base, PID | PIDFF) or getattr(base, "kp_L", 0.0) != 0.0:
+        raise ParameterError("base", base, "a hydroservo.PID, or a hydroservo.PIDFF with kp_L = 0")
+    pids = [base.replace(kp=float(g[0]), ki=float(g[1]), kd=float(g[2]), tau_d=tau)
             for tau in taus for g in gains[screened(plant, gains, tau, dt)]]
     out = []
     for ref in references:
