@@ -50,4 +50,6 @@ def family_section(runs) -> str:
             f"{DURATION:g} s, final-{WINDOW:g} s max |e| [m] (`hydroservo.experiments.studies.family`; "
             f"`tests/test_reference_family.py` asserts the same runs). Sines from rest start with ẋ_d(0) = A·ω "
             f"while the cylinder stands still. A reference beyond the plant (`hs.feasibility`) is marked and "
-            f"kept apart.\n\n" + family_table(runs) + "\n\n" + family_sentence(runs) + "\n")
+            f"kept apart.\n\n" + family_table(runs) + "\n\n" + family_sentence(runs) + " Which of the PID's and "
+            f"PIDFF's losses no PID held to 6 dB / 30° avoids, and which a retuning would: docs/interpretation.md, "
+            f"\"What a PID with accepted margins can track\" (`hs.pid_completions`, `hs.pid_tracking_limits`).\n")
