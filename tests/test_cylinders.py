@@ -170,7 +170,8 @@ def test_the_stored_runs_cover_every_file_controller_and_case():
 
 def test_a_rerun_from_the_files_reproduces_the_stored_runs():
     # all at once, as stored: a batch derives its RK4 substeps from the stiffest plant it holds
-    runs = cyl_study.cylinder_runs(cyl_study.plants_from_files(FILES))
+    with pytest.warns(hs.DesignWarning, match="undamped"):  # PID.for_plant on hopsan_position_servo, as stored
+        runs = cyl_study.cylinder_runs(cyl_study.plants_from_files(FILES))
     stored = {(r["cylinder"], r["controller"], r["case"]): r for r in STORED["runs"]}
     for r in runs:
         s = stored[(r["cylinder"], r["controller"], r["case"])]
