@@ -18,10 +18,12 @@ plugin error (one line on stderr, no traceback); 130 interrupted (Ctrl-C).
 from __future__ import annotations
 
 import argparse
+import contextlib
 import sys
+import warnings
 
 from .._version import __version__
-from ..errors import ConfigError, ParameterError, ParameterTypeError, UsageError
+from ..errors import ConfigError, HydroservoWarning, ParameterError, ParameterTypeError, UsageError
 from ..plugins import PluginError, load_entry_points, load_plugins
 from . import paper as _paper
 from . import pareto as _pareto
@@ -131,13 +133,35 @@ def main(argv=None) -> int:
         return EXIT_USAGE
     args.plugin = specs + late
     try:
-        return args.func(args)
+        with _library_warnings(prog):
+            return args.func(args)
     except (UsageError, ConfigError, ParameterError, ParameterTypeError, PluginError) as err:
         print(f"{prog}: error: {err}", file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:
         print(f"{prog}: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
+
+
+@contextlib.contextmanager
+def _library_warnings(prog: str):
+    """Within the block, each of the library's own warnings (:class:`~hydroservo.HydroservoWarning`:
+    a design that misses the margin rule, a reference the plant cannot follow, ...) is one line on
+    stderr, ``prog: warning: message``, without Python's source line; any other warning is shown as
+    Python shows it."""
+    original = warnings.showwarning
+
+    def show(message, category, filename, lineno, file=None, line=None):
+        if issubclass(category, HydroservoWarning):
+            print(f"{prog}: warning: {message}", file=sys.stderr)
+        else:
+            original(message, category, filename, lineno, file, line)
+
+    warnings.showwarning = show
+    try:
+        yield
+    finally:
+        warnings.showwarning = original
 
 
 if __name__ == "__main__":  # pragma: no cover
