@@ -23,7 +23,7 @@ from ..errors import ParameterError, ParameterTypeError
 from ..plants.cylinder import PlantParams, valve_root
 
 __all__ = ["linearize", "discretize_zoh", "pid_loop_matrix", "pid_spectral_radius", "regressor_excitation",
-           "plant_ss", "pid_controller_ss", "pid_loop", "LoopAnalysis",
+           "plant_ss", "sampled_plant", "pid_controller_ss", "pid_loop", "LoopAnalysis",
            "analyze_pid_loop", "analyze_pid_continuous", "max_stable_dt", "sampled_spectral_radius"]
 
 
@@ -169,16 +169,25 @@ def pid_controller_ss(pid: PID, dt: float | None):
     return control.ss(a, b, c, d, dt)
 
 
+def sampled_plant(plant: PlantParams, dt: float, delay_samples: int = 0):
+    """z^−delay·P_zoh: :func:`plant_ss` discretised with a zero-order hold (``c2d``), behind
+    ``delay_samples`` samples of computation delay, as a python-control state space."""
+    import control
+
+    pd = control.c2d(plant_ss(plant), dt, "zoh")
+    if delay_samples:
+        pd = control.ss(control.tf([1.0], [1.0] + [0.0] * delay_samples, dt)) * pd
+    return pd
+
+
 def pid_loop(plant: PlantParams, pid: PID, dt: float, delay_samples: int = 0):
     """Open loop L = C·(z^−delay)·P_zoh and closed loop T = L/(1 + L) of the sampled PID, as
-    python-control systems (``c2d`` of :func:`plant_ss` with a zero-order hold; ``feedback``)."""
+    python-control systems (:func:`sampled_plant`; ``feedback``)."""
     import control
 
     dt = v.positive("dt", dt)
     delay = v.integer("delay_samples", delay_samples, 0)
-    pd = control.c2d(plant_ss(plant), dt, "zoh")
-    if delay:
-        pd = control.ss(control.tf([1.0], [1.0] + [0.0] * delay, dt)) * pd
+    pd = sampled_plant(plant, dt, delay)
     open_loop = control.series(pd, pid_controller_ss(pid, dt))
     return open_loop, control.feedback(open_loop, 1)
 

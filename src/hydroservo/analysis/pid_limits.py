@@ -33,7 +33,7 @@ from .. import _validate as v
 from ..controllers import PID
 from ..errors import ParameterError
 from ..plants.cylinder import PlantParams
-from .linear import pid_controller_ss, plant_ss
+from .linear import pid_controller_ss, sampled_plant
 from .margins import frequency_response
 
 __all__ = ["PidLimit", "pid_tracking_limits", "PidCompletions", "pid_completions", "gain_grid", "screened",
@@ -112,11 +112,8 @@ def _unit_pids(tau_d: float, dt: float) -> list:
 
 
 def _sampled_plants(plant: PlantParams, dt: float) -> list:
-    """The plant's ZOH state space with no delay and with one sample of computation delay."""
-    import control
-
-    pd = control.c2d(plant_ss(plant), dt, "zoh")
-    return [pd, control.ss(control.tf([1.0], [1.0, 0.0], dt)) * pd]
+    """The plant's sampled state space with no delay and with one sample of computation delay."""
+    return [sampled_plant(plant, dt, delay) for delay in (0, 1)]
 
 
 def _closed_loop_radius(pd, units: list, gains: np.ndarray) -> np.ndarray:
@@ -236,10 +233,12 @@ def _refined(plant: PlantParams, pid: PID, sens: float, omega: float, dt: float)
     margin rule still accepts the PID; the factor is halved (on a log scale) when no move is kept."""
     from ..controllers.pid_design import design_violation
 
+    plants, units = _sampled_plants(plant, dt), _unit_pids(pid.tau_d, dt)  # τ_d is not searched
+
     def sensitivity(p: PID) -> float:
-        units, g = _unit_pids(p.tau_d, dt), np.array([[p.kp, p.ki, p.kd]])
+        g = np.array([[p.kp, p.ki, p.kd]])
         return max(float(np.abs(1.0 / (1.0 + _loops(pd, units, g, np.array([omega]), dt)[0, 0])))
-                   for pd in _sampled_plants(plant, dt))
+                   for pd in plants)
 
     steps = REFINE_STEPS_PER_OCTAVE
     while steps <= REFINE_FINEST:

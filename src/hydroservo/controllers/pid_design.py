@@ -112,11 +112,9 @@ def undamped(plant: PlantParams) -> bool:
     """Whether the linearised plant at rest has a resonance on the imaginary axis (B = Ct = 0: the
     critically-centred valve adds no damping at u = 0). No PID with kp, ki, kd ≥ 0 stabilises it:
     the root locus leaves the pole jω_h at the angle ∠C(jω_h) ∈ (−90°, 90°), into the right
-    half-plane (and sampling only adds lag), so the design search is skipped."""
-    from ..analysis.linear import linearize
-
-    lam = np.linalg.eigvals(linearize(plant)[0])
-    return bool(any(abs(x) > 0.0 and abs(x.real) <= 1e-12 * abs(x) for x in lam))
+    half-plane (and sampling only adds lag), so the design search is skipped. That is a damping
+    ratio of the hydraulic mode (:func:`damping_ratio`) of 0, to 1e-12."""
+    return damping_ratio(plant) <= 1e-12
 
 
 def damping_ratio(plant: PlantParams) -> float:

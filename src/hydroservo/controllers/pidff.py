@@ -16,7 +16,6 @@ from typing import NamedTuple
 
 from numba import njit
 
-from .. import _validate as v
 from .. import status
 from ..fields import param, paramset
 from ..plants.cylinder import PlantParams, saturate
@@ -100,11 +99,10 @@ class PIDFF(OffsetBlendParams):
 
         check_tolerance(cls.__name__, tolerance)
         kv, ka = feedforward_gains(check_plant(plant))
-        kp_l = (v.nonnegative(f"{cls.__name__}.kp_L", changes["kp_L"]) if "kp_L" in changes
-                else pressure_feedback(design_plant(plant)))
+        base = cls(kp_L=changes["kp_L"] if "kp_L" in changes else pressure_feedback(design_plant(plant)))
         # the feedback takes kp_L·P_L off u; accelerating the mass needs P_L = m·ẍ_d/A: fed forward
-        ka += kp_l * plant.m / plant.A
-        return cls(**{**feedback_design(cls(kp_L=kp_l), plant), "kv": kv, "ka": ka, "kp_L": kp_l, **changes})
+        ka += base.kp_L * plant.m / plant.A
+        return cls(**{**feedback_design(base, plant), "kv": kv, "ka": ka, "kp_L": base.kp_L, **changes})
 
     def pid(self) -> PID:
         """The feedback part alone, as a :class:`~hydroservo.PID`."""

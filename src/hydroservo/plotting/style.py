@@ -89,6 +89,8 @@ def write_png(path, rgba: np.ndarray, dpi: float) -> None:
         _png_chunk(b"IEND", b""),
     ])
     Path(path).write_bytes(png)
+
+
 #: Padding of the constrained layout every figure uses [inch] (around each axes) and
 #: [fraction of the figure] (between axes).
 LAYOUT_PADS = dict(w_pad=0.06, h_pad=0.06, wspace=0.03, hspace=0.03)
