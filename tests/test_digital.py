@@ -30,7 +30,8 @@ NOISE_Y, NOISE_P = 2e-7, 2e3
 
 @njit(cache=True)
 def loop_noise(seed, n, noise_y, noise_p):
-    """The draws of the loop's generator (numba's, seeded as run_one seeds it; y before P_L)."""
+    """The draws of the loop's noise (numba's own np.random stream, which the loop's generator,
+    hydroservo.simulation.noise, reproduces for the run's seed; y before P_L)."""
     np.random.seed(seed)
     out = np.zeros((n, 2))
     for k in range(n):

@@ -4,7 +4,7 @@ Order of operations in one sample ``k`` (t_k = k·dt), for k = 0 … N — the o
 written down (:func:`hydroservo.simulate` refers here):
 
 1. **Measure.** ``y_k = y(t_k) + n_y[k]`` and ``P_L,k = P_L(t_k) + n_p[k]``; the noise is drawn
-   from the run's own generator (numba's, seeded with the run's seed), y before P_L.
+   from the run's own generator (:mod:`.noise`: NumPy's legacy stream of the run's seed), y before P_L.
 2. **Log** the plant state x(t_k) and the controller's logged state ``st[0:n_logged]`` (the
    slots its :class:`~hydroservo.registry.ControllerState` declares logged, e.g. x̂_k, θ̂_k)
    *before* it is updated with this sample (every ``log_every``-th sample, when series are kept).
@@ -66,6 +66,7 @@ from .. import status as st
 from .dispatch import (controller_init, controller_n_logged, controller_step, controller_theta_slots, plant_check,
                        plant_outputs, plant_sample)
 from ..outcomes.summary import N_ACC, accumulate, reset
+from .noise import seeded, standard_normal
 from .stack import borrowed, local_params, local_state, local_zeros
 
 
@@ -85,8 +86,9 @@ def run_one(ctag, cp, ptag, pp, x0, ref, force_tab, force_scale, flow_tab, flow_
     of a run of ``n_total`` samples, ``ref`` and the tables holding that segment's rows (the
     plant reads them at the segment's own sample index). At the end the plant state goes back
     to ``x0``, the controller state and u_{k−1} to ``carry`` (its first slots, then the last),
-    the accumulator to ``acc``; a call with ``k0 > 0`` starts from them instead of from rest,
-    and does not seed the noise generator again. The number of logged controller
+    the accumulator to ``acc``; a call with ``k0 > 0`` starts from them instead of from rest
+    (segments are noise-free: the noise generator, :mod:`.noise`, is the run's own and starts
+    from ``seed`` at every call). The number of logged controller
     slots and θ̂'s slots come from the same declaration, as constants of the dispatch
     (:func:`~hydroservo.simulation.dispatch.controller_theta_slots`)."""
     n = ref.shape[0]
@@ -113,8 +115,7 @@ def run_one(ctag, cp, ptag, pp, x0, ref, force_tab, force_scale, flow_tab, flow_
     else:
         reset(a)
     noisy = noise_y > 0.0 or noise_p > 0.0
-    if noisy and not resume:
-        np.random.seed(seed)
+    rng, spare = seeded(seed if noisy else 0)  # the run's own generator (a resumed run is noise-free)
     t1, t2, t3 = controller_theta_slots(ctag)  # θ̂'s slots: constants from the declaration
     has_theta = t1 >= 0
     n_est = controller_n_logged(ctag)  # logged slots: a constant, so the copy unrolls
@@ -126,9 +127,9 @@ def run_one(ctag, cp, ptag, pp, x0, ref, force_tab, force_scale, flow_tab, flow_
         y_m, p_m = plant_outputs(ptag, x)  # 1. measure
         if noisy:
             if noise_y > 0.0:
-                y_m += noise_y * np.random.standard_normal()
+                y_m += noise_y * standard_normal(rng, spare)
             if noise_p > 0.0:
-                p_m += noise_p * np.random.standard_normal()
+                p_m += noise_p * standard_normal(rng, spare)
         if kg == 0:
             controller_init(ctag, ctrl, cp, y_m)
         logging = logs and countdown == 0

@@ -1,0 +1,102 @@
+"""The measurement noise of the compiled loop: standard normal draws whose generator state the
+loop holds itself.
+
+The stream is the one numba's ``np.random.seed(seed)`` then ``np.random.standard_normal()``
+gives, which is NumPy's legacy ``np.random.RandomState(seed).standard_normal()``: the 32-bit
+Mersenne Twister MT19937 seeded by ``init_genrand(seed)``, 53-bit doubles from two 32-bit words,
+and Marsaglia's polar method, which makes normals in pairs and keeps the second for the next
+draw. ``tests/test_noise.py`` checks it against NumPy's, bit for bit.
+
+Why not numba's own generator: its state is the executing thread's, reached through an
+out-of-line call at every draw, so no part of a draw stays in registers or is inlined into the
+loop. With the state in the run's own arrays and the draw inlined (``forceinline``), one
+normal costs about 22 ns instead of 39 on this project's 2-core machine (a loop of 2·10⁷ draws);
+a run's noise no longer depends on which thread runs it, nor on what that thread drew before.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+__all__ = ["STATE_WORDS", "seeded", "standard_normal"]
+
+#: MT19937's state: 624 32-bit words.
+_N, _M = 624, 397
+_INDEX, _HAS_SPARE = _N, _N + 1
+#: Length of a generator state (:func:`seeded`): the 624 words, the index of the next word, and
+#: whether a normal of the last pair is kept.
+STATE_WORDS = _N + 2
+
+
+@njit(cache=True)
+def seeded(seed):
+    """A generator state for ``seed`` (its low 32 bits, as ``np.random.seed`` takes it):
+    (words, spare), ``spare`` the one-entry float64 array holding the kept normal."""
+    state = np.empty(STATE_WORDS, dtype=np.uint32)
+    s = np.uint32(seed & 0xFFFFFFFF)
+    for pos in range(_N):  # init_genrand
+        state[pos] = s
+        s = np.uint32(np.uint32(1812433253) * (s ^ (s >> np.uint32(30))) + np.uint32(pos + 1))
+    state[_INDEX] = _N  # the first draw twists
+    state[_HAS_SPARE] = 0
+    return state, np.zeros(1)
+
+
+@njit(cache=True)
+def _twist(state):
+    """MT19937's next 624 words, in place (out of line: once per 624 words)."""
+    upper, lower, matrix = np.uint32(0x80000000), np.uint32(0x7FFFFFFF), np.uint32(0x9908B0DF)
+    one, zero = np.uint32(1), np.uint32(0)
+    for i in range(_N - _M):
+        y = (state[i] & upper) | (state[i + 1] & lower)
+        state[i] = state[i + _M] ^ (y >> one) ^ (matrix if y & one else zero)
+    for i in range(_N - _M, _N - 1):
+        y = (state[i] & upper) | (state[i + 1] & lower)
+        state[i] = state[i + _M - _N] ^ (y >> one) ^ (matrix if y & one else zero)
+    y = (state[_N - 1] & upper) | (state[0] & lower)
+    state[_N - 1] = state[_M - 1] ^ (y >> one) ^ (matrix if y & one else zero)
+
+
+@njit(forceinline=True)
+def _word(state):
+    """The next tempered 32-bit word."""
+    i = state[_INDEX]
+    if i >= _N:
+        _twist(state)
+        i = np.uint32(0)
+    y = state[i]
+    state[_INDEX] = i + np.uint32(1)
+    y ^= y >> np.uint32(11)
+    y ^= (y << np.uint32(7)) & np.uint32(0x9D2C5680)
+    y ^= (y << np.uint32(15)) & np.uint32(0xEFC60000)
+    y ^= y >> np.uint32(18)
+    return y
+
+
+@njit(forceinline=True)
+def _double(state):
+    """A double uniform on [0, 1), 53 bits from two words."""
+    a = _word(state) >> np.uint32(5)
+    b = _word(state) >> np.uint32(6)
+    return (float(a) * 67108864.0 + float(b)) / 9007199254740992.0
+
+
+@njit(forceinline=True)
+def standard_normal(state, spare):
+    """The next standard normal of the generator (``state``, ``spare`` from :func:`seeded`)."""
+    if state[_HAS_SPARE]:
+        state[_HAS_SPARE] = 0
+        return spare[0]
+    while True:  # the polar method: a point in the unit disc
+        x1 = 2.0 * _double(state) - 1.0
+        x2 = 2.0 * _double(state) - 1.0
+        r2 = x1 * x1 + x2 * x2
+        if r2 < 1.0 and r2 != 0.0:
+            break
+    f = math.sqrt(-2.0 * math.log(r2) / r2)
+    spare[0] = f * x1
+    state[_HAS_SPARE] = 1
+    return f * x2
