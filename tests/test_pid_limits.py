@@ -3,7 +3,8 @@
 can track"): the numbers the docs quote, recomputed here, and the screen's promise that it never
 drops a PID the margin rule accepts.
 
-Runtime: about 15-30 s (one grid search of 11,400 PIDs and two local searches).
+Runtime: about 30-60 s (one grid search of 11,400 PIDs, two local searches, the screened PIDs
+run on six references, and the chirp's completers on the selection study's design set).
 """
 
 from __future__ import annotations
@@ -21,7 +22,8 @@ from hydroservo.config import load_config
 from hydroservo.analysis.pid_limits import gain_grid, pid_tracking_limits, screened
 from hydroservo.controllers.pid_design import design_violation
 from hydroservo.experiments.scenario import Scenario, run_scenarios
-from hydroservo.experiments.studies import family as fm
+from hydroservo.experiments.studies import family as fm, selection
+from hydroservo.experiments.tuning.objective import evaluate_candidates
 from hydroservo.simulation.settings import PAPER_DT, TRACKING_FRACTION, RunSettings
 
 #: A sine's tracking bound as a share of its amplitude: 20 % of its span 2·A.
@@ -106,12 +108,17 @@ LOST = ["sine from rest 0.05 m 0.5 Hz", "sine from rest 0.15 m 0.5 Hz", "sine fr
         "sine from rest 0.05 m 2 Hz", "multisine", "chirp 0.01 m 0.1-2 Hz"]
 
 
-def test_in_simulation_no_pid_that_could_meet_the_margins_completes_the_sines_from_rest():
+@pytest.fixture(scope="module")
+def completions():
+    refs = fm.family()
+    return {c.reference: c for c in hs.pid_completions([refs[n] for n in LOST], duration=fm.DURATION)}
+
+
+def test_in_simulation_no_pid_that_could_meet_the_margins_completes_the_sines_from_rest(completions):
     """docs: every PID of the grid that passes the screens (a superset of those meeting 6 dB / 30°)
     run on the nonlinear plant: none completes the 0.5 Hz and 2 Hz sines from rest or the
     multisine; 27 that meet the rule complete the chirp (with half the default's ki or less, and a lower kp)."""
-    refs = fm.family()
-    out = {c.reference: c for c in hs.pid_completions([refs[n] for n in LOST], duration=fm.DURATION)}
+    refs, out = fm.family(), completions
     for name in LOST[:-1]:
         assert out[name].screened == 933 and out[name].completed == 0 and out[name].admissible == ()
     chirp = out["chirp 0.01 m 0.1-2 Hz"]
@@ -119,6 +126,19 @@ def test_in_simulation_no_pid_that_could_meet_the_margins_completes_the_sines_fr
     assert max(p.ki for p in chirp.admissible) <= hs.PID().ki / 2 and max(p.kp for p in chirp.admissible) < hs.PID().kp
     for p in chirp.admissible[:3]:  # the batch's verdict, run alone
         assert hs.simulate(hs.PlantParams(), p, refs["chirp 0.01 m 0.1-2 Hz"], duration=fm.DURATION).status == "ok"
+
+
+def test_every_pid_that_completes_the_chirp_does_worse_on_the_design_set(completions):
+    """docs: the 27 admissible PIDs that complete the chirp each fail at least 4 more of the
+    selection study's 30 design runs than the default (7): completing the chirp costs the design
+    set, so the default's loss of it is the design set's trade, not a search that stopped short."""
+    obj = selection.design_objective()
+    chirp = completions["chirp 0.01 m 0.1-2 Hz"]
+    scores, values = evaluate_candidates([hs.PID(), *chirp.admissible], obj)
+    fails = np.sum(values >= obj.penalty, axis=1)
+    assert len(obj.points) == 30 and fails[0] == 7
+    assert scores[0] == pytest.approx(selection.load_selection()["design"]["pid"]["best_value"])
+    assert np.all(fails[1:] >= fails[0] + 4) and np.all(scores[1:] > scores[0])
 
 
 def test_nor_does_a_pidff_with_any_feedback_of_the_grid_complete_the_2_hz_sine_from_rest():

@@ -26,7 +26,8 @@ _SLOW = "the margin-held loop (6 dB / 30°, lowest gain crossover 4.0 rad/s) lag
 #: hs.pid_completions and hs.pid_tracking_limits)
 _NONE = "; no PID of an 11,400-point grid that could meet 6 dB / 30° completes it in simulation (the structure's limit)"
 _AT_2_HZ = "; none found below |S| = 0.54 at 2 Hz either, against the 0.4 the bound allows"
-_TUNING = "; 27 PIDs of the grid meeting 6 dB / 30° complete it (ki ≤ half the default's): the default's tuning"
+_TUNING = ("; 27 PIDs of the grid meeting 6 dB / 30° complete it (ki ≤ half the default's), each failing ≥ 11 of "
+           "the selection's 30 design runs against the default's 7: the design set's trade")
 XFAIL: dict = {
     ("pid", "sine from rest 0.05 m 0.5 Hz"): "lost_tracking at 0.79 s; " + _SLOW + _NONE,
     ("pid", "sine from rest 0.05 m 2 Hz"): "lost_tracking at 0.03 s; " + _SLOW + _NONE + _AT_2_HZ,
