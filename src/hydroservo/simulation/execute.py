@@ -345,8 +345,8 @@ def _streamable(runs, specs, n: int, keep_series: bool) -> bool:
     """True when a call is computed segment by segment (:data:`STREAM_SAMPLES`): metrics only,
     longer than a segment, every reference one of the package's analytic ones and every input
     table a sine (element-wise functions of time: a segment's values are those of the whole
-    evaluation), and noise-free (the noise generator is the executing thread's, and the
-    segments of a run may execute on different threads)."""
+    evaluation), and noise-free (a run's noise generator, :mod:`.noise`, starts from the run's
+    seed at every call of the loop, so a later segment would repeat the first one's draws)."""
     if keep_series or n <= STREAM_SAMPLES:
         return False
     if any(type(r.reference) not in PURE_REFERENCES or r.noise_std > 0.0 or r.pressure_noise_std > 0.0
