@@ -115,7 +115,7 @@ def run_one(ctag, cp, ptag, pp, x0, ref, force_tab, force_scale, flow_tab, flow_
     else:
         reset(a)
     noisy = noise_y > 0.0 or noise_p > 0.0
-    rng, spare = seeded(seed if noisy else 0)  # the run's own generator (a resumed run is noise-free)
+    rng, block = seeded(seed if noisy else 0)  # the run's own generator (a resumed run is noise-free)
     t1, t2, t3 = controller_theta_slots(ctag)  # θ̂'s slots: constants from the declaration
     has_theta = t1 >= 0
     n_est = controller_n_logged(ctag)  # logged slots: a constant, so the copy unrolls
@@ -127,9 +127,9 @@ def run_one(ctag, cp, ptag, pp, x0, ref, force_tab, force_scale, flow_tab, flow_
         y_m, p_m = plant_outputs(ptag, x)  # 1. measure
         if noisy:
             if noise_y > 0.0:
-                y_m += noise_y * standard_normal(rng, spare)
+                y_m += noise_y * standard_normal(rng, block)
             if noise_p > 0.0:
-                p_m += noise_p * standard_normal(rng, spare)
+                p_m += noise_p * standard_normal(rng, block)
         if kg == 0:
             controller_init(ctag, ctrl, cp, y_m)
         logging = logs and countdown == 0

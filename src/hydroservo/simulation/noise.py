@@ -8,10 +8,13 @@ and Marsaglia's polar method, which makes normals in pairs and keeps the second 
 draw. ``tests/test_noise.py`` checks it against NumPy's, bit for bit.
 
 Why not numba's own generator: its state is the executing thread's, reached through an
-out-of-line call at every draw, so no part of a draw stays in registers or is inlined into the
-loop. With the state in the run's own arrays and the draw inlined (``forceinline``), one
-normal costs about 22 ns instead of 39 on this project's 2-core machine (a loop of 2·10⁷ draws);
-a run's noise no longer depends on which thread runs it, nor on what that thread drew before.
+out-of-line call at every draw. Here the state is the run's own arrays, and the normals are
+drawn :data:`BLOCK` at a time by a tight loop (:func:`_fill`, out of line), which the loop's
+inlined :func:`standard_normal` hands out in order, so a sample reads one number where it used
+to run the polar method's rejection loop, its log and its square root in the middle of its own
+chain. A loop of 2·10⁷ draws costs 19 ns per draw instead of 39 on this project's 2-core
+machine, a noisy FOFA sample about 35 ns less (docs/performance.md, "Noise"), and a run's noise
+no longer depends on which thread runs it, nor on what that thread drew before.
 """
 
 from __future__ import annotations
@@ -21,33 +24,37 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["STATE_WORDS", "seeded", "standard_normal"]
+__all__ = ["STATE_WORDS", "BLOCK", "seeded", "standard_normal"]
 
 #: MT19937's state: 624 32-bit words.
 _N, _M = 624, 397
-_INDEX, _HAS_SPARE = _N, _N + 1
-#: Length of a generator state (:func:`seeded`): the 624 words, the index of the next word, and
-#: whether a normal of the last pair is kept.
-STATE_WORDS = _N + 2
+_INDEX, _HAS_SPARE, _POS = _N, _N + 1, _N + 2
+#: Length of a generator state (:func:`seeded`): the 624 words, the index of the next word,
+#: whether a normal of the last pair is kept, and the position of the next normal in the block.
+STATE_WORDS = _N + 3
+#: Normals drawn at a time into the block (:func:`standard_normal` hands them out in order).
+BLOCK = 64
 
 
 @njit(cache=True)
 def seeded(seed):
     """A generator state for ``seed`` (its low 32 bits, as ``np.random.seed`` takes it):
-    (words, spare), ``spare`` the one-entry float64 array holding the kept normal."""
+    (words, block), ``block`` the float64 array of the next :data:`BLOCK` normals and, last,
+    the kept normal of the polar method's last pair."""
     state = np.empty(STATE_WORDS, dtype=np.uint32)
     s = np.uint32(seed & 0xFFFFFFFF)
     for pos in range(_N):  # init_genrand
         state[pos] = s
         s = np.uint32(np.uint32(1812433253) * (s ^ (s >> np.uint32(30))) + np.uint32(pos + 1))
-    state[_INDEX] = _N  # the first draw twists
+    state[_INDEX] = _N  # the first word twists
     state[_HAS_SPARE] = 0
-    return state, np.zeros(1)
+    state[_POS] = BLOCK  # the first normal fills the block
+    return state, np.zeros(BLOCK + 1)
 
 
 @njit(cache=True)
 def _twist(state):
-    """MT19937's next 624 words, in place (out of line: once per 624 words)."""
+    """MT19937's next 624 words, in place (once per 624 words)."""
     upper, lower, matrix = np.uint32(0x80000000), np.uint32(0x7FFFFFFF), np.uint32(0x9908B0DF)
     one, zero = np.uint32(1), np.uint32(0)
     for i in range(_N - _M):
@@ -60,7 +67,7 @@ def _twist(state):
     state[_N - 1] = state[_M - 1] ^ (y >> one) ^ (matrix if y & one else zero)
 
 
-@njit(forceinline=True)
+@njit(cache=True)
 def _word(state):
     """The next tempered 32-bit word."""
     i = state[_INDEX]
@@ -76,7 +83,7 @@ def _word(state):
     return y
 
 
-@njit(forceinline=True)
+@njit(cache=True)
 def _double(state):
     """A double uniform on [0, 1), 53 bits from two words."""
     a = _word(state) >> np.uint32(5)
@@ -84,19 +91,33 @@ def _double(state):
     return (float(a) * 67108864.0 + float(b)) / 9007199254740992.0
 
 
+@njit(cache=True)
+def _fill(state, block):
+    """The next :data:`BLOCK` normals of the stream into ``block`` (the polar method, the kept
+    normal of a pair in ``block[BLOCK]``)."""
+    for k in range(BLOCK):
+        if state[_HAS_SPARE]:
+            state[_HAS_SPARE] = 0
+            block[k] = block[BLOCK]
+            continue
+        while True:  # a point in the unit disc
+            x1 = 2.0 * _double(state) - 1.0
+            x2 = 2.0 * _double(state) - 1.0
+            r2 = x1 * x1 + x2 * x2
+            if r2 < 1.0 and r2 != 0.0:
+                break
+        f = math.sqrt(-2.0 * math.log(r2) / r2)
+        block[BLOCK] = f * x1
+        state[_HAS_SPARE] = 1
+        block[k] = f * x2
+
+
 @njit(forceinline=True)
-def standard_normal(state, spare):
-    """The next standard normal of the generator (``state``, ``spare`` from :func:`seeded`)."""
-    if state[_HAS_SPARE]:
-        state[_HAS_SPARE] = 0
-        return spare[0]
-    while True:  # the polar method: a point in the unit disc
-        x1 = 2.0 * _double(state) - 1.0
-        x2 = 2.0 * _double(state) - 1.0
-        r2 = x1 * x1 + x2 * x2
-        if r2 < 1.0 and r2 != 0.0:
-            break
-    f = math.sqrt(-2.0 * math.log(r2) / r2)
-    spare[0] = f * x1
-    state[_HAS_SPARE] = 1
-    return f * x2
+def standard_normal(state, block):
+    """The next standard normal of the generator (``state``, ``block`` from :func:`seeded`)."""
+    p = state[_POS]
+    if p >= BLOCK:
+        _fill(state, block)
+        p = np.uint32(0)
+    state[_POS] = p + np.uint32(1)
+    return block[p]
