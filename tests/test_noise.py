@@ -12,7 +12,9 @@ from hydroservo.simulation import noise
 from hydroservo.simulation.execute import kernel_seed
 
 
-@njit(cache=True)
+# not cached: numba's cache of a test function does not notice a change in the package code it
+# inlines, and a stale copy's symbols would then serve the package's loop in the same process
+@njit
 def draws(seed, n):
     state, spare = noise.seeded(seed)
     out = np.empty(n)
