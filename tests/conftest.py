@@ -81,7 +81,7 @@ def produced_report(tmp_path_factory) -> ProducedReport:
     from hydroservo.cli import main
 
     from hydroservo import registry
-    from hydroservo.simulation import execute, kernel
+    from hydroservo.simulation import groups, kernel
 
     out = tmp_path_factory.mktemp("report") / "results"
     made: list = []
@@ -98,7 +98,7 @@ def produced_report(tmp_path_factory) -> ProducedReport:
                 mp.setattr(plotting, name, _recording(getattr(plotting, name), made))
         mp.setattr(report, "reproduce", functools.partial(report.reproduce, duration_scale=REPORT_SCALE,
                                                           date=REPORT_DATE))
-        mp.setattr(execute, "run_threaded", recording_loop)
+        mp.setattr(groups, "run_threaded", recording_loop)
         with contextlib.redirect_stdout(stdout), contextlib.redirect_stderr(stderr):
             code = main(["reproduce", "--out", str(out), "--quiet"])
     path = out / "REPORT.md"

@@ -19,7 +19,7 @@ from hydroservo.simulation.digital import (
     C_STEP_PROTOTYPE,
     ControllerStopped,
 )
-from hydroservo.simulation.execute import kernel_seed
+from hydroservo.simulation.noise import kernel_seed
 
 DT = 5e-4
 #: Off nominal: heavier load, softer oil, more friction (all within the plant's bounds).

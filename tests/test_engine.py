@@ -229,20 +229,20 @@ def test_one_diverging_run_spoils_no_other():
     (dict(seeds=[]), "at least one run"),
 ])
 def test_bad_batch_input_is_refused_before_any_run(kwargs, match, monkeypatch):
-    from hydroservo.simulation import execute as engine
+    from hydroservo.simulation import groups
 
     calls = []
-    monkeypatch.setattr(engine, "loop_for", lambda *e: lambda *a: calls.append(a))
+    monkeypatch.setattr(groups, "loop_for", lambda *e: lambda *a: calls.append(a))
     with pytest.raises((hs.ParameterError, hs.ParameterTypeError), match=match):
         hs.simulate_batch(hs.PlantParams(), hs.FOFA(), "sine2", duration=0.1, **kwargs)
     assert calls == []
 
 
 def test_a_bad_input_signal_of_a_late_run_stops_the_batch_before_any_run(monkeypatch):
-    from hydroservo.simulation import execute as engine
+    from hydroservo.simulation import groups
 
     calls = []
-    monkeypatch.setattr(engine, "loop_for", lambda *e: lambda *a: calls.append(a))
+    monkeypatch.setattr(groups, "loop_for", lambda *e: lambda *a: calls.append(a))
     bad = hs.Disturbance(force=lambda t: np.where(t > 0.05, np.nan, 0.0))
     with pytest.raises(hs.ParameterError, match="disturbance.force"):
         hs.simulate_batch(hs.PlantParams(), [hs.PID(), hs.FOFA()], "sine2", duration=0.1,

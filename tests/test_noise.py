@@ -9,7 +9,7 @@ from numba import njit
 
 import hydroservo as hs
 from hydroservo.simulation import noise
-from hydroservo.simulation.execute import kernel_seed
+from hydroservo.simulation.noise import kernel_seed
 
 
 # not cached: numba's cache of a test function does not notice a change in the package code it

@@ -13,7 +13,7 @@ from hydroservo.errors import ParameterError
 from hydroservo.registry import ControllerState
 from hydroservo.signals.disturbances import Disturbance, SineDisturbance
 from hydroservo.signals.references import Sine
-from hydroservo.simulation import execute as ex
+from hydroservo.simulation import execute as ex, noise
 from hydroservo.simulation.inputs import evaluate_reference, reference_span
 from hydroservo.simulation.settings import default_tracking_bound
 
@@ -21,10 +21,10 @@ from hydroservo.simulation.settings import default_tracking_bound
 def test_kernel_seed_is_numpys_seed_sequence_value_for_every_seed():
     for seed in (0, 1, 7, 2**31, 2**64 + 3, np.int64(5)):
         want = int(np.random.SeedSequence(int(seed)).generate_state(1, dtype=np.uint32)[0])
-        assert ex.kernel_seed(seed) == want
-        assert ex.kernel_seed(seed) == want  # remembered: the same value again
+        assert noise.kernel_seed(seed) == want
+        assert noise.kernel_seed(seed) == want  # remembered: the same value again
     # None draws fresh entropy each time (nothing remembered)
-    assert len({ex.kernel_seed(None) for _ in range(8)}) > 1
+    assert len({noise.kernel_seed(None) for _ in range(8)}) > 1
 
 
 def test_named_references_are_made_once_and_unknown_names_still_raise():

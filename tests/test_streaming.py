@@ -1,4 +1,4 @@
-"""A long metrics-only call is computed segment by segment (execute._execute_streamed): the
+"""A long metrics-only call is computed segment by segment (streaming.execute_streamed): the
 same metrics, status and stop times as the whole run at once, bit for bit, with one segment's
 inputs in memory."""
 
@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import hydroservo as hs
-from hydroservo.simulation import execute as engine
+from hydroservo.simulation import streaming as engine
 
 # a run of 300,000 samples: past the smallest segment sizes below, still quick
 DT, DURATION = 5e-5, 15.0
@@ -26,9 +26,9 @@ def _batch(plant, ctrl, ref, **kw):
 def test_a_streamed_call_gives_the_whole_call_bit_for_bit(plant, ctrl, ref, segment, monkeypatch):
     whole = _batch(plant, ctrl, ref)
     calls = []
-    streamed_fn = engine._execute_streamed
+    streamed_fn = engine.execute_streamed
     monkeypatch.setattr(engine, "STREAM_SAMPLES", segment)
-    monkeypatch.setattr(engine, "_execute_streamed", lambda *a, **k: calls.append(1) or streamed_fn(*a, **k))
+    monkeypatch.setattr(engine, "execute_streamed", lambda *a, **k: calls.append(1) or streamed_fn(*a, **k))
     streamed = _batch(plant, ctrl, ref)
     assert calls, "the call was not streamed"
     np.testing.assert_array_equal(np.asarray(streamed.summaries), np.asarray(whole.summaries))
@@ -38,7 +38,7 @@ def test_a_streamed_call_gives_the_whole_call_bit_for_bit(plant, ctrl, ref, segm
 
 def test_noisy_or_logged_calls_are_not_streamed(monkeypatch):
     monkeypatch.setattr(engine, "STREAM_SAMPLES", 2**18)
-    monkeypatch.setattr(engine, "_execute_streamed", lambda *a, **k: pytest.fail("streamed"))
+    monkeypatch.setattr(engine, "execute_streamed", lambda *a, **k: pytest.fail("streamed"))
     _batch(hs.PlantParams(), hs.PID(), "sine2", noise_std=1e-6)
     hs.simulate(hs.PlantParams(), hs.PID(), "sine2", DURATION, dt=DT)
 
@@ -58,9 +58,9 @@ def test_a_streamed_run_that_loses_tracking_stops_where_the_whole_run_stops(trac
     whole = batch()
     assert "lost_tracking" in list(whole.status)
     calls = []
-    streamed_fn = engine._execute_streamed
+    streamed_fn = engine.execute_streamed
     monkeypatch.setattr(engine, "STREAM_SAMPLES", 100_003)
-    monkeypatch.setattr(engine, "_execute_streamed", lambda *a, **k: calls.append(1) or streamed_fn(*a, **k))
+    monkeypatch.setattr(engine, "execute_streamed", lambda *a, **k: calls.append(1) or streamed_fn(*a, **k))
     streamed = batch()
     assert calls, "the call was not streamed"
     np.testing.assert_array_equal(np.asarray(streamed.summaries), np.asarray(whole.summaries))

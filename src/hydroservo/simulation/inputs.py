@@ -62,7 +62,7 @@ PURE_REFERENCES = (Sine, MultiSine, PointToPoint)
 #: Samples per segment of a streamed run (a multiple of :data:`EVAL_CHUNK`): a metrics-only call
 #: of more samples, whose inputs are all element-wise analytic functions of time, is computed
 #: segment by segment, with one segment's reference and input tables in memory at a time
-#: (:mod:`hydroservo.simulation.execute`); a run may then be as long as its user likes.
+#: (:mod:`hydroservo.simulation.streaming`); a run may then be as long as its user likes.
 STREAM_SAMPLES = 4 * EVAL_CHUNK
 
 

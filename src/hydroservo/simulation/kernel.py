@@ -82,7 +82,7 @@ def run_one(ctag, cp, ptag, pp, x0, ref, force_tab, force_scale, flow_tab, flow_
     give; the accumulator is copied to ``acc`` at the end.
 
     A run may be computed in segments (a metrics-only run streamed through its inputs,
-    :func:`hydroservo.simulation.execute.execute`): this call computes samples ``k0 … k0 + n − 1``
+    :mod:`hydroservo.simulation.streaming`): this call computes samples ``k0 … k0 + n − 1``
     of a run of ``n_total`` samples, ``ref`` and the tables holding that segment's rows (the
     plant reads them at the segment's own sample index). At the end the plant state goes back
     to ``x0``, the controller state and u_{k−1} to ``carry`` (its first slots, then the last),

@@ -19,12 +19,29 @@ no longer depends on which thread runs it, nor on what that thread drew before.
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
 from numba import njit
 
-__all__ = ["STATE_WORDS", "BLOCK", "seeded", "standard_normal"]
+__all__ = ["STATE_WORDS", "BLOCK", "kernel_seed", "seeded", "standard_normal"]
+
+def kernel_seed(seed: int | None) -> int:
+    """The 32-bit seed of the loop's generator, from the user's seed via numpy's SeedSequence
+    (so that any non-negative integer works and nearby seeds give unrelated streams); remembered
+    per seed (a SeedSequence costs more than a short run's other preparations)."""
+    if seed is None:  # a fresh entropy draw: nothing to remember
+        return _kernel_seed(None)
+    return _kernel_seed_of(int(seed))
+
+
+def _kernel_seed(seed: int | None) -> int:
+    return int(np.random.SeedSequence(seed).generate_state(1, dtype=np.uint32)[0])
+
+
+_kernel_seed_of = functools.lru_cache(maxsize=4096)(_kernel_seed)
+
 
 #: MT19937's state: 624 32-bit words.
 _N, _M = 624, 397
