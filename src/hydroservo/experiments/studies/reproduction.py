@@ -6,8 +6,9 @@ scenarios, batched (one :func:`~hydroservo.simulate_batch` call per run duration
 output: the series are kept only for the runs that figures need, the main table and the
 discretisation study; every scan keeps metrics only); :func:`compute` turns the outcomes into a
 :class:`~.records.Studies`, which holds one tuple of records per study plus the non-simulation
-analyses (PID stability, Theorem 1, parameter convergence, excitation). Nothing here judges or
-formats text: :mod:`hydroservo.report` does.
+analyses (PID stability, Theorem 1, parameter convergence, excitation). The analyses that run
+beside the simulations are in :mod:`.analyses`, the compiled loops the report needs in
+:mod:`.loops`. Nothing here judges or formats text: :mod:`hydroservo.report` does.
 
 Nothing adjusts a result toward the paper: the records hold the metrics of the runs as they
 came out (run i of a batch is bit-identical to :func:`hydroservo.simulate` with its inputs).
@@ -23,7 +24,7 @@ from dataclasses import dataclass, field, fields, replace
 import numpy as np
 
 from ... import registry
-from ...analysis.linear import pid_spectral_radius, regressor_excitation
+from ...analysis.linear import regressor_excitation
 from ...analysis.theorem1 import check_gains
 from ...controllers import FOFA, LOFC, PID
 from ...fields import field_specs
@@ -34,11 +35,13 @@ from ...signals.references import reference
 from ...simulation.warm import cached_loops, warm_loops
 from ..scenario import run_scenarios
 from .plan import (CASES, CONFIGURATIONS, CONTROLLERS, CONVERGED_REL_ERROR, DELAYS, DT, EXCITATION_WINDOW,
-                   GAMMA_SUBJECT, NO_ADAPTATION, NOISE_CONTROLLERS, NOISE_LEVELS, OMEGA_SCAN, PAPER_PLANT, PID_DT_RANGE,
+                   GAMMA_SUBJECT, NO_ADAPTATION, NOISE_CONTROLLERS, NOISE_LEVELS, OMEGA_SCAN, PAPER_PLANT,
                    SCAN_EXPONENTS, SCAN_NOISE, STEADY_WINDOW, VALVE_TAUS, X4_SMOOTHING, RunSpec, adaptive_controllers,
                    display, duration_of, gamma_subject, omega_scan, plan)
+from .analyses import beside_simulations, loop_margins_study, pid_stability, side_analyses
 from .beside import Beside
-from .family import CONTROLLERS as FAMILY_CONTROLLERS, run_family
+from .family import run_family
+from .loops import FIRST_LOOPS, later_loops, report_loops
 from .records import (BatchCall, ConvergenceRecord, DefaultDifference, DelayRecord, DiscretisationRecord,
                       DisturbanceEstimateRecord, ExcitationRecord, GammaDefault, GammaScanRecord, LoopMarginsRecord,
                       LoopMarginsRow, MainRecord, NoiseRecord, NotPrintedValues, OmegaRecord, PidStabilityRecord, Studies, TheoremRecord,
@@ -56,7 +59,7 @@ __all__ = [
     # running and computing (here)
     "Outcome", "all_metrics", "run_all", "compute", "run_studies", "differing_fields", "differing_defaults",
     "not_printed", "pid_stability", "loop_margins_study", "side_analyses", "beside_simulations", "fairness_study",
-    "pareto_study", "run_records", "runs_only",
+    "pareto_study", "run_records", "runs_only", "report_loops", "later_loops", "FIRST_LOOPS",
 ]
 
 
@@ -151,50 +154,6 @@ def _gamma_default(name: str) -> GammaDefault:
     if k is not None and not math.isclose(10.0 ** -k, scale, rel_tol=1e-9):
         k = None
     return GammaDefault(name, scale, k)
-
-
-def _pid_dt_limit(plant: PlantParams, pid: PID) -> float | None:
-    """Largest sampling period below which the linearised sampled PID loop is stable."""
-    from scipy.optimize import brentq
-
-    def g(dt):
-        return math.log(pid_spectral_radius(plant, pid, dt)) / dt
-
-    lo, hi = PID_DT_RANGE
-    if g(lo) >= 0 or g(hi) < 0:
-        return None
-    return float(brentq(g, lo, hi, xtol=1e-10, rtol=1e-6))
-
-
-def pid_stability() -> PidStabilityRecord:
-    plant = PlantParams()
-    printed, default = PID.paper_literal(), PID()
-    dts = np.logspace(np.log10(PID_DT_RANGE[0]), np.log10(PID_DT_RANGE[1]), 41)
-    return PidStabilityRecord(
-        DT, (printed.kp, printed.ki, printed.kd), (default.kp, default.ki, default.kd),
-        pid_spectral_radius(plant, printed, DT), pid_spectral_radius(plant, default, DT),
-        _pid_dt_limit(plant, printed), PID_DT_RANGE, tuple(float(d) for d in dts),
-        tuple(pid_spectral_radius(plant, printed, d) for d in dts),
-        tuple(pid_spectral_radius(plant, default, d) for d in dts))
-
-
-def loop_margins_study() -> LoopMarginsRecord:
-    """GM, PM and Ms (:func:`hydroservo.loop_margins`) of the default PID and PIDFF on the paper's
-    plant at Ts = :data:`DT`, without and with one sample of delay, and whether each meets the
-    tuner's margin rule (:func:`hydroservo.experiments.tuning.constraints.margin_violation`)."""
-    from ...analysis.margins import loop_margins
-    from ...controllers import PIDFF
-    from ..tuning.constraints import MIN_GAIN_MARGIN_DB, MIN_PHASE_MARGIN_DEG, margin_violation
-
-    plant, rows = PlantParams(), []
-    for name, ctrl in (("pid", PID()), ("pidff", PIDFF())):
-        for d in (0, 1):
-            m = loop_margins(plant, ctrl, DT, d)
-            rows.append(LoopMarginsRow(name, d, m.gain_margin, m.lower_gain_margin, m.upper_gain_margin,
-                                       m.upper_gain_margin_db, m.phase_margin, m.worst_phase_margin,
-                                       m.sensitivity_peak, m.spectral_radius, m.stable, m.conditionally_stable,
-                                       margin_violation(m) == 0.0))
-    return LoopMarginsRecord(DT, MIN_GAIN_MARGIN_DB, MIN_PHASE_MARGIN_DEG, tuple(rows))
 
 
 def _convergence(rec: MainRecord) -> ConvergenceRecord:
@@ -340,37 +299,6 @@ def _stored_observer_gain() -> dict | None:
     return load_study() if STUDY_PATH.exists() else None
 
 
-def side_analyses(quick: bool = False) -> dict:
-    """The report's analyses that run no compiled simulation (linear algebra, python-control):
-    ``"pid"`` (:func:`pid_stability`), ``"loop_margins"`` (:func:`loop_margins_study`) and, in a
-    full report, ``"pid_continuous"``: the printed PID's continuous-time analysis
-    (:func:`.fairness.pid_continuous_study` without its 1 µs runs, which :func:`run_studies`
-    adds); ``"seconds"``: the time they took."""
-    from . import fairness
-
-    t0 = time.perf_counter()
-    out = {"pid": pid_stability(), "loop_margins": loop_margins_study()}
-    if not quick:
-        out["pid_continuous"] = fairness.pid_continuous_study((), stored=fairness.load_tuned().get("pid_continuous"))
-    out["seconds"] = time.perf_counter() - t0
-    return out
-
-
-def beside_simulations(quick: bool = False, pid_runs: bool | None = None) -> dict:
-    """What :func:`run_studies` computes in its second process: :func:`side_analyses` and, with
-    ``pid_runs`` (None: in a full report), the printed PID's runs at Ts = 1 µs (``"pid_runs"``,
-    :func:`.fairness.simulate_printed_pid`: one streamed run each; else empty); ``"seconds"``:
-    the time all of it took."""
-    from . import fairness
-
-    t0 = time.perf_counter()
-    out = side_analyses(quick)
-    run = not quick if pid_runs is None else pid_runs
-    out["pid_runs"] = fairness.simulate_printed_pid(fairness.PID_SIMULATED_CASES) if run else {}
-    out["seconds"] = time.perf_counter() - t0
-    return out
-
-
 def run_studies(*, duration_scale: float = 1.0, progress: bool = False, threads: int | None = None,
                 concurrent: bool | None = None, on_runs=None) -> Studies:
     """Plan, run (in batches) and compute every study.
@@ -445,34 +373,6 @@ def run_studies(*, duration_scale: float = 1.0, progress: bool = False, threads:
     if warm is not None:
         warm.result()  # long done: the loops it compiled were loaded from the cache
     return out
-
-
-def report_loops() -> set:
-    """Every compiled loop the report runs, as (controller, plant model) registry names (one
-    compiled loop serves a pair's series and metrics-only runs): the planned runs (:func:`plan`),
-    and the robustness, fairness and family studies' runs on the paper's plant and the printed
-    PID's (``tests/test_report.py`` checks this against the loops a report calls)."""
-    loops = {(s.controller, registry.entry_for_plant(s.make_plant()).name) for s in plan()}
-    return loops | {(c, "ideal_valve") for c in (*CONTROLLERS, *FAMILY_CONTROLLERS)}
-
-
-#: The loops the report needs first (the printed PID's, then the main studies' first batches):
-#: this process compiles them while :func:`later_loops` are compiled beside it.
-FIRST_LOOPS = (("pid", "ideal_valve"), ("fofa", "ideal_valve"), ("lofc", "ideal_valve"))
-#: The order a cold report reaches the other loops' plant models in (measured): the servo-valve
-#: runs, then the family's new controllers; the second process starts from the last.
-_NEED_ORDER = ("servo_valve", "ideal_valve")
-
-
-def later_loops() -> list[tuple]:
-    """The report's other loops (:func:`report_loops` less :data:`FIRST_LOOPS`) as (controller
-    name, plant), the latest needed first, so that the second process compiles first what this
-    one would reach last."""
-    from ...plants.servo_valve import ServoValvePlantParams
-
-    plants = {"ideal_valve": PlantParams(), "servo_valve": ServoValvePlantParams(tau_v=VALVE_TAUS[-1])}
-    later = sorted(report_loops() - set(FIRST_LOOPS), key=lambda v: (_NEED_ORDER.index(v[1]), v[0]), reverse=True)
-    return [(c, plants[model]) for c, model in later]
 
 
 def pareto_study():
