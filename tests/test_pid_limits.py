@@ -13,11 +13,13 @@ import math
 
 from pathlib import Path
 
+import control
 import numpy as np
 import pytest
+from hypothesis import given, settings, strategies as st
 
 import hydroservo as hs
-from hydroservo.analysis.linear import pid_loop
+from hydroservo.analysis.linear import pid_loop, plant_ss
 from hydroservo.config import load_config
 from hydroservo.analysis.pid_limits import gain_grid, pid_tracking_limits, screened
 from hydroservo.controllers.pid_design import design_violation
@@ -101,6 +103,24 @@ def test_on_the_undamped_cylinder_no_pid_of_the_grid_is_even_stable():
     plant = load_config(Path(__file__).parents[1] / "examples" / "cylinders" / "hopsan_position_servo.toml").plant
     (lim,) = pid_tracking_limits(plant, omegas=(math.pi,))
     assert lim.candidates == 11_400 and lim.screened == 0 and lim.pid is None and lim.sensitivity == math.inf
+
+
+@settings(max_examples=80, deadline=None)
+@given(kp=st.floats(0.1, 100.0), ki=st.one_of(st.just(0.0), st.floats(0.1, 1000.0)), kd=st.floats(1e-3, 10.0),
+       tau=st.floats(1e-5, 0.1))
+def test_no_pid_stabilises_the_undamped_cylinder_in_continuous_time_either(kp, ki, kd, tau):
+    """docs: with B = Ct = 0 (and the valve's ∂Q/∂P_L = 0 at u = 0) the linearised cylinder is
+    K/(s³ + ω²s), with no s² term; under kp + ki/s + kd·s/(τs + 1) the closed loop's characteristic
+    polynomial τs⁵ + s⁴ + τω²s³ + (ω² + K(kpτ + kd))s² + … has the Routh entry −τK(kpτ + kd) < 0
+    in its third row, so no PID with non-negative gains, at any τ_d, is stable (python-control's
+    poles, against that argument)."""
+    plant = load_config(Path(__file__).parents[1] / "examples" / "cylinders" / "hopsan_position_servo.toml").plant
+    p = plant_ss(plant)
+    poly = np.poly(p.A)
+    assert poly[1] == 0.0 and poly[3] == 0.0 and poly[2] > 0.0  # s³ + ω²·s: the resonance undamped
+    pid = control.tf([kp], [1.0]) + control.tf([ki], [1.0, 0.0]) + control.tf([kd, 0.0], [tau, 1.0])
+    closed = control.feedback(control.series(control.ss(pid), p), 1)  # state space: no ill-scaled polynomial
+    assert np.max(np.real(control.poles(closed))) > 0.0
 
 
 #: The references of the family the default PID loses (tests/test_reference_family.py).
