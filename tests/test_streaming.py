@@ -66,3 +66,27 @@ def test_a_streamed_run_that_loses_tracking_stops_where_the_whole_run_stops(trac
     np.testing.assert_array_equal(np.asarray(streamed.summaries), np.asarray(whole.summaries))
     assert list(streamed.status) == list(whole.status)
     np.testing.assert_array_equal(streamed.t_stop, whole.t_stop)
+
+
+def test_a_streamed_call_tells_its_progress_segment_by_segment(monkeypatch):
+    """The progress bar of a long metrics-only call moves with each segment (a run's share per
+    segment), not only at the end, and reaches the number of runs."""
+    from hydroservo.simulation import batch as batch_module
+
+    class Bar:
+        def __init__(self):
+            self.steps = []
+
+        def update(self, k):
+            self.steps.append(k)
+
+        def close(self):
+            pass
+
+    bar = Bar()
+    monkeypatch.setattr(batch_module, "_progress_bar", lambda total: bar)
+    monkeypatch.setattr(engine, "STREAM_SAMPLES", 100_003)
+    hs.simulate_batch(hs.PlantParams(), hs.PID(), "sine2", DURATION, dt=DT, seeds=range(3), progress=True)
+    n = round(DURATION / DT) + 1
+    assert len(bar.steps) == -(-n // 100_003)  # one step per segment
+    assert sum(bar.steps) == pytest.approx(3.0) and all(0 < k < 3 for k in bar.steps)

@@ -309,4 +309,7 @@ def _progress_bar(total: int):
         from tqdm import tqdm
     except ImportError:
         return None
-    return tqdm(total=total, unit="run", desc="simulate_batch", leave=False)
+    # the share done, not a count: a streamed call (a long metrics-only one) moves in fractions of
+    # its runs, one per segment
+    return tqdm(total=total, unit="run", desc="simulate_batch", leave=False,
+                bar_format="{desc}: {percentage:3.0f}%|{bar}| of {total_fmt} runs [{elapsed}<{remaining}]")

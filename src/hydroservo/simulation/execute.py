@@ -105,7 +105,8 @@ def execute(runs: list[Run], n: int, dt: float, nsub: int, position_limit: float
     """Run every run (samples 0 … n−1, t_k = k·dt) through the compiled loop.
 
     Runs are grouped by (controller, plant model) and each group is one parallel call per
-    ``chunk`` runs; ``progress(k)`` is called with the number of runs finished by each call.
+    ``chunk`` runs; ``progress(k)`` is called with the number of runs finished by each call (a
+    streamed call: with each segment's share of its runs, a fraction).
     """
     m = len(runs)
     n_refs = len({id(r.reference) for r in runs})

@@ -56,8 +56,15 @@ def execute_streamed(runs, specs, n: int, dt: float, nsub: int, position_limit: 
     given = np.array([r.tracking_bound is not None for r in runs])
     provisional = np.array([r.tracking_bound if g else tracking_bound_cap(r.plant) + abs(float(e))
                             for r, g, e in zip(runs, given, start)])
+    told = [0.0]  # runs' worth of progress told so far
+
+    def segment_done(samples: int) -> None:  # each segment of the first pass: its share of every run
+        if progress is not None:
+            told[0] += m * samples / n
+            progress(m * samples / n)
+
     raw, spans = _stream(runs, specs, ref_objs, ref_index, first, provisional, n, dt, nsub, position_limit,
-                         steady_window, threads, need_range=not given.all())
+                         steady_window, threads, need_range=not given.all(), on_segment=segment_done)
     bounds = np.array([provisional[i] if given[i] else
                        tracking_bound_of_span(spans[ref_index[i]][1] - spans[ref_index[i]][0], r.plant, start[i])
                        for i, r in enumerate(runs)])
@@ -67,8 +74,8 @@ def execute_streamed(runs, specs, n: int, dt: float, nsub: int, position_limit: 
                           bounds[again], n, dt, nsub, position_limit, steady_window, threads, need_range=False)
         raw.acc[again], raw.n_valid[again], raw.status[again] = redo.acc, redo.n_valid, redo.status
     raw.tracking_bounds = bounds
-    if progress is not None:
-        progress(m)
+    if progress is not None and m - told[0] > 0.0:  # what the segments left (runs that ended early)
+        progress(m - told[0])
     return raw
 
 
@@ -77,12 +84,13 @@ _MAX_ABS_E = ACC_NAMES.index("max_abs_e")
 
 
 def _stream(runs, specs, ref_objs, ref_index, first, bounds, n, dt, nsub, position_limit, steady_window, threads,
-            need_range: bool):
+            need_range: bool, on_segment=None):
     """The segments of :func:`execute_streamed` for ``runs`` with the tracking ``bounds``
     (``first``: each reference's rows of the first segment); returns the raw outputs and
     (min x_d, max x_d) of each reference over the segments evaluated (``need_range``: over the
     whole run, for the runs' default bounds, so the segments that no run needs any more are still
-    evaluated; else they are skipped, as in a re-run whose bounds are known)."""
+    evaluated; else they are skipped, as in a re-run whose bounds are known). ``on_segment(k)``:
+    called with the number of samples of each segment once it is computed."""
     m = len(runs)
     steady_from = steady_start(n, dt, steady_window)
     groups: dict[tuple, list[int]] = {}
@@ -116,6 +124,8 @@ def _stream(runs, specs, ref_objs, ref_index, first, bounds, n, dt, nsub, positi
                            part=None if part.size == len(idx) else part)
                 live[key] = part[(group.status[part] == Status.OK.code) & (group.n_valid[part] == b)]
             del refs, inputs, rows
+            if on_segment is not None:
+                on_segment(b - a)
     acc = np.zeros((m, N_ACC))
     n_valid = np.zeros(m, dtype=np.int64)
     status = np.zeros(m, dtype=np.int64)
