@@ -5,7 +5,8 @@ The stream is the one numba's ``np.random.seed(seed)`` then ``np.random.standard
 gives, which is NumPy's legacy ``np.random.RandomState(seed).standard_normal()``: the 32-bit
 Mersenne Twister MT19937 seeded by ``init_genrand(seed)``, 53-bit doubles from two 32-bit words,
 and Marsaglia's polar method, which makes normals in pairs and keeps the second for the next
-draw. ``tests/test_noise.py`` checks it against NumPy's, bit for bit.
+draw. ``tests/test_noise.py`` checks it against NumPy's, bit for bit. Each run's generator starts
+from :func:`kernel_seed` of the run's seed.
 
 Why not numba's own generator: its state is the executing thread's, reached through an
 out-of-line call at every draw. Here the state is the run's own arrays, and the normals are
@@ -26,6 +27,7 @@ import numpy as np
 from numba import njit
 
 __all__ = ["STATE_WORDS", "BLOCK", "kernel_seed", "seeded", "standard_normal"]
+
 
 def kernel_seed(seed: int | None) -> int:
     """The 32-bit seed of the loop's generator, from the user's seed via numpy's SeedSequence
