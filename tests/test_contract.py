@@ -161,12 +161,15 @@ P = Gains.SLOTS
 ONE = hs.ControllerState(internal=("e_prev",))
 
 
-@njit(cache=True)
+# The kernels of this file are not cached: a cached copy of a test kernel holds its own compiled
+# copy of the package helper it calls (saturate), which numba's cache does not see change, and
+# whose stale symbol could then serve the package's own kernels in the same process.
+@njit
 def good_init(st, cp, y0):
     st[0] = 0.0
 
 
-@njit(cache=True)
+@njit
 def good_step(st, cp, y, p_meas, xd, xd1, xd2, xd3, dt):
     st[0] = xd - y
     return saturate(cp[P.kp] * (xd - y), cp[P.u_max]), xd - y, 0.0, 0
@@ -339,7 +342,7 @@ SHUFFLED = hs.ControllerState(logged=("theta1_hat", "q", "x1_hat", "x2_hat", "th
 Q = SHUFFLED.slots
 
 
-@njit(cache=True)
+@njit
 def shuffled_init(st, cp, y0):
     for i in range(st.shape[0]):
         st[i] = 0.0
@@ -348,7 +351,7 @@ def shuffled_init(st, cp, y0):
     st[Q.theta3_hat] = 30.0
 
 
-@njit(cache=True)
+@njit
 def shuffled_step(st, cp, y, p_meas, xd, xd1, xd2, xd3, dt):
     st[Q.k] += 1.0
     st[Q.theta1_hat] = st[Q.k]  # θ̂1 = number of steps taken
