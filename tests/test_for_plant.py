@@ -269,3 +269,15 @@ def test_another_plant_model_is_designed_on_its_paper_model_core():
     assert hs.PID.for_plant(sv) == hs.PID.for_plant(MEDIUM)
     with pytest.raises(hs.ParameterTypeError, match="plant"):
         loop_margins(sv, hs.PID())  # the margins themselves stay the paper model's only
+
+
+def test_the_margin_rule_is_judged_at_the_sampling_period_it_is_given():
+    """design_violation's dt (pid_limits passes its own): the default PID meets 6 dB / 30° at the
+    paper's Ts, its default, and not at 10 times it, where the loop's lag has grown."""
+    plant, pid = hs.PlantParams(), hs.PID()
+    assert pid_design.design_violation(plant, pid, 1.0, 1.0) == 0.0
+    assert pid_design.design_violation(plant, pid, 1.0, 1.0, 5e-4) == 0.0
+    slow = pid_design.design_violation(plant, pid, 1.0, 1.0, 5e-3)
+    from hydroservo.experiments.tuning.constraints import margin_violation
+
+    assert slow > 0.0 and slow == margin_violation(loop_margins(plant, pid, 5e-3, 1))  # the delayed loop fails

@@ -211,7 +211,7 @@ def pid_tracking_limits(plant: PlantParams | None = None, omegas=(math.pi, 4 * m
         for sens, tau, g in order:
             checked += 1
             pid = PID(kp=float(g[0]), ki=float(g[1]), kd=float(g[2]), tau_d=tau)
-            if design_violation(plant, pid, 1.0, 1.0) == 0.0:
+            if design_violation(plant, pid, 1.0, 1.0, dt) == 0.0:
                 best = (float(sens), pid)
                 break
         refined = best
@@ -233,12 +233,14 @@ def _refined(plant: PlantParams, pid: PID, sens: float, omega: float, dt: float)
     margin rule still accepts the PID; the factor is halved (on a log scale) when no move is kept."""
     from ..controllers.pid_design import design_violation
 
-    plants, units = _sampled_plants(plant, dt), _unit_pids(pid.tau_d, dt)  # τ_d is not searched
+    w, units = np.array([omega]), _unit_pids(pid.tau_d, dt)  # τ_d is not searched
+    # the plants' and the unit PIDs' responses at ω, once: L is linear in the gains (:func:`_loops`)
+    responses = [(frequency_response(pd, w, dt)[0], np.array([frequency_response(u, w, dt)[0] for u in units]))
+                 for pd in _sampled_plants(plant, dt)]
 
     def sensitivity(p: PID) -> float:
-        g = np.array([[p.kp, p.ki, p.kd]])
-        return max(float(np.abs(1.0 / (1.0 + _loops(pd, units, g, np.array([omega]), dt)[0, 0])))
-                   for pd in plants)
+        g = np.array([p.kp, p.ki, p.kd])
+        return max(float(abs(1.0 / (1.0 + (g @ c) * r))) for r, c in responses)
 
     steps = REFINE_STEPS_PER_OCTAVE
     while steps <= REFINE_FINEST:
@@ -249,7 +251,7 @@ def _refined(plant: PlantParams, pid: PID, sens: float, omega: float, dt: float)
             for f in (factor, 1.0 / factor):
                 trial = pid.replace(**{name: getattr(pid, name) * f})
                 s = sensitivity(trial)
-                if s < sens and design_violation(plant, trial, 1.0, 1.0) == 0.0:
+                if s < sens and design_violation(plant, trial, 1.0, 1.0, dt) == 0.0:
                     pid, sens, moved = trial, s, True
                     break
         if not moved:
@@ -307,6 +309,13 @@ def pid_completions(references, plant: PlantParams | None = None, *, duration: f
         raise ParameterError("base", base, "a hydroservo.PID, or a hydroservo.PIDFF with kp_L = 0")
     pids = [base.replace(kp=float(g[0]), ki=float(g[1]), kd=float(g[2]), tau_d=tau)
             for tau in taus for g in gains[screened(plant, gains, tau, dt)]]
+    meets: dict[int, bool] = {}  # the rule's verdict per PID, whichever references it completes
+
+    def meets_rule(i: int) -> bool:
+        if i not in meets:
+            meets[i] = design_violation(plant, pids[i], 1.0, 1.0, dt) == 0.0
+        return meets[i]
+
     out = []
     for ref in references:
         ref = named_reference(ref) if isinstance(ref, str) else ref
@@ -314,8 +323,8 @@ def pid_completions(references, plant: PlantParams | None = None, *, duration: f
         if pids:
             kw = {} if duration is None else {"duration": v.positive("duration", duration)}
             runs = simulate_batch(plant, pids, ref, dt=dt, keep="metrics", **kw)
-            done = [p for p, ok in zip(pids, np.asarray(runs.ok)) if ok]
-        admissible = tuple(p for p in done if design_violation(plant, p, 1.0, 1.0) == 0.0)
+            done = np.flatnonzero(np.asarray(runs.ok)).tolist()
+        admissible = tuple(pids[i] for i in done if meets_rule(i))
         out.append(PidCompletions(getattr(ref, "name", "reference"), gains.shape[0] * len(taus), len(pids),
                                   len(done), admissible))
     return out

@@ -91,10 +91,10 @@ def design_plant(plant: PlantParams) -> PlantParams:
     return PlantParams(**{f.name: getattr(plant, f.name) for f in dataclasses.fields(PlantParams)})
 
 
-def design_violation(plant: PlantParams, base, a: float, b: float) -> float:
+def design_violation(plant: PlantParams, base, a: float, b: float, dt: float | None = None) -> float:
     """The margin rule's violation (0: met) of ``base`` scaled by (a, b) on ``plant``: the worst of
-    one sample of delay and none at the paper's Ts (the delayed loop first: it is the one that
-    usually fails, and a failure needs no second loop)."""
+    one sample of delay and none at the sampling period ``dt`` (default: the paper's Ts; the
+    delayed loop first: it is the one that usually fails, and a failure needs no second loop)."""
     from ..analysis.margins import loop_margins
     from ..experiments.tuning.constraints import margin_violation
     from ..simulation.settings import PAPER_DT
@@ -102,7 +102,7 @@ def design_violation(plant: PlantParams, base, a: float, b: float) -> float:
     c = base.replace(**shape_scaled(base, a, b))
     worst = 0.0
     for delay in (1, 0):
-        worst = max(worst, margin_violation(loop_margins(plant, c, PAPER_DT, delay)))
+        worst = max(worst, margin_violation(loop_margins(plant, c, PAPER_DT if dt is None else dt, delay)))
         if worst > 0.0:
             break
     return worst
