@@ -114,11 +114,13 @@ def execute(runs: list[Run], n: int, dt: float, nsub: int, position_limit: float
     rows = (n - 1) // log_every + 1
     width = max((len(r.plant_entry.state_names) + len(r.controller_entry.logged) + 4 for r in runs), default=0)
     specs = [r.disturbance.kernel_tables(r.plant) for r in runs]
-    if streaming.streamable(runs, specs, n, keep_series):
+    streamed = streaming.streamable(runs, specs, n, keep_series)
+    check_memory(streaming.segment_bytes(nsub, n_refs, 2 * n_tables) if streamed else
+                 estimate_bytes(n, nsub, n_refs=n_refs, n_tables=2 * n_tables, runs_kept=m if keep_series else 0,
+                                rows=rows, width=width), n=n, dt=dt, keep_series=keep_series)
+    if streamed:
         return streaming.execute_streamed(runs, specs, n, dt, nsub, position_limit, steady_window, threads,
                                           progress)
-    check_memory(estimate_bytes(n, nsub, n_refs=n_refs, n_tables=2 * n_tables, runs_kept=m if keep_series else 0,
-                                rows=rows, width=width), n=n, dt=dt, keep_series=keep_series)
     ref_objs, ref_index = distinct_references(runs)
     refs = [evaluate_reference(ref, n=n, dt=dt) for ref in ref_objs]
     # one reference (a long run's case): a view, not a copy of its n × 4 floats

@@ -11,10 +11,17 @@ from ..outcomes.summary import ACC_NAMES, N_ACC, steady_start
 from ..status import Status
 from .groups import Group, Raw, distinct_references, thread_count
 from .inputs import EVAL_CHUNK, PURE_REFERENCES, STREAM_SAMPLES, reference_rows, table_rows
-from .memory import check_memory, estimate_bytes
+from .memory import estimate_bytes
 from .settings import tracking_bound_cap, tracking_bound_of_span
 
-__all__ = ["streamable", "execute_streamed"]
+__all__ = ["streamable", "segment_bytes", "execute_streamed"]
+
+
+def segment_bytes(nsub: int, n_refs: int, n_tables: int) -> int:
+    """The memory a streamed call holds at a time (:func:`~.memory.estimate_bytes` of one segment's
+    reference rows and input tables, and a slice of evaluation), what its memory check judges."""
+    return estimate_bytes(STREAM_SAMPLES + EVAL_CHUNK, nsub, n_refs=n_refs, n_tables=n_tables, runs_kept=0, rows=0,
+                          width=0)
 
 
 def streamable(runs, specs, n: int, keep_series: bool) -> bool:
@@ -47,20 +54,18 @@ def execute_streamed(runs, specs, n: int, dt: float, nsub: int, position_limit: 
     bound, sample for sample (the bound only decides where a run stops); one that did exceed it
     is run again with its bound (:func:`_stream`)."""
     m = len(runs)
-    n_refs, n_tables = len({id(r.reference) for r in runs}), len({id(r.disturbance) for r in runs})
-    check_memory(estimate_bytes(STREAM_SAMPLES + EVAL_CHUNK, nsub, n_refs=n_refs, n_tables=2 * n_tables,
-                                runs_kept=0, rows=0, width=0), n=n, dt=dt, keep_series=False)
     ref_objs, ref_index = distinct_references(runs)
     first = [reference_rows(ref, n, dt, 0, min(n, STREAM_SAMPLES)) for ref in ref_objs]
     start = np.array([first[ref_index[i]][0, 0] - r.x0[0] for i, r in enumerate(runs)])
     given = np.array([r.tracking_bound is not None for r in runs])
     provisional = np.array([r.tracking_bound if g else tracking_bound_cap(r.plant) + abs(float(e))
                             for r, g, e in zip(runs, given, start)])
-    told = [0.0]  # runs' worth of progress told so far
+    told = 0.0  # runs' worth of progress told so far
 
     def segment_done(samples: int) -> None:  # each segment of the first pass: its share of every run
+        nonlocal told
         if progress is not None:
-            told[0] += m * samples / n
+            told += m * samples / n
             progress(m * samples / n)
 
     raw, spans = _stream(runs, specs, ref_objs, ref_index, first, provisional, n, dt, nsub, position_limit,
@@ -74,8 +79,8 @@ def execute_streamed(runs, specs, n: int, dt: float, nsub: int, position_limit: 
                           bounds[again], n, dt, nsub, position_limit, steady_window, threads, need_range=False)
         raw.acc[again], raw.n_valid[again], raw.status[again] = redo.acc, redo.n_valid, redo.status
     raw.tracking_bounds = bounds
-    if progress is not None and m - told[0] > 0.0:  # what the segments left (runs that ended early)
-        progress(m - told[0])
+    if progress is not None and m - told > 0.0:  # what the segments left (runs that ended early)
+        progress(m - told)
     return raw
 
 
