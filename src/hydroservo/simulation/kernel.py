@@ -115,7 +115,7 @@ def run_one(ctag, cp, ptag, pp, x0, ref, force_tab, force_scale, flow_tab, flow_
     else:
         reset(a)
     noisy = noise_y > 0.0 or noise_p > 0.0
-    rng, block = seeded(seed if noisy else 0)  # the run's own generator (a resumed run is noise-free)
+    rng, block = seeded(seed, noisy)  # the run's own generator, if it draws (a resumed run is noise-free)
     t1, t2, t3 = controller_theta_slots(ctag)  # θ̂'s slots: constants from the declaration
     has_theta = t1 >= 0
     n_est = controller_n_logged(ctag)  # logged slots: a constant, so the copy unrolls

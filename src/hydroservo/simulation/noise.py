@@ -56,10 +56,13 @@ BLOCK = 64
 
 
 @njit(cache=True)
-def seeded(seed):
+def seeded(seed, draws=True):
     """A generator state for ``seed`` (its low 32 bits, as ``np.random.seed`` takes it):
     (words, block), ``block`` the float64 array of the next :data:`BLOCK` normals and, last,
-    the kept normal of the polar method's last pair."""
+    the kept normal of the polar method's last pair. ``draws`` False (a noise-free run, which
+    never draws): two empty arrays, without the 624 words' initialisation."""
+    if not draws:
+        return np.empty(0, dtype=np.uint32), np.empty(0)
     state = np.empty(STATE_WORDS, dtype=np.uint32)
     s = np.uint32(seed & 0xFFFFFFFF)
     for pos in range(_N):  # init_genrand
