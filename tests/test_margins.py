@@ -50,6 +50,55 @@ def test_the_default_pid_meets_the_margin_rule():
     assert round(hs.loop_margins(plant, previous, delay_samples=1).sensitivity_peak, -2) == 1800
 
 
+@pytest.mark.parametrize("ctrl", [hs.PID(), hs.PIDFF()], ids=["pid", "pidff"])
+@pytest.mark.parametrize("delay", [0, 1])
+def test_the_default_loops_are_not_conditionally_stable(ctrl, delay):
+    """No critical gain factor below 1: the closed loop k·L is stable for every k from 1e-6 to
+    1 (its poles, python-control) and unstable just above the upper gain margin. python-control's
+    stability_margins reports −180° crossings at 1e-5-1e-4 rad/s here (the earlier loop_margins
+    read the default PID as conditionally stable below × 1.8e-10)."""
+    import control
+
+    from hydroservo.analysis.margins import open_loop
+
+    m = hs.loop_margins(hs.PlantParams(), ctrl, DT, delay)
+    assert m.stable and m.lower_gain_margin == 0.0 and not m.conditionally_stable
+    loop = open_loop(hs.PlantParams(), ctrl, DT, delay)
+    radius = lambda k: float(np.max(np.abs(control.poles(control.feedback(k * loop, 1)))))
+    assert all(radius(k) < 1.0 for k in np.logspace(-6, 0, 25))
+    assert radius(0.999 * m.upper_gain_margin) < 1.0 < radius(1.001 * m.upper_gain_margin)
+
+
+def test_the_margins_are_python_control_s_where_it_finds_the_crossings():
+    """On the stable loops of the default and designed PID and PIDFF on each published
+    cylinder, gain margin, phase margin and crossover equal control.margin's to its
+    interpolation's accuracy (its spline of the response; ours are refined on L itself)."""
+    import warnings
+    from pathlib import Path
+
+    import control
+
+    from hydroservo.analysis.margins import open_loop
+    from hydroservo.config import load_config
+
+    root = Path(__file__).resolve().parent.parent / "examples" / "cylinders"
+    plants = [hs.PlantParams()] + [load_config(f).plant for f in sorted(root.glob("*.toml"))]
+    compared = 0
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        for plant in plants:
+            for ctrl in (hs.PID(), hs.PIDFF(), hs.PID.for_plant(plant), hs.PIDFF.for_plant(plant)):
+                m = hs.loop_margins(plant, ctrl, DT, 0)
+                if not m.stable:
+                    continue
+                gm, pm, _wpc, wgc = control.margin(open_loop(plant, ctrl, DT, 0))
+                assert m.gain_margin == pytest.approx(gm, rel=1e-3)
+                assert m.phase_margin == pytest.approx(pm, rel=1e-3)
+                assert m.crossover == pytest.approx(wgc, rel=1e-4)
+                compared += 1
+    assert compared >= 12
+
+
 def test_sensitivity_peak_is_the_largest_inverse_return_difference():
     plant, pid = hs.PlantParams(), hs.PID(kp=10.0, ki=50.0, kd=4.0, tau_d=1e-4)
     from scipy.linalg import expm

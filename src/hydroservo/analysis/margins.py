@@ -1,5 +1,6 @@
 """Margins of the sampled feedback loop of a PID or PIDFF on the plant in hand:
-:func:`loop_margins` (gain margin, phase margin, sensitivity peak Ms), through python-control.
+:func:`loop_margins` (gain margin, phase margin, sensitivity peak Ms), on the loop python-control
+builds.
 
 The loop is that of :mod:`hydroservo.analysis.linear`: eqs. (1), (2), (5) linearised at rest
 (:func:`~hydroservo.analysis.linear.linearize`), ``c2d`` with a zero-order hold, an optional
@@ -12,7 +13,6 @@ the sampled P_L before the PID's loop is opened at the valve voltage.
 from __future__ import annotations
 
 import math
-import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -57,8 +57,8 @@ class LoopMargins:
     gain_crossovers : tuple of float
         Every gain-crossover frequency |L| = 1 found [rad/s], ascending.
 
-    ``gain_margin`` and ``phase_margin`` are python-control's single numbers (``control.margin``,
-    refined): for a conditionally stable loop ``gain_margin`` may be the *lower* margin (< 1).
+    ``gain_margin`` and ``phase_margin`` are single numbers picked as ``control.margin`` picks
+    them: for a conditionally stable loop ``gain_margin`` may be the *lower* margin (< 1).
     """
 
     dt: float
@@ -126,54 +126,55 @@ def open_loop(plant: PlantParams, controller, dt: float = 5e-4, delay_samples: i
 def loop_margins(plant: PlantParams, controller, dt: float = 5e-4, delay_samples: int = 0,
                  n_freq: int = 4000) -> LoopMargins:
     """Gain margin, phase margin and sensitivity peak Ms of the sampled loop of a PID or PIDFF on
-    ``plant`` (``control.stability_margins`` on :func:`open_loop`, checked on a frequency grid).
+    ``plant`` (:func:`open_loop`), from its frequency response on a grid.
 
-    ``gain_margin`` and ``phase_margin`` are python-control's choice (:func:`margin_choice`);
-    the lower and upper gain margins and the worst phase margin are over every crossing
-    python-control finds and every one that a grid of ``n_freq`` log-spaced frequencies from
-    :data:`GRID_LOW` to Nyquist brackets (python-control's own grid starts near the loop's
-    poles and zeros and can miss a low crossover: a weak PID on a stiff cylinder, crossing at
-    0.73 rad/s with 16° of phase margin, was reported with no crossover at all). Ms is the
-    largest |1/(1 + L)| on the same grid, refined between the grid's neighbours of that point
-    (:func:`_sensitivity_peak`). Each crossing is refined by root finding on L(e^{jωdt})."""
+    Every −180° crossing and every gain crossover is found where a grid of ``n_freq`` log-spaced
+    frequencies from :data:`GRID_LOW` to Nyquist brackets it (a pair closer than one grid step,
+    0.6 % at the default, is not), and refined by root finding on L(e^{jωdt}); a −180° crossing
+    whose critical gain factor is below :data:`CRITICAL_GAIN_FLOOR` is not counted.
+    ``gain_margin`` and ``phase_margin`` are picked from those crossings as ``control.margin``
+    picks them (:func:`margin_choice`); the lower and upper gain margins and the worst phase
+    margin are over all of them. Ms is the largest |1/(1 + L)| on the same grid, refined between
+    the grid's neighbours of that point (:func:`_sensitivity_peak`).
+
+    python-control's ``stability_margins`` is not called. On these loops it falls back to a
+    spline of the response on its own grid, which starts near the loop's poles and zeros: it
+    can miss a low crossover (a weak PID on a stiff cylinder, crossing at 0.73 rad/s with 16° of
+    phase margin, was reported with no crossover), it reports crossings at 1e-5-1e-4 rad/s
+    that the response has not (the default PID was "conditionally stable below × 1.8e-10"), and
+    it took about 80 % of a margins computation (docs/interpretation.md, "Loop margins")."""
     import control
 
     loop = open_loop(plant, controller, dt, delay_samples)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        every = control.stability_margins(loop, returnall=True)
-    gm, pm, wpc, wgc = margin_choice(*every)
-    # control.margin falls back to a frequency grid on stiff loops (1e-5 off here): refine the
-    # crossings it found by root finding on the loop's own frequency response
-    at = lambda w: complex(np.ravel(loop(np.exp(1j * w * dt)))[0])
-    w = _refine(lambda x: at(x).imag, wpc, dt)
-    if w is not None:
-        gm = 1.0 / abs(at(w))
-    w = _refine(lambda x: abs(at(x)) - 1.0, wgc, dt)
-    if w is not None:
-        wgc, pm = w, math.degrees(math.pi + np.angle(at(w)))
+    at = response_at(loop, dt)
     omega = np.logspace(math.log10(GRID_LOW), math.log10(math.pi / dt * (1 - 1e-9)),
                         v.integer("n_freq", n_freq, 10))
     resp = frequency_response(loop, omega, dt)
-    lower, upper, worst_pm, crossings = _all_margins(loop, at, dt, every, omega, resp)
+    lower, upper, worst_pm, wpcs, wgcs = _all_margins(loop, at, omega, resp)
+    gm, pm, _wpc, wgc = margin_choice([1.0 / abs(at(w)) for w in wpcs], [_phase_margin(at(w)) for w in wgcs],
+                                      [], wpcs, wgcs, [])
     ms = _sensitivity_peak(at, omega, resp)
     rho = float(np.max(np.abs(control.poles(control.feedback(loop, 1)))))
     return LoopMargins(float(dt), int(delay_samples), float(gm), float(pm), ms,
-                       float(wgc) if np.isfinite(wgc) else math.nan, rho, lower, upper, worst_pm, crossings)
+                       float(wgc) if np.isfinite(wgc) else math.nan, rho, lower, upper, worst_pm, tuple(wgcs))
 
 
 #: Lowest frequency of :func:`loop_margins`' grid [rad/s]: below a PID's integral corner and any
 #: crossover of a loop that tracks anything.
 GRID_LOW = 1e-6
+#: Smallest critical gain factor counted: a −180° crossing where |L| > 1/CRITICAL_GAIN_FLOOR is
+#: not one. There the PID's integrator and the cylinder's hold the phase within roundoff of
+#: −180°, and the sign of Im L is noise: over 1,051 loops (PIDs on four cylinders, 0.5 and 1 ms,
+#: delay 0 and 1) every such factor was below 1e-11 and every other above 6.7e-5.
+CRITICAL_GAIN_FLOOR = 1e-8
 
 
 def margin_choice(gms, pms, sms, wpcs, wgcs, wms) -> tuple[float, float, float, float]:
-    """(gm, pm, wpc, wgc) as ``control.margin`` picks them from every margin
-    ``control.stability_margins(loop, returnall=True)`` found (python-control 0.10's selection
-    with ``returnall=False``: the gain margin nearest 1 in log, the phase margin smallest in
-    magnitude; inf and NaN where there is none), so that one call of ``stability_margins``
-    serves both (it is most of a margins computation; ``tests/test_margins.py`` checks the choice
-    against ``control.margin``)."""
+    """(gm, pm, wpc, wgc) as ``control.margin`` picks them from every margin, given as
+    ``control.stability_margins(loop, returnall=True)`` returns them (python-control 0.10's
+    selection with ``returnall=False``: the gain margin nearest 1 in log, the phase margin
+    smallest in magnitude; inf and NaN where there is none). :func:`loop_margins` applies it to
+    the crossings it finds; ``tests/test_margins.py`` checks it against ``control.margin``."""
     gms, pms, wpcs, wgcs = (np.asarray(a, dtype=float) for a in (gms, pms, wpcs, wgcs))
     gm, wpc = math.inf, math.nan
     if gms.shape[0] and not np.isinf(gms).all():
@@ -200,6 +201,19 @@ def frequency_response(loop, omega: np.ndarray, dt: float) -> np.ndarray:
     return (c @ x)[:, 0, 0] + d[0, 0]
 
 
+def response_at(loop, dt: float):
+    """ω ↦ L(e^{jωdt}) of the discrete SISO state-space ``loop``, one frequency a call: the
+    arithmetic of :func:`frequency_response` (python-control's ``loop(z)`` costs some 0.5 ms a
+    call here, most of it a failed import of slycot; this about 20 µs)."""
+    a, b, c, d = (np.asarray(m, dtype=float) for m in (loop.A, loop.B, loop.C, loop.D))
+    eye, bc, d0 = np.eye(a.shape[0]), b.astype(complex), complex(d[0, 0])
+
+    def at(w: float) -> complex:
+        return complex((c @ np.linalg.solve(np.exp(1j * w * dt) * eye - a, bc))[0, 0] + d0)
+
+    return at
+
+
 def _grid_roots(f, values: np.ndarray, omega: np.ndarray, keep=None) -> list[float]:
     """The roots of ``f`` (a real function of ω) in every bracket of ``omega`` where ``values``
     (f on the grid) changes sign, by Brent's method; ``keep(i)`` selects brackets by index."""
@@ -212,45 +226,28 @@ def _grid_roots(f, values: np.ndarray, omega: np.ndarray, keep=None) -> list[flo
     return out
 
 
-def _merged(found, extra) -> list[float]:
-    """The finite frequencies of ``found``, and those of ``extra`` that are none of them (1e-6
-    relative)."""
-    out = [float(w) for w in found if np.isfinite(w)]
-    for w in extra:
-        if not any(abs(w - u) <= 1e-6 * max(w, u) for u in out):
-            out.append(float(w))
-    return out
+def _phase_margin(value: complex) -> float:
+    """The phase margin [deg] of L = ``value`` at a gain crossover, wrapped to (−180°, 180°]."""
+    return (math.degrees(math.pi + np.angle(value)) + 180.0) % 360.0 - 180.0
 
 
-def _all_margins(loop, at, dt: float, every, omega: np.ndarray, resp: np.ndarray) -> tuple[float, float, float, tuple]:
-    """(lower gain margin, upper gain margin, worst phase margin, the gain crossovers ascending) over every −180° crossing and
-    every gain crossover that python-control found (``every``: ``stability_margins(returnall=True)``)
-    or that the grid ``omega`` brackets (``resp``: L on it), each refined on L(e^{jωdt})."""
-    _gms, _pms, _sms, wpcs, wgcs, _wms = every
-
-    def refined(f, w0):
-        w = _refine(f, w0, dt)
-        return w0 if w is None else w
-
+def _all_margins(loop, at, omega: np.ndarray, resp: np.ndarray) -> tuple[float, float, float, list, list]:
+    """(lower gain margin, upper gain margin, worst phase margin, the −180° crossings, the gain
+    crossovers, each ascending) over every crossing that the grid ``omega`` brackets (``resp``:
+    L on it), each refined on L(e^{jωdt}) (``at``)."""
     phase = lambda x: at(x).imag
     gain = lambda x: abs(at(x)) - 1.0
-    wpcs = _merged([refined(phase, w0) for w0 in np.atleast_1d(wpcs)],
-                   _grid_roots(phase, resp.imag, omega, keep=lambda i: resp.real[i] < 0 or resp.real[i + 1] < 0))
-    wgcs = _merged([refined(gain, w0) for w0 in np.atleast_1d(wgcs)], _grid_roots(gain, np.abs(resp) - 1.0, omega))
-    crit = []
-    for w in wpcs:
-        if w >= 0:
-            val = at(w)
-            if val.real < 0 and abs(val) > 0:
-                crit.append(1.0 / abs(val))
-    nyq = complex(np.ravel(loop(-1.0))[0])  # ω = π/dt: L is real there
+    wpcs = [w for w in _grid_roots(phase, resp.imag, omega, keep=lambda i: resp.real[i] < 0 or resp.real[i + 1] < 0)
+            if w > 0 and at(w).real < 0 and abs(at(w)) * CRITICAL_GAIN_FLOOR <= 1.0]
+    wgcs = [w for w in _grid_roots(gain, np.abs(resp) - 1.0, omega) if w > 0]
+    crit = [1.0 / abs(at(w)) for w in wpcs]
+    nyq = complex(np.ravel(loop(-1.0))[0])  # z = −1, ω = π/dt: L is real there
     if nyq.real < 0 and abs(nyq.imag) <= 1e-9 * max(abs(nyq), 1e-300):
         crit.append(1.0 / abs(nyq))
     lower = max([k for k in crit if k < 1.0], default=0.0)
     upper = min([k for k in crit if k > 1.0], default=math.inf)
-    wgcs = sorted(w for w in wgcs if w > 0)
-    pms = [(math.degrees(math.pi + np.angle(at(w))) + 180.0) % 360.0 - 180.0 for w in wgcs]
-    return float(lower), float(upper), float(min(pms)) if pms else math.inf, tuple(wgcs)
+    pms = [_phase_margin(at(w)) for w in wgcs]
+    return float(lower), float(upper), float(min(pms)) if pms else math.inf, wpcs, wgcs
 
 
 def _sensitivity_peak(at, omega: np.ndarray, resp: np.ndarray) -> float:
@@ -265,15 +262,3 @@ def _sensitivity_peak(at, omega: np.ndarray, resp: np.ndarray) -> float:
     best = minimize_scalar(lambda w: abs(1.0 + at(w)), bounds=(lo, hi), method="bounded",
                            options={"xatol": 1e-12 * hi})
     return float(max(s[i], 1.0 / best.fun if best.fun > 0 else math.inf))
-
-
-def _refine(f, w0, dt: float, span: float = 1e-2):
-    """The root of ``f`` near the frequency ``w0`` (within ±1 %, below Nyquist), or None."""
-    from scipy.optimize import brentq
-
-    if not (np.isfinite(w0) and w0 > 0):
-        return None
-    lo, hi = w0 * (1 - span), min(w0 * (1 + span), math.pi / dt * (1 - 1e-12))
-    if not lo < hi or np.sign(f(lo)) == np.sign(f(hi)):
-        return None
-    return brentq(f, lo, hi, xtol=1e-14 * w0, rtol=1e-15)

@@ -22,7 +22,7 @@ def _g(x: float, digits: int = 3) -> str:
 
 
 def margins_table(rec: LoopMarginsRecord) -> str:
-    head = ["controller (default)", "delay [samples]", "GM (python-control)", "GM below 1 (conditional)",
+    head = ["controller (default)", "delay [samples]", "GM (as control.margin picks it)", "GM below 1 (conditional)",
             "GM above 1 [dB]", "PM [°]", "worst PM over crossovers [°]", "Ms", "spectral radius",
             f"meets {rec.min_gain_margin_db:g} dB / {rec.min_phase_margin_deg:g}°"]
     lines = [row(head), rule(len(head))]
@@ -56,8 +56,9 @@ def margins_sentence(rec: LoopMarginsRecord, controller: str) -> str:
 
 
 def margins_section(rec: LoopMarginsRecord) -> str:
-    intro = (f"`hydroservo.loop_margins` (python-control, the loop linearised at rest, zero-order hold at "
-             f"{msec(rec.dt)}, opened at the valve voltage; a PIDFF's feed-forward is outside the loop) on the "
+    intro = (f"`hydroservo.loop_margins` (the loop linearised at rest, zero-order hold at {msec(rec.dt)} "
+             f"(python-control), opened at the valve voltage; a PIDFF's feed-forward is outside the loop; every "
+             f"crossing its frequency response brackets on a 4,000-point grid up to Nyquist, refined) on the "
              f"paper's plant. A critical gain factor below 1 means the loop is conditionally stable; the tuner "
              f"requires GM ≥ {rec.min_gain_margin_db:g} dB both ways and PM ≥ {rec.min_phase_margin_deg:g}° at every "
              f"crossover, without and with one sample of delay.\n")
