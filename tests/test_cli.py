@@ -481,20 +481,23 @@ def test_reproduce_calls_report_reproduce(tmp_path, capsys, monkeypatch):
 
 
 def test_a_library_warning_is_one_line_without_pythons_source_line(tmp_path, capsys):
-    """A DesignWarning while the file's controllers are designed (PID.for_plant on an undamped
-    cylinder) reaches the user as 'hydroservo run: warning: ...', one line; the run goes on."""
+    """A DesignWarning while a file's controller is designed (PID.for_plant on an undamped
+    cylinder) reaches the user as 'hydroservo run: warning: ...', one line; the run goes on. A
+    run of another controller does not design the PID, and says nothing of it."""
     import warnings
     from pathlib import Path
 
     cfg = tmp_path / "undamped.toml"
     src = Path(__file__).resolve().parents[1] / "examples" / "cylinders" / "hopsan_position_servo.toml"
     cfg.write_text(src.read_text(encoding="utf-8") + "\n[design]\ntolerance = 0.3\n", encoding="utf-8")
-    with warnings.catch_warnings():
-        warnings.simplefilter("always")
-        code = main(["run", "--config", str(cfg), "--case", "sine2", "--controller", "pidff", "--size-to-plant",
-                     "--duration", "0.5", "--no-figures", "--out", str(tmp_path / "out")])
-    err = capsys.readouterr().err.splitlines()
-    assert code == 0
-    lines = [x for x in err if "PID.for_plant" in x]
-    assert len(lines) == 1 and lines[0].startswith("hydroservo run: warning: PID.for_plant: ")
-    assert not any("registry.py" in x or "DesignWarning" in x or x.startswith("  ") and "for_plant" in x for x in err)
+    for controller, warned in (("pid", True), ("pidff", False)):
+        with warnings.catch_warnings():
+            warnings.simplefilter("always")
+            code = main(["run", "--config", str(cfg), "--case", "sine2", "--controller", controller, "--size-to-plant",
+                         "--duration", "0.5", "--no-figures", "--out", str(tmp_path / controller)])
+        err = capsys.readouterr().err.splitlines()
+        assert code == 0
+        lines = [x for x in err if "PID.for_plant" in x]
+        assert len(lines) == int(warned)
+        assert not warned or lines[0].startswith("hydroservo run: warning: PID.for_plant: ")
+        assert not any("registry.py" in x or "DesignWarning" in x or x.startswith("  ") and "for_plant" in x for x in err)

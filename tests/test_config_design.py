@@ -38,6 +38,30 @@ def test_a_design_table_designs_for_the_plant(tmp_path):
     assert cfg.pid == PID.for_plant(plant, 0.3)
 
 
+def test_a_designed_controller_is_designed_when_first_used(tmp_path, monkeypatch):
+    """With a design, cfg.controllers designs each controller on first use, once: reading the
+    file, asking which controllers there are, or using FOFA designs no PID (PID.for_plant is a
+    search over its loop margins, seconds); a bad value in [pid] is the same ConfigError, raised
+    when the PID is asked for; pickled, the mapping is the dict of its controllers."""
+    import pickle
+
+    calls = []
+    real = PID.for_plant.__func__
+    monkeypatch.setattr(PID, "for_plant", classmethod(lambda cls, *a, **k: calls.append(1) or real(cls, *a, **k)))
+    cfg = load_config(write(tmp_path, toml_table("plant", HEAVY) + "[design]\ntolerance = 0.3\n[pid]\nkp = 2.0\n"))
+    assert "pid" in cfg.controllers and list(cfg.controllers) == list(hs.registry.controllers())
+    assert cfg.fofa == FOFA.for_plant(PlantParams(**HEAVY), 0.3) and "designed when used" in repr(cfg.controllers)
+    assert calls == []
+    assert cfg.pid == PID.for_plant(PlantParams(**HEAVY), 0.3).replace(kp=2.0) and cfg.controller("PID") is cfg.pid
+    assert len(calls) == 2  # the mapping's design, once, and this test's own
+    copy = pickle.loads(pickle.dumps(cfg.controllers))
+    assert type(copy) is dict and copy == cfg.controllers
+    bad = load_config(write(tmp_path, toml_table("plant", HEAVY) + "[design]\n[pid]\nkp = -1.0\n", "bad.toml"))
+    assert bad.fofa == FOFA.for_plant(PlantParams(**HEAVY))
+    with pytest.raises(ConfigError, match=r"pid\.kp = -1\.0 is not allowed"):
+        bad.controllers["pid"]
+
+
 def test_for_plant_true_alone_designs_with_the_default_tolerance(tmp_path):
     cfg = load_config(write(tmp_path, toml_table("plant", HEAVY) + "[design]\nfor_plant = true\n"))
     assert cfg.design.effective_tolerance == DEFAULT_DESIGN_TOLERANCE

@@ -240,9 +240,10 @@ class Config:
     Attributes
     ----------
     plant : PlantParams
-    controllers : dict
+    controllers : Mapping
         Every registered controller by name (``cfg.fofa``, ``cfg.controllers["pid"]``): the base
-        of ``simulation.configuration`` with ``overrides`` applied.
+        of ``simulation.configuration`` with ``overrides`` applied. With a design, each is
+        designed when first asked for (:class:`~hydroservo.design.DesignedControllers`).
     simulation : SimulationSettings
     nominal : PlantParams
         The plant the controllers are designed for: ``[nominal]`` applied on ``[plant]`` (the
@@ -258,7 +259,7 @@ class Config:
     """
 
     plant: PlantParams = field(default_factory=PlantParams)
-    controllers: dict = field(default_factory=lambda: _controllers("default", {}, "<defaults>"))
+    controllers: Mapping = field(default_factory=lambda: _controllers("default", {}, "<defaults>"))
     simulation: SimulationSettings = field(default_factory=SimulationSettings)
     overrides: dict = field(default_factory=dict)
     source: str = "<defaults>"

@@ -12,18 +12,20 @@ for ``[plant]``. ``[design]`` sets the tolerance of Ω_θ and whether to design 
 
 With a design, every registered controller whose class has ``for_plant`` is built as
 ``X.for_plant(nominal, tolerance)`` (docs/interpretation.md, "Designing for a plant: for_plant")
-and its table's keys are applied on top; a controller without ``for_plant`` (a plugin) keeps its
-configuration base. Without one, the controllers are the configuration's base (unchanged).
+and its table's keys are applied on top, when the controller is first used; a controller without
+``for_plant`` (a plugin) keeps its configuration base. Without one, the controllers are the configuration's base (unchanged).
 """
 
 from __future__ import annotations
+
+from collections.abc import Mapping
 
 from . import registry
 from .controllers.interface import DEFAULT_DESIGN_TOLERANCE, check_tolerance
 from .errors import ParameterError
 from .fields import ParamSet, param, paramset
 
-__all__ = ["DesignSettings", "build_controllers"]
+__all__ = ["DesignSettings", "build_controllers", "DesignedControllers"]
 
 
 @paramset
@@ -53,18 +55,57 @@ def _refuse_configuration(configuration: str):
 
 
 def build_controllers(configuration: str, overrides, build, design: DesignSettings | None = None,
-                      nominal=None) -> dict:
+                      nominal=None) -> Mapping:
     """Every registered controller: its base (the configuration's, or its ``for_plant`` design
     when ``design.for_plant``) with its table's ``overrides`` applied; ``build(table, make)``
-    turns a validation error into the caller's error for that table."""
+    turns a validation error into the caller's error for that table.
+
+    Without a design the controllers are built here. With one, the mapping designs each
+    controller when it is first asked for (:class:`DesignedControllers`): a command that runs
+    FOFA does not wait for the PID's design (seconds: a search over its loop margins)."""
     designing = design is not None and design.for_plant
     if designing and configuration != registry.DEFAULT_CONFIGURATION:
         build("simulation", lambda: _refuse_configuration(configuration))
-    out = {}
+    makers = {}
     for name, entry in registry.controllers().items():
         changes = dict(overrides.get(name, {}))
         if designing and entry.designs_for_plant:
-            out[name] = build(name, lambda: entry.design(nominal, design.tolerance).replace(**changes))
+            makers[name] = lambda entry=entry, changes=changes: entry.design(nominal, design.tolerance).replace(**changes)
         else:
-            out[name] = build(name, lambda: entry.make(configuration, **changes))
-    return out
+            makers[name] = lambda entry=entry, changes=changes: entry.make(configuration, **changes)
+    if not designing:
+        return {name: build(name, make) for name, make in makers.items()}
+    return DesignedControllers(makers, build)
+
+
+class DesignedControllers(Mapping):
+    """The controllers of a configuration with a design, by name, each built (designed, its
+    table applied) when first asked for and kept: a read-only mapping, equal to the dict of its
+    controllers. A bad value in a controller's table is reported then, as the same error
+    (unknown keys are refused when the file is read). Pickled, it is that dict."""
+
+    def __init__(self, makers: dict, build):
+        self._makers, self._build, self._built = dict(makers), build, {}
+
+    def __getitem__(self, name):
+        if name not in self._built:
+            make = self._makers[name]  # KeyError for a name that is not a controller
+            self._built[name] = self._build(name, make)
+        return self._built[name]
+
+    def __contains__(self, name) -> bool:
+        return name in self._makers
+
+    def __iter__(self):
+        return iter(self._makers)
+
+    def __len__(self) -> int:
+        return len(self._makers)
+
+    def __repr__(self) -> str:
+        shown = ", ".join(f"{k!r}: {self._built[k]!r}" if k in self._built else f"{k!r}: <designed when used>"
+                          for k in self._makers)
+        return f"{type(self).__name__}({{{shown}}})"
+
+    def __reduce__(self):
+        return dict, (dict(self.items()),)
