@@ -289,7 +289,7 @@ def test_margins_sentence_is_worded_from_the_record():
     s = margins_sentence(bad, "pid")
     assert "conditionally stable (GM 0.5 < 1" in s and "PM 7°" in s and "does not meet 6 dB / 30°" in s
     s = margins_sentence(good, "pid")
-    assert "conditionally" not in s and "GM 9.5 dB" in s and "it meets 6 dB / 30°" in s
+    assert "conditionally" not in s and "stable with GM 9.5 dB, PM" in s and "it meets 6 dB / 30°" in s
     assert margins_section(good).count("| yes |") == 4 and margins_section(bad).count("| no |") == 4
 
 
@@ -298,5 +298,6 @@ def test_the_report_shows_the_default_loops_margins(produced):
     sec = _section(text, "PID loop margins")
     assert "| PID | 0 |" in sec and "| PIDFF | 1 |" in sec
     # today's defaults come out of the selection study, held to the margins: both meet them
-    assert "The default PID is " in sec and "The default PIDFF is GM" in sec
+    assert "The default PID is stable with GM 7.1 dB, PM 31°" in sec and "The default PIDFF is stable with GM" in sec
+    assert "conditionally" not in sec.split("| meets")[1].split("\n\n", 1)[1]  # the sentences (not the intro)
     assert sec.count("it meets 6 dB / 30°") == 2 and "does not meet" not in sec

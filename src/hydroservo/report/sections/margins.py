@@ -38,10 +38,11 @@ def margins_table(rec: LoopMarginsRecord) -> str:
 def _loop_words(r: LoopMarginsRow) -> str:
     if not r.stable:
         return f"unstable (spectral radius {r.spectral_radius:.6f})"
-    gm = (f"conditionally stable (GM {_g(r.lower_gain_margin, 2)} < 1: the loop goes unstable if its gain "
-          f"shrinks by that factor; upward it may grow {_g(r.upper_gain_margin_db, 2)} dB)"
-          if r.conditionally_stable else f"GM {_g(r.upper_gain_margin_db, 2)} dB")
-    return f"{gm} with PM {_g(r.phase_margin, 2)}° and Ms {_g(r.sensitivity_peak, 3)}"
+    rest = f"PM {_g(r.phase_margin, 2)}° and Ms {_g(r.sensitivity_peak, 3)}"
+    if r.conditionally_stable:
+        return (f"conditionally stable (GM {_g(r.lower_gain_margin, 2)} < 1: the loop goes unstable if its gain "
+                f"shrinks by that factor; upward it may grow {_g(r.upper_gain_margin_db, 2)} dB) with {rest}")
+    return f"stable with GM {_g(r.upper_gain_margin_db, 2)} dB, {rest}"
 
 
 def margins_sentence(rec: LoopMarginsRecord, controller: str) -> str:
