@@ -99,6 +99,27 @@ def test_the_margins_are_python_control_s_where_it_finds_the_crossings():
     assert compared >= 12
 
 
+@pytest.mark.parametrize("pid, dt, delay", [
+    (hs.PID(kp=0.9456700630617096, ki=40.50846517078292, kd=0.6532472395176957, tau_d=7.171422725648159e-05), 1e-3, 1),
+    (hs.PID(kp=0.44507806056058413, ki=202.73451471073292, kd=0.014608389848258506, tau_d=0.00010491703222806143),
+     1e-3, 0),
+])
+def test_a_pole_on_the_unit_circle_is_not_a_crossing(pid, dt, delay):
+    """The undamped Hopsan cylinder's hydraulic mode is a pole of L on the unit circle, where Im L
+    changes sign through infinity. With these gains the root finder landed on the pole itself and
+    raised scipy's 'function value is NaN' (found in the 1,051-loop comparison); the bracket is
+    now skipped: the loop is reported, unstable (no PID stabilises this cylinder, test_pid_limits)."""
+    from pathlib import Path
+
+    from hydroservo.config import load_config
+
+    plant = load_config(Path(__file__).resolve().parent.parent / "examples" / "cylinders"
+                        / "hopsan_position_servo.toml").plant
+    m = hs.loop_margins(plant, pid, dt, delay)
+    assert not m.stable and m.spectral_radius > 1.0
+    assert math.isfinite(m.worst_phase_margin) and list(m.gain_crossovers) == sorted(m.gain_crossovers)
+
+
 def test_sensitivity_peak_is_the_largest_inverse_return_difference():
     plant, pid = hs.PlantParams(), hs.PID(kp=10.0, ki=50.0, kd=4.0, tau_d=1e-4)
     from scipy.linalg import expm

@@ -131,7 +131,8 @@ def loop_margins(plant: PlantParams, controller, dt: float = 5e-4, delay_samples
     Every −180° crossing and every gain crossover is found where a grid of ``n_freq`` log-spaced
     frequencies from :data:`GRID_LOW` to Nyquist brackets it (a pair closer than one grid step,
     0.6 % at the default, is not), and refined by root finding on L(e^{jωdt}); a −180° crossing
-    whose critical gain factor is below :data:`CRITICAL_GAIN_FLOOR` is not counted.
+    whose critical gain factor is below :data:`CRITICAL_GAIN_FLOOR` is not counted, nor the sign
+    change of Im L across a pole on the unit circle (an undamped cylinder's hydraulic mode).
     ``gain_margin`` and ``phase_margin`` are picked from those crossings as ``control.margin``
     picks them (:func:`margin_choice`); the lower and upper gain margins and the worst phase
     margin are over all of them. Ms is the largest |1/(1 + L)| on the same grid, refined between
@@ -209,7 +210,10 @@ def response_at(loop, dt: float):
     eye, bc, d0 = np.eye(a.shape[0]), b.astype(complex), complex(d[0, 0])
 
     def at(w: float) -> complex:
-        return complex((c @ np.linalg.solve(np.exp(1j * w * dt) * eye - a, bc))[0, 0] + d0)
+        try:
+            return complex((c @ np.linalg.solve(np.exp(1j * w * dt) * eye - a, bc))[0, 0] + d0)
+        except np.linalg.LinAlgError:  # exactly at a pole on the unit circle
+            return complex(math.nan, math.nan)
 
     return at
 
@@ -222,7 +226,10 @@ def _grid_roots(f, values: np.ndarray, omega: np.ndarray, keep=None) -> list[flo
     out = []
     for i in np.flatnonzero(np.sign(values[:-1]) * np.sign(values[1:]) < 0):
         if keep is None or keep(i):
-            out.append(brentq(f, omega[i], omega[i + 1], xtol=1e-14 * omega[i], rtol=1e-15))
+            try:
+                out.append(brentq(f, omega[i], omega[i + 1], xtol=1e-14 * omega[i], rtol=1e-15))
+            except ValueError:  # f met NaN: the sign change is a pole of L on the unit circle
+                continue        # (an undamped mode), not a root
     return out
 
 
