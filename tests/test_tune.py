@@ -357,6 +357,8 @@ def test_a_tiny_pid_tune_meets_the_margins_and_the_previous_default_does_not():
     assert old["margins"]["delay0"]["gain_margin"] < 1 and old["margins"]["delay1"]["phase_margin_deg"] < 1
     assert constraint_report(previous, margins=False)["ok"]  # stable: only the margins fail
     assert constraint_report(PID())["ok"] and constraint_report(hs.PIDFF())["ok"]  # today's defaults meet them
+    text = constraint_report(PID())["text"]  # the nominal loop's margins once, loop_margins' (not python-control's too)
+    assert text.count("GM 2.25") == 1 and "gain margin" not in text and "delay 1: GM 2.17" in text
     gms, pms, _ = _independent_margins(previous, 0)  # and the independent check agrees on the previous one
     assert np.min(gms) < 1 and np.min(pms) < MIN_PHASE_MARGIN_DEG
 

@@ -140,7 +140,8 @@ def constraint_report(ctrl, objective: Objective | None = None, stability_margin
     PID: the worst spectral radius of the linearised sampled loop over ``stability_loops``
     ((plant or None for nominal, Ts, delay); default: nominal plant, 0.5 ms, delay 0 and 1) and
     the objective's distinct (plant, Ts, delay); ``ok`` if ≤ 1 − ``stability_margin``; with the
-    python-control gain and phase margins of the nominal loop. PID and PIDFF with ``margins``
+    python-control gain and phase margins of the nominal loop of its PID part (``text`` gives them
+    only where :func:`hydroservo.loop_margins` does not apply). PID and PIDFF with ``margins``
     (default): also the margin rule of this module on every (plant, Ts) with delay 0 and 1
     (``ok`` needs it), and ``"margins"``: each margin of the nominal loop, ``"delay0"`` and
     ``"delay1"``. FOFA: Theorem 1 (:func:`hydroservo.analysis.theorem1.check_gains`, ρ = 0).
@@ -165,9 +166,11 @@ def constraint_report(ctrl, objective: Objective | None = None, stability_margin
                 "nominal_delay1_spectral_radius": nominal_delay.spectral_radius,
                 "text": (f"sampled loop (python-control, linearised at rest) worst spectral radius "
                          f"{worst[0]:.7g} over {len(radii)} (plant, Ts, delay) loops "
-                         f"(bound 1 − {stability_margin:g}: {'holds' if worst[0] <= 1 - stability_margin else 'FAILS'}); "
-                         f"nominal Ts = 0.5 ms: gain margin {nominal.gain_margin:.3g}, phase margin "
-                         f"{nominal.phase_margin:.3g}°")}
+                         f"(bound 1 − {stability_margin:g}: {'holds' if worst[0] <= 1 - stability_margin else 'FAILS'})"
+                         # the loop's own margins follow (_with_margins) where loop_margins applies
+                         + ("" if _has_margins(base) else
+                            f"; nominal Ts = 0.5 ms (python-control, of the PID part): gain margin "
+                            f"{nominal.gain_margin:.3g}, phase margin {nominal.phase_margin:.3g}°"))}
         return _with_margins(rep, ctrl, objective, stability_margin, stability_loops, margins,
                              min_gain_margin_db, min_phase_margin_deg)
     if isinstance(ctrl, FOFA):
