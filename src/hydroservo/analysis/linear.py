@@ -15,7 +15,6 @@ import warnings
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import expm
 
 from .. import _validate as v
 from ..controllers import PID
@@ -52,6 +51,8 @@ def linearize(plant: PlantParams, u0: float = 0.0, p_load0: float = 0.0) -> tupl
 
 def discretize_zoh(a: np.ndarray, b: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
     """Exact zero-order-hold discretisation of ẋ = Ax + Bu over one period dt."""
+    from scipy.linalg import expm  # here, not at import: scipy.linalg is a fifth of `import hydroservo`
+
     n = a.shape[0]
     m = np.zeros((n + 1, n + 1))
     m[:n, :n] = a * dt
