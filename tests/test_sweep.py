@@ -515,3 +515,79 @@ def test_a_store_from_before_the_feasibility_columns_resumes_and_is_completed(tm
         assert db.has_feasibility and db.meta()["schema_version"] == "2"
     df = hs.load_sweep(store)
     _same(reference_rows, df)  # the added columns hold what a fresh sweep stores
+
+
+# --------------------------------------------------------------------------- references: CSV, sized
+
+def _write_csv(path, amplitude=0.01, f=0.5, span=2.0):
+    t = np.arange(0.0, span + 1e-12, 0.01)
+    np.savetxt(path, np.c_[t, amplitude * np.sin(2 * np.pi * f * t) ** 2], delimiter=",", header="t,x", comments="")
+
+
+def test_a_csv_case_runs_its_samples_as_hs_simulate_does(tmp_path):
+    """A case that names a CSV file (relative to the sweep file) is that SampledReference: every
+    run's metrics equal hs.simulate's on the same reference, plant, controller and seed; the
+    file's SHA-256 is in the sweep's text, so --resume refuses a store made with other samples."""
+    _write_csv(tmp_path / "move.csv")
+    text = ('[sweep]\nname = "own"\ncases = ["move.csv", "sine2"]\ncontrollers = ["lofc", "pid"]\nduration = 2.0\n'
+            'steady_window = 1.0\n\n[grid]\n"simulation.noise_std" = [0.0, 1e-6]\n')
+    (tmp_path / "own.toml").write_text(text, encoding="utf-8")
+    sw = hs.experiments.sweep.load_sweep_file(tmp_path / "own.toml")
+    ref = hs.SampledReference.from_csv(tmp_path / "move.csv")
+    assert np.array_equal(sw.case_reference("move.csv").x, ref.x) and "# reference move.csv sha256 " in sw.text
+    rows = run_chunk(sw, list(range(sw.n_runs)), threads=1)
+    for k, row in enumerate(rows):
+        sc = sw.scenario(sw.run(k))
+        assert sc.reference is (sw.case_reference("move.csv") if row["case"] == "move.csv" else sc.reference)
+        res = sc.simulate()  # one hs.simulate call, beside the sweep's batches
+        assert row["status"] == res.status and row["feasible"] == 1
+        assert row["status"] == "ok" or row["controller"] == "pid"  # the 6 dB / 30° PID may lose tracking
+        assert row["max_abs_error"] == hs.metrics(res)["max_abs_error"] and row["rms_error"] == hs.metrics(res)["rms_error"]
+    store = tmp_path / "own.sqlite"
+    proc = _cli("sweep", str(tmp_path / "own.toml"), "--store", str(store))
+    assert proc.returncode == 0, proc.stderr
+    assert set(hs.load_sweep(store)["case"]) == {"move.csv", "sine2"}
+    _write_csv(tmp_path / "move.csv", amplitude=0.02)  # other samples under the same name
+    proc = _cli("sweep", str(tmp_path / "own.toml"), "--store", str(store), "--resume")
+    assert proc.returncode == 2 and "sweep" in proc.stderr
+
+
+@pytest.mark.parametrize("body, needles", [
+    ('cases = ["missing.csv"]', ("cases", "cannot read the reference file 'missing.csv'")),
+    ('cases = ["bad.csv"]', ("cases", "reference file 'bad.csv'", "header")),
+    ('cases = ["sine2"]\nsize_to_plant = 1', ("size_to_plant", "true or false")),
+    ('cases = ["sine9"]', ("unknown case 'sine9'", "or a CSV file")),
+])
+def test_a_bad_case_or_size_to_plant_names_the_key(tmp_path, body, needles):
+    (tmp_path / "bad.csv").write_text("a,b\n0,0\n1,1\n", encoding="utf-8")
+    path = tmp_path / "s.toml"
+    path.write_text(f'[sweep]\nname = "s"\n{body}\ncontrollers = ["lofc"]\nduration = 1.0\n', encoding="utf-8")
+    with pytest.raises(hs.ConfigError) as info:
+        hs.experiments.sweep.load_sweep_file(path)
+    assert all(n in str(info.value) for n in needles), str(info.value)
+
+
+def test_size_to_plant_sizes_the_named_cases_for_the_base_plant(tmp_path):
+    """On a short cylinder (the Esposito example, stroke 0.25 m) the paper's 0.5 m sine is
+    infeasible; with size_to_plant = true the case is hs.reference(case, plant=base), feasible,
+    and the designed LOFC completes it; the key round-trips through to_toml."""
+    from hydroservo.config import load_config
+
+    src = Path(__file__).resolve().parents[1] / "examples" / "cylinders" / "esposito_ex17_2.toml"
+    (tmp_path / "esposito.toml").write_text(src.read_text(encoding="utf-8") + "\n[design]\n", encoding="utf-8")
+    cfg = load_config(tmp_path / "esposito.toml")  # LOFC.for_plant of the cylinder
+    text = '[sweep]\nname = "sized"\ncases = ["sine2"]\ncontrollers = ["lofc"]\n'  # 20 s: 0.5 m of travel
+    plain = parse_sweep(text, "s.toml")
+    sized = parse_sweep(text + "size_to_plant = true\n", "s.toml")
+    plain, sized = (dataclasses_replace(s, config=cfg) for s in (plain, sized))
+    expected = hs.reference("sine2", plant=cfg.plant)
+    assert sized.case_reference("sine2") == expected != plain.case_reference("sine2")
+    assert parse_sweep(sized.to_toml(), "back.toml").size_to_plant
+    rows = {name: run_chunk(s, [0], threads=1)[0] for name, s in (("plain", plain), ("sized", sized))}
+    assert rows["plain"]["feasible"] == 0 and rows["sized"]["feasible"] == 1 and rows["sized"]["status"] == "ok"
+
+
+def dataclasses_replace(obj, **changes):
+    import dataclasses
+
+    return dataclasses.replace(obj, **changes)

@@ -3,8 +3,10 @@ line and the key (the format is described in :mod:`hydroservo.experiments.sweep.
 
 from __future__ import annotations
 
+import hashlib
 import math
 import re
+from pathlib import Path
 from typing import Any, Mapping
 
 import numpy as np
@@ -17,7 +19,7 @@ from ...signals.references import EXTRA_REFERENCE_NAMES, REFERENCE_NAMES, refere
 from ...simulation.settings import RunSettings, check_run_value
 from .distributions import Choice, LogUniform, Normal, Scale, Uniform
 
-__all__ = ["SIMULATION_FACTORS", "SweepErrors", "check_sweep"]
+__all__ = ["SIMULATION_FACTORS", "SweepErrors", "check_sweep", "is_csv_case", "csv_path"]
 
 #: ``simulation.*`` keys a sweep may vary, with what each allows. ``dt``, ``substeps`` and
 #: ``disturbance`` split runs into separate batches; ``x0_offset`` is y(0) − x_d(0) [m] (the
@@ -34,7 +36,7 @@ SIMULATION_FACTORS = {
 #: Factors that only lists (a grid, or ``{ values = [...] }``) may give.
 _DISCRETE = ("dt", "delay_samples", "disturbance", "substeps")
 _SWEEP_KEYS = ("name", "cases", "controllers", "duration", "dt", "seeds", "seed", "configuration", "plant_model", "chunk",
-               "steady_window")
+               "steady_window", "size_to_plant")
 _TABLES = ("sweep", "grid", "random")
 _DIST_KEYS = ("uniform", "log_uniform", "normal", "scale", "values")
 
@@ -204,24 +206,65 @@ def _distribution(key: str, spec, err: SweepErrors):
     return Scale(lo, hi, bool(log))
 
 
+def is_csv_case(case) -> bool:
+    """Whether a sweep case names a CSV file of (t, x) samples rather than a named reference."""
+    return isinstance(case, str) and case.lower().endswith(".csv")
+
+
+def csv_path(case: str, source: str) -> Path:
+    """The file of a CSV case: as written if absolute, else relative to the sweep file's folder
+    (to the working directory for a sweep given as text or built in Python)."""
+    path = Path(case)
+    if path.is_absolute():
+        return path
+    where = Path(source)
+    return (where.parent if where.suffix.lower() == ".toml" else Path.cwd()) / path
+
+
+def _csv_references(cases, source: str, err: SweepErrors) -> dict:
+    """Each CSV case read (``SampledReference.from_csv``, its defaults), with the SHA-256 of its
+    bytes: case -> (reference, digest)."""
+    from ...signals.sampled import SampledReference
+
+    out = {}
+    for case in cases:
+        if not is_csv_case(case):
+            continue
+        path = csv_path(case, source)
+        try:
+            data = path.read_bytes()
+            out[case] = (SampledReference.from_csv(path), hashlib.sha256(data).hexdigest())
+        except OSError as e:
+            raise err("sweep", "cases", f"cannot read the reference file {case!r} ({path}): {e.strerror or e}",
+                      "a named reference or a readable CSV file with a t, x header") from None
+        except (ParameterError, ParameterTypeError) as e:
+            raise err("sweep", "cases", f"reference file {case!r}: {e}",
+                      "a CSV file with a t, x header (docs: README, \"Reference CSV files\")") from None
+    return out
+
+
 def check_sweep(s, err: SweepErrors) -> dict:
-    """Every field of a Sweep checked; returns the normalised values. Raises ConfigError."""
+    """Every field of a Sweep checked; returns the normalised values (and ``csv_references``,
+    each CSV case read: case -> (reference, SHA-256)). Raises ConfigError."""
     out: dict[str, Any] = {}
     if not isinstance(s.name, str) or not s.name.strip():
         raise err("sweep", "name", f"{s.name!r} is not allowed", "a non-empty string")
     cases = REFERENCE_NAMES + EXTRA_REFERENCE_NAMES  # the paper's three and the project's multisine
     for key, allowed_names in (("cases", cases), ("controllers", tuple(registry.controllers()))):
         vals = getattr(s, key)
+        allowed = ", ".join(allowed_names) + (" or a CSV file of (t, x) samples, 'path.csv'" if key == "cases" else "")
         if isinstance(vals, str) or not isinstance(vals, (list, tuple)) or not vals:
-            raise err("sweep", key, f"{_plain(vals)!r} is not allowed",
-                      "a non-empty list of " + ", ".join(allowed_names))
+            raise err("sweep", key, f"{_plain(vals)!r} is not allowed", "a non-empty list of " + allowed)
         for x in vals:
-            if x not in allowed_names:
+            if x not in allowed_names and not (key == "cases" and is_csv_case(x)):
                 what = "case" if key == "cases" else "controller"
-                raise err("sweep", key, f"unknown {what} {x!r}", ", ".join(allowed_names))
+                raise err("sweep", key, f"unknown {what} {x!r}", allowed)
         if len(set(vals)) != len(vals):
             raise err("sweep", key, f"{_plain(vals)!r} names one twice", "each name once")
         out[key] = tuple(vals)
+    if not isinstance(s.size_to_plant, bool):
+        raise err("sweep", "size_to_plant", f"{s.size_to_plant!r} is not allowed", "true or false")
+    out["csv_references"] = _csv_references(out["cases"], s.source, err)
     if s.configuration not in registry.CONFIGURATIONS:
         raise err("sweep", "configuration", f"{s.configuration!r} is not allowed", "'default' or 'paper'")
     if not isinstance(s.plant_model, str) or s.plant_model not in registry.plants():
@@ -237,7 +280,8 @@ def check_sweep(s, err: SweepErrors) -> dict:
             out["duration"] = float(v.positive("duration", s.duration))
         except (ParameterError, ParameterTypeError) as e:
             raise err("sweep", "duration", f"{s.duration!r} is not allowed", e.allowed) from None
-    durations = {out.get("duration") or float(reference(c).default_duration) for c in out["cases"]}
+    durations = {out.get("duration") or float(out["csv_references"][c][0].default_duration if is_csv_case(c)
+                                              else reference(c).default_duration) for c in out["cases"]}
     if "simulation.dt" not in s.grid and "simulation.dt" not in s.random:
         for d in durations:
             if round(d / dt) < 1 or abs(round(d / dt) * dt - d) > 1e-9 * max(d, 1.0):

@@ -5,7 +5,7 @@ A sweep is a TOML file (or the same structure built in Python with :class:`Sweep
 
     [sweep]
     name = "robustness"
-    cases = ["sine2", "p2p"]          # references of Section 4
+    cases = ["sine2", "p2p"]          # references of Section 4, or CSV files of (t, x): "path.csv"
     controllers = ["fofa", "lofc", "pid"]   # names of hydroservo.registry.controllers()
     duration = 20.0                   # optional: default each case's own duration
     dt = 5e-4                         # sampling period unless simulation.dt is a factor
@@ -14,6 +14,7 @@ A sweep is a TOML file (or the same structure built in Python with :class:`Sweep
     configuration = "default"         # base gain set of the controllers ("default" | "paper")
     plant_model = "ideal_valve"       # the registered plant model the plant.* keys belong to
     chunk = 64                        # optional: runs per unit of work
+    size_to_plant = false             # optional: size the named cases for the base plant
 
     [grid]                            # every combination of these values
     "simulation.noise_std" = [0.0, 1e-6, 1e-5]
@@ -31,6 +32,13 @@ Keys are the dotted names of the configuration file (:mod:`hydroservo.config`):
 ``plant.<PlantParams field>``, ``<controller>.<field>`` for every registered controller (it
 applies to that controller's runs only) and the run settings of :data:`SIMULATION_FACTORS`.
 ``plant.Ps`` changes the true plant only: the controllers keep their own nominal ``Ps``.
+
+**Cases.** A case is a named reference (``hs.reference(name)``), or a CSV file of (t, x)
+samples (``SampledReference.from_csv``, with its defaults; the path relative to the sweep file's
+folder), stored under the name as written. ``size_to_plant = true`` sizes the named cases for the
+base plant (``hs.reference(name, plant=...)``, as ``hydroservo run --size-to-plant``) instead of
+the paper's 0.5 m; a CSV reference is used as it is. Each CSV file's SHA-256 is appended to the
+sweep's text, so that ``--resume`` refuses a store made with other samples.
 
 **Points and runs.** Point ``p = g·n + r`` combines grid combination ``g`` (mixed radix over
 the grid keys in file order) with random draw ``r``. Each point × case × controller × noise
@@ -91,7 +99,8 @@ class Sweep:
     ----------
     name : str
     cases : sequence of str
-        References of Section 4 (``"sine1"``, ``"sine2"``, ``"p2p"``).
+        Named references (``"sine1"``, ``"sine2"``, ``"p2p"``, ``"multisine"``) or CSV files of
+        (t, x) samples (``"path.csv"``, relative to the sweep file's folder).
     controllers : sequence of str
         Names of :func:`hydroservo.registry.controllers`.
     duration : float, optional
@@ -115,6 +124,9 @@ class Sweep:
         Base gain set of the controllers.
     chunk : int, optional
         Runs per unit of work (default: the backend's choice).
+    size_to_plant : bool
+        Size the named cases for :attr:`base_plant` (stroke, valve, force) instead of the
+        paper's 0.5 m; CSV references are used as they are.
     steady_window : float
         Final window of the steady-error figures [s].
     text : str
@@ -145,6 +157,9 @@ class Sweep:
     text: str = ""
     source: str = "<python>"
     config: object = None
+    size_to_plant: bool = False
+    #: Each CSV case read when the sweep is checked: case -> (SampledReference, SHA-256 of the file).
+    csv_references: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         errors = SweepErrors(self.text, self.source)
@@ -153,6 +168,11 @@ class Sweep:
             object.__setattr__(self, k, value)
         if not self.text:
             object.__setattr__(self, "text", self.to_toml())
+        stamps = [f"# reference {case} sha256 {digest}" for case, (_ref, digest) in self.csv_references.items()]
+        missing = [line for line in stamps if line not in self.text.splitlines()]
+        if missing:  # the samples' provenance: --resume refuses a store made with other files
+            object.__setattr__(self, "text", self.text.rstrip("\n") + "\n" + "\n".join(missing) + "\n")
+        object.__setattr__(self, "_references", {})
 
     # ----------------------------------------------------------------- sizes and layout
     @property
@@ -243,8 +263,17 @@ class Sweep:
                                cache[p]))
         return out
 
+    def case_reference(self, case: str):
+        """The reference of a case: its CSV file's, or the named one (sized for
+        :attr:`base_plant` with ``size_to_plant``); made once per sweep."""
+        if case in self.csv_references:
+            return self.csv_references[case][0]
+        if case not in self._references:
+            self._references[case] = reference(case, plant=self.base_plant if self.size_to_plant else None)
+        return self._references[case]
+
     def case_duration(self, case: str) -> float:
-        return self.duration if self.duration is not None else float(reference(case).default_duration)
+        return self.duration if self.duration is not None else float(self.case_reference(case).default_duration)
 
     def scenario(self, spec: RunSpec) -> Scenario:
         """The :class:`~hydroservo.Scenario` of a run: its plant, controller, reference, run
@@ -266,7 +295,7 @@ class Sweep:
         settings = RunSettings(**{"dt": self.dt, "duration": self.case_duration(spec.case),
                                   "steady_window": self.steady_window, **sim})
         designed = self.config is not None and self.config.design.for_plant
-        return Scenario(plant, ctrl, reference(spec.case), settings, spec.noise_seed,
+        return Scenario(plant, ctrl, self.case_reference(spec.case), settings, spec.noise_seed,
                         nominal=self.config.nominal if designed else None, tags={"id": spec.id, "point": spec.point})
 
     # ----------------------------------------------------------------- text
@@ -282,6 +311,8 @@ class Sweep:
             lines.append(f"plant_model = {_toml_value(self.plant_model)}")
         if self.chunk is not None:
             lines.append(f"chunk = {self.chunk}")
+        if self.size_to_plant:
+            lines.append("size_to_plant = true")
         if self.grid:
             lines += ["", "[grid]"] + [f"{_toml_value(k)} = {_toml_value(list(vals))}" for k, vals in self.grid.items()]
         if self.random:
