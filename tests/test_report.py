@@ -10,12 +10,14 @@ equal to the fields that actually differ.
 from __future__ import annotations
 
 import re
+from pathlib import Path
 from dataclasses import fields
 
 import numpy as np
 import pytest
 from matplotlib.figure import Figure
 
+import hydroservo as hs
 from hydroservo import FOFA, LOFC, PID, PlantParams
 from hydroservo import metrics
 from hydroservo import errors as hs_errors
@@ -489,3 +491,62 @@ def test_the_second_process_compiles_every_loop_the_report_needs_after_its_first
     later = {(c, registry.entry_for_plant(p).name) for c, p in reproduction.later_loops()}
     assert later | set(reproduction.FIRST_LOOPS) == reproduction.report_loops()
     assert not later & set(reproduction.FIRST_LOOPS)
+
+
+# --------------------------------------------------------------------------- your cylinder
+
+def _esposito_with_design(tmp_path) -> Path:
+    src = Path(__file__).resolve().parents[1] / "examples" / "cylinders" / "esposito_ex17_2.toml"
+    path = tmp_path / "esposito.toml"
+    path.write_text(src.read_text(encoding="utf-8") + "\n[design]\ntolerance = 0.3\n", encoding="utf-8")
+    return path
+
+
+def test_the_own_cylinder_study_runs_the_file_s_controllers_on_its_plant(tmp_path):
+    """own_cylinder_study: the file's designed controllers (cfg.controller, for_plant of its
+    nominal plant) on its true plant; each published-cylinder run and each family run equals
+    the Scenario of that controller and reference run alone."""
+    from hydroservo.config import load_config
+    from hydroservo.experiments.scenario import Scenario
+    from hydroservo.experiments.studies import family as fam
+    from hydroservo.experiments.studies.own import own_cylinder_study
+
+    cfg = load_config(_esposito_with_design(tmp_path))
+    rec = own_cylinder_study(cfg)
+    assert rec.source == "esposito.toml" and rec.designed and rec.tolerance == 0.3
+    assert {(r["controller"], r["case"]) for r in rec.cylinder} == {(c, k) for c in ("fofa", "lofc", "pid", "pidff")
+                                                                    for k in ("sine2", "p2p")}
+    for r in rec.cylinder:
+        ref = hs.reference(r["case"], plant=cfg.plant)
+        o = Scenario(cfg.plant, cfg.controller(r["controller"]), ref, seed=0, nominal=cfg.nominal).simulate()
+        assert r["status"] == o.status == "ok" and r["steady_max_abs_error"] == hs.metrics(o)["steady_max_abs_error"]
+    refs = fam.family()
+    settings = hs.RunSettings(duration=fam.DURATION, steady_window=fam.WINDOW)
+    for r in rec.family[::5]:
+        o = Scenario(cfg.plant, cfg.controller(r.controller), refs[r.reference], settings, 0, nominal=cfg.nominal).simulate()
+        assert r.status == o.status
+        if r.status == "ok":
+            assert r.steady_max_abs_error == hs.metrics(o)["steady_max_abs_error"]
+    assert any(not r.feasible for r in rec.family) and all(r.feasible for r in rec.family if r.reference == "p2p 0.02 m")
+
+
+def test_reproduce_with_a_config_adds_your_cylinder(tmp_path):
+    """hydroservo reproduce --config FILE: the report gains 'Your cylinder: FILE' (its tables from
+    the study's runs) and metrics.json its runs; a bad file is one line and exit 2, before any run."""
+    import json
+
+    from hydroservo.cli import main
+
+    path = _esposito_with_design(tmp_path)
+    out = tmp_path / "rep"
+    md = report.reproduce(out, progress=False, duration_scale=0.05, date="2000-01-01", config=path)
+    text = md.read_text(encoding="utf-8")
+    sec = text.split("### Your cylinder: esposito.toml\n", 1)[1].split("\n### ", 1)[0]
+    assert "designed for its nominal plant by `for_plant` (tolerance 0.3)" in sec
+    assert "| esposito | 450, " in sec and "| p2p 0.02 m | yes |" in sec
+    data = json.loads((out / "metrics.json").read_text(encoding="utf-8"))["own_cylinder"]
+    assert data["source"] == "esposito.toml" and len(data["runs"]) == 8 and len(data["family"]) == 4 * 22
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[plant]\nmass = 3\n", encoding="utf-8")
+    assert main(["reproduce", "--config", str(bad), "--out", str(tmp_path / "never"), "--quiet"]) == 2
+    assert not (tmp_path / "never").exists()

@@ -14,6 +14,10 @@ def cmd_reproduce(args) -> int:
     from ..report import reproduce
 
     extra = {} if args.workers is None else {"workers": args.workers}
+    if args.config is not None:
+        from ..config import load_config
+
+        extra["config"] = load_config(args.config)  # a bad file: one line, exit 2, before any run
     path = reproduce(out_dir=Path(args.out), progress=not args.quiet, **extra)
     print(path)
     return EXIT_OK
@@ -44,13 +48,18 @@ def add_parsers(sub) -> None:
         epilog=(
             "examples:\n"
             "  hydroservo reproduce\n"
-            "  hydroservo reproduce --out /tmp/hydroservo-results --quiet"
+            "  hydroservo reproduce --out /tmp/hydroservo-results --quiet\n"
+            "  hydroservo reproduce --config my.toml     # adds 'Your cylinder': its controllers on its plant"
         ),
     )
     p.add_argument("--out", metavar="DIR", default="results", help="output directory (default: results)")
     p.add_argument("--quiet", action="store_true", help="do not print progress")
     p.add_argument("--workers", type=int, metavar="N", default=None,
                    help="processes drawing the figures (default: 2, or as many CPUs if fewer)")
+    p.add_argument("--config", metavar="FILE.toml", default=None,
+                   help="a configuration file whose cylinder the report adds ('Your cylinder': the file's "
+                        "controllers, its [nominal]/[design] designs, on its [plant] in the published-cylinder "
+                        "runs and the reference family); every other section stays on the paper's plant")
     p.set_defaults(func=cmd_reproduce)
 
     p = sub.add_parser(

@@ -37,6 +37,7 @@ import time
 from pathlib import Path
 
 from .._version import __version__
+from ..config import Config, load_config
 from ..experiments.studies import reproduction as studies
 from ..experiments.studies.reproduction import (CASES, CONFIGURATIONS, CONTROLLERS, DELAYS, DT, NOISE_CONTROLLERS,
                                                 NOISE_LEVELS, OMEGA_SCAN, SCAN_EXPONENTS, SCAN_NOISE, STEADY_WINDOW,
@@ -97,7 +98,7 @@ def _run_entries(st: Studies) -> list[dict]:
 
 
 def reproduce(out_dir="results", progress: bool = True, *, duration_scale: float = 1.0,
-              date: str | None = None, workers: int | None = None) -> Path:
+              date: str | None = None, workers: int | None = None, config=None) -> Path:
     """Run everything and write ``out_dir/REPORT.md``, ``out_dir/figures/*.png`` and
     ``out_dir/metrics.json``; returns the path of REPORT.md.
 
@@ -116,6 +117,10 @@ def reproduce(out_dir="results", progress: bool = True, *, duration_scale: float
         forked ones, which begin with the figures of the runs while the robustness and fairness
         studies run); None: 2, or 1 where a ``plotting.plot_*`` function has been replaced (so a
         wrapper sees every figure).
+    config : str, Path or hydroservo.config.Config, optional
+        A configuration file (or a loaded one) whose cylinder the report adds: "Your cylinder",
+        its controllers on its plant in the published-cylinder runs and on the reference family
+        (:mod:`hydroservo.experiments.studies.own`). Every other section stays on the paper's plant.
     """
     from .figures import Drawing, figure_jobs
 
@@ -123,6 +128,8 @@ def reproduce(out_dir="results", progress: bool = True, *, duration_scale: float
         raise ValueError(f"duration_scale = {duration_scale!r} is not allowed: a number in (0, 1]")
     if workers is not None and not (isinstance(workers, int) and not isinstance(workers, bool) and workers >= 1):
         raise ValueError(f"workers = {workers!r} is not allowed: an integer ≥ 1, or None")
+    if config is not None and not isinstance(config, Config):
+        config = load_config(config)  # a ConfigError naming the file, before any run
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
@@ -136,7 +143,7 @@ def reproduce(out_dir="results", progress: bool = True, *, duration_scale: float
                       file=sys.stderr, flush=True)
             drawing.start(jobs)
 
-        st = run_studies(duration_scale=float(duration_scale), progress=progress, on_runs=runs_done)
+        st = run_studies(duration_scale=float(duration_scale), progress=progress, on_runs=runs_done, config=config)
         fs = find(st)
         t1 = time.perf_counter()
         if progress:
@@ -201,6 +208,12 @@ def reproduce(out_dir="results", progress: bool = True, *, duration_scale: float
                            envelope_p90=f.knee_point.envelope_p90, envelope_failures=f.knee_point.envelope_failures,
                            activity=f.knee_point.activity, chattering=f.knee_point.chattering,
                            params=f.knee_point.params) for f in st.pareto.fronts]},
+        "own_cylinder": None if st.own is None else {
+            "source": st.own.source, "designed": st.own.designed, "tolerance": st.own.tolerance,
+            "runs": list(st.own.cylinder),
+            "family": [dict(reference=r.reference, controller=r.controller, feasible=r.feasible, limit=r.limit,
+                            status=r.status, t_stop=r.t_stop, steady_max_abs_error=r.steady_max_abs_error)
+                       for r in st.own.family]},
         "figures": figs,
         "runs": _run_entries(st),
     }

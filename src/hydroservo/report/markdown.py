@@ -23,6 +23,7 @@ from .sections.fairness import render_markdown as fairness_markdown
 from .sections.margins import margins_section
 from .sections.cylinders import cylinders_section
 from .sections.family import family_section
+from .sections.own import own_section
 from .sections.selection import selection_section
 from .sections.observer_gain import observer_gain_section
 from .sections.super_twisting import super_twisting_section
@@ -147,6 +148,10 @@ def render(st: Studies, f: Findings, *, version: str, date: str) -> str:
     if st.cylinders is not None:
         add("### Other cylinders\n")
         add(cylinders_section(st.cylinders))
+
+    if st.own is not None:
+        add(f"### Your cylinder: {st.own.source}\n")
+        add(own_section(st.own))
 
     add("### ESO bandwidth\n")
     add(f"The LOFC's ESO gains are not printed; all four poles are put at −ω0. Steady max |e| [m] of LOFC "

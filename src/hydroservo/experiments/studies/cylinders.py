@@ -34,15 +34,20 @@ def _amplitude(ref) -> float:
     return float(ref.amplitude) if hasattr(ref, "amplitude") else max(abs(w[1]) for w in ref.waypoints)
 
 
-def cylinder_runs(plants: dict) -> list[dict]:
-    """Every controller designed for each plant (``{name: PlantParams}``) on each sized case."""
+def cylinder_runs(plants: dict, made: dict | None = None, nominals: dict | None = None) -> list[dict]:
+    """Every controller designed for each plant (``{name: PlantParams}``) on each sized case.
+
+    ``made``: {name: {controller name: controller}} to run instead of the ``for_plant`` designs
+    (a configuration file's controllers); ``nominals``: {name: the plant they were designed for}
+    (default: the plant itself)."""
     scen = []
     for cyl, plant in plants.items():
+        nominal = (nominals or {}).get(cyl, plant)
         for c in CONTROLLERS:
-            ctrl = registry.design_for(c, plant)
+            ctrl = made[cyl][c] if made is not None else registry.design_for(c, plant)
             for case in CASES:
                 ref = reference(case, plant=plant)
-                scen.append(Scenario(plant, ctrl, ref, seed=0, nominal=plant, label=f"{cyl}: {case}",
+                scen.append(Scenario(plant, ctrl, ref, seed=0, nominal=nominal, label=f"{cyl}: {case}",
                                      tags={"cylinder": cyl, "controller": c, "case": case,
                                            "amplitude": _amplitude(ref)}))
     out = []

@@ -86,13 +86,18 @@ class FamilyRun:
     steady_max_abs_error: float
 
 
-def run_family(plant: PlantParams | None = None, controllers=CONTROLLERS) -> list[FamilyRun]:
+def run_family(plant: PlantParams | None = None, controllers=CONTROLLERS, made: dict | None = None,
+               nominal: PlantParams | None = None) -> list[FamilyRun]:
     """Every reference of :func:`family` with every default controller on ``plant`` (default:
-    the paper's), noise-free, :data:`DURATION` s, the final :data:`WINDOW` s judged."""
+    the paper's), noise-free, :data:`DURATION` s, the final :data:`WINDOW` s judged.
+
+    ``made``: {controller name: controller} to run instead of the class defaults (a
+    configuration file's); ``nominal``: the plant they were designed for (default: ``plant``)."""
     plant = PlantParams() if plant is None else plant
     refs = family()
     settings = RunSettings(duration=DURATION, steady_window=WINDOW)
-    scen = [Scenario(plant, registry.controller_entry(c).cls(), ref, settings, 0, label=name, tags={"controller": c})
+    make = (lambda c: made[c]) if made is not None else (lambda c: registry.controller_entry(c).cls())
+    scen = [Scenario(plant, make(c), ref, settings, 0, nominal=nominal, label=name, tags={"controller": c})
             for c in controllers for name, ref in refs.items()]
     feas = {}
     for sc in scen[:len(refs)]:  # the same plant, reference and settings for every controller

@@ -287,6 +287,8 @@ class Studies:
     family: tuple = field(default=(), repr=False, compare=False)
     #: the stored runs of the published cylinders (:mod:`hydroservo.experiments.studies.cylinders`)
     cylinders: dict | None = field(default=None, repr=False, compare=False)
+    #: a configuration file's cylinder (``reproduce --config``; :mod:`hydroservo.experiments.studies.own`)
+    own: object = field(default=None, repr=False, compare=False)
     #: :class:`hydroservo.experiments.studies.pareto.ParetoRecords` (the stored fronts, read, not re-run)
     pareto: object = field(default=None, repr=False, compare=False)
     #: the stored super-twisting study (:mod:`hydroservo.experiments.studies.super_twisting`)

@@ -300,8 +300,12 @@ def _stored_observer_gain() -> dict | None:
 
 
 def run_studies(*, duration_scale: float = 1.0, progress: bool = False, threads: int | None = None,
-                concurrent: bool | None = None, on_runs=None) -> Studies:
+                concurrent: bool | None = None, on_runs=None, config=None) -> Studies:
     """Plan, run (in batches) and compute every study.
+
+    ``config``: a :class:`~hydroservo.config.Config` whose cylinder gets the report's
+    own-cylinder studies too (:mod:`.own`: its controllers on its plant, the published-cylinder
+    runs and the reference family); None: none.
 
     ``concurrent``: compute :func:`beside_simulations` (the analyses that run no simulation and,
     with a warm cache, the printed PID's runs at Ts = 1 µs) in a second process while the other
@@ -370,6 +374,12 @@ def run_studies(*, duration_scale: float = 1.0, progress: bool = False, threads:
     pareto = pareto_study()
     out = compute(outcomes, calls, duration_scale, robustness=study, fairness=fair, pareto=pareto,
                   analyses=analyses, records=records)
+    if config is not None:
+        from .own import own_cylinder_study
+
+        t0 = begin(f"your cylinder ({config.source}): the published-cylinder runs and the reference family")
+        out = replace(out, own=own_cylinder_study(config))
+        end("your cylinder's studies", t0)
     if warm is not None:
         warm.result()  # long done: the loops it compiled were loaded from the cache
     return out

@@ -1,0 +1,48 @@
+"""The report's studies of a cylinder of one's own (``hydroservo reproduce --config FILE.toml``;
+issue 12, item 3): the file's controllers on its true plant, in the two studies of the report that
+are not about the paper's plant. These are the published-cylinders runs (sine2 and p2p sized to the
+cylinder) and the reference family (sines from rest, moves, a chirp, a multisine, samples).
+
+The controllers are the file's: its ``[nominal]``/``[design]`` designs (``for_plant``) or, without
+those tables, its base gain set with its controller tables applied. The studies that reproduce the
+paper (its three cases, the Γ, noise and ω scans, the robustness envelope, the fair baselines)
+stay on the paper's plant: they are judged beside the numbers the paper prints for it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from .cylinders import CONTROLLERS, cylinder_runs
+from .family import run_family
+
+__all__ = ["OwnCylinderRecord", "own_cylinder_study"]
+
+
+@dataclass(frozen=True)
+class OwnCylinderRecord:
+    """The report's own-cylinder studies of one configuration file."""
+
+    source: str  # the file's name
+    designed: bool  # controllers built by for_plant ([nominal]/[design] tables)
+    tolerance: float | None  # the design's tolerance (None: the default, or no design)
+    cylinder: tuple  # of dict: :func:`.cylinders.cylinder_runs`'s records, cylinder = the file's stem
+    family: tuple  # of family.FamilyRun: the reference family on the file's plant
+
+    @property
+    def cylinder_data(self) -> dict:
+        """The runs in the form of the stored cylinders study (``{"runs": [...]}``)."""
+        return {"runs": list(self.cylinder)}
+
+
+def own_cylinder_study(cfg) -> OwnCylinderRecord:
+    """The own-cylinder studies of a :class:`~hydroservo.config.Config` (see the module docstring)."""
+    name = Path(cfg.source).stem
+    made = {c: cfg.controller(c) for c in CONTROLLERS}
+    nominal = cfg.nominal if cfg.design.for_plant else cfg.plant
+    runs = cylinder_runs({name: cfg.plant}, made={name: made}, nominals={name: nominal})
+    fam = run_family(cfg.plant, CONTROLLERS, made=made, nominal=nominal)
+    return OwnCylinderRecord(Path(cfg.source).name, bool(cfg.design.for_plant), cfg.design.tolerance,
+                             tuple(runs), tuple(fam))
+
