@@ -528,6 +528,9 @@ def test_the_own_cylinder_study_runs_the_file_s_controllers_on_its_plant(tmp_pat
         if r.status == "ok":
             assert r.steady_max_abs_error == hs.metrics(o)["steady_max_abs_error"]
     assert any(not r.feasible for r in rec.family) and all(r.feasible for r in rec.family if r.reference == "p2p 0.02 m")
+    sine2 = {r["controller"]: r for r in rec.cylinder if r["case"] == "sine2"}  # the figure's runs are those runs
+    assert {k: hs.metrics(v)["steady_max_abs_error"] for k, v in rec.series.items()} == \
+           {k.upper(): v["steady_max_abs_error"] for k, v in sine2.items()}
 
 
 def test_reproduce_with_a_config_adds_your_cylinder(tmp_path):
@@ -544,6 +547,7 @@ def test_reproduce_with_a_config_adds_your_cylinder(tmp_path):
     sec = text.split("### Your cylinder: esposito.toml\n", 1)[1].split("\n### ", 1)[0]
     assert "designed for its nominal plant by `for_plant` (tolerance 0.3)" in sec
     assert "| esposito | 450, " in sec and "| p2p 0.02 m | yes |" in sec
+    assert "(figures/own_sine2_error_comparison.png)" in sec and (out / "figures" / "own_sine2_error_comparison.png").is_file()
     data = json.loads((out / "metrics.json").read_text(encoding="utf-8"))["own_cylinder"]
     assert data["source"] == "esposito.toml" and len(data["runs"]) == 8 and len(data["family"]) == 4 * 22
     bad = tmp_path / "bad.toml"

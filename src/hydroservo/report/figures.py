@@ -23,7 +23,7 @@ from ..experiments.studies.records import Studies
 from ..experiments.studies.robustness import STEADY_BAR
 from .. import plotting, registry
 from .drawing import DRAW_COST, Drawing, default_workers, draw_order, render
-from .layout import CONFIG_TITLES, FAIRNESS_FIGURES, PARETO_FIGURES, PID_ZOOM, ROBUST_FIGURES
+from .layout import CONFIG_TITLES, FAIRNESS_FIGURES, OWN_FIGURE, PARETO_FIGURES, PID_ZOOM, ROBUST_FIGURES
 from .paper import PAPER_FIGURES, paper_quotes
 
 __all__ = ["write_figures", "figure_jobs", "render", "draw_order", "DRAW_COST", "default_workers", "Drawing",
@@ -146,6 +146,9 @@ def figure_jobs(st: Studies) -> list:
     if st.valve:
         save("valve_study.png", "plot_valve_study", _valve_rows(st),
              title=r"servo-valve study: default gains against the spool time constant $\tau_v$")
+    if st.own is not None:
+        save(OWN_FIGURE, "plot_error_comparison", st.own.series,
+             title=f"{st.own.source}: the file's controllers on sine2 sized to its cylinder, tracking errors")
     return jobs
 
 

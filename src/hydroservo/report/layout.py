@@ -5,7 +5,7 @@ the printed PID's control figure."""
 from __future__ import annotations
 
 __all__ = ["ROBUST_ANCHOR", "FAIR_ANCHOR", "GAMMA_ANCHOR", "THETA1_ANCHOR", "DISCRETISATION_ANCHOR", "PID_ANCHOR",
-           "ESO_ANCHOR", "NOT_PRINTED_ANCHOR", "PARETO_ANCHOR", "ROBUST_FIGURES", "FAIRNESS_FIGURES", "PARETO_FIGURES", "CASE_TITLES", "CONFIG_TITLES",
+           "ESO_ANCHOR", "NOT_PRINTED_ANCHOR", "PARETO_ANCHOR", "ROBUST_FIGURES", "FAIRNESS_FIGURES", "PARETO_FIGURES", "OWN_FIGURE", "CASE_TITLES", "CONFIG_TITLES",
            "PID_ZOOM"]
 
 #: Anchors of REPORT.md's sections (GitHub's: lower case, punctuation dropped, spaces to hyphens).
@@ -27,6 +27,8 @@ ROBUST_FIGURES = ("robust_factor_worst.png", "robust_status_map.png")
 FAIRNESS_FIGURES = ("fairness_envelope.png", "fairness_convergence.png")
 #: The Pareto study's figure (:func:`hydroservo.report.figures.pareto_jobs`).
 PARETO_FIGURES = ("pareto_fronts.png",)
+#: The figure of "Your cylinder" (``reproduce --config``; :mod:`hydroservo.report.sections.own`).
+OWN_FIGURE = "own_sine2_error_comparison.png"
 
 CASE_TITLES = {"sine1": "Case 1: sine, π rad/s", "sine2": "Case 2: sine, 0.5π rad/s", "p2p": "Point to point"}
 CONFIG_TITLES = {"paper": "printed configuration", "default": "project default"}

@@ -14,8 +14,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+from ...signals.references import reference
+from ..scenario import Scenario
 from .cylinders import CONTROLLERS, cylinder_runs
 from .family import run_family
+from .plan import display
 
 __all__ = ["OwnCylinderRecord", "own_cylinder_study"]
 
@@ -29,6 +32,7 @@ class OwnCylinderRecord:
     tolerance: float | None  # the design's tolerance (None: the default, or no design)
     cylinder: tuple  # of dict: :func:`.cylinders.cylinder_runs`'s records, cylinder = the file's stem
     family: tuple  # of family.FamilyRun: the reference family on the file's plant
+    series: dict  # display name -> SimulationResult: each controller on sine2 sized to the cylinder (the figure)
 
     @property
     def cylinder_data(self) -> dict:
@@ -43,6 +47,8 @@ def own_cylinder_study(cfg) -> OwnCylinderRecord:
     nominal = cfg.nominal if cfg.design.for_plant else cfg.plant
     runs = cylinder_runs({name: cfg.plant}, made={name: made}, nominals={name: nominal})
     fam = run_family(cfg.plant, CONTROLLERS, made=made, nominal=nominal)
+    sine2 = reference("sine2", plant=cfg.plant)
+    series = {display(c): Scenario(cfg.plant, made[c], sine2, seed=0, nominal=nominal).simulate() for c in CONTROLLERS}
     return OwnCylinderRecord(Path(cfg.source).name, bool(cfg.design.for_plant), cfg.design.tolerance,
-                             tuple(runs), tuple(fam))
+                             tuple(runs), tuple(fam), series)
 

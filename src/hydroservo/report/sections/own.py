@@ -6,6 +6,8 @@ runs and on the reference family, tables and sentences from the runs of
 from __future__ import annotations
 
 from ...experiments.studies.family import DURATION, WINDOW
+from ..layout import OWN_FIGURE
+from .cells import fig
 from .cylinders import cylinders_sentence, cylinders_table
 from .family import family_sentence, family_table
 
@@ -21,6 +23,7 @@ def own_section(rec) -> str:
             f"Sine2 and p2p sized to the cylinder (`hs.reference(name, plant=...)`), noise-free, the paper's d(t): "
             f"final-5 s max |e| [m] and its share of the amplitude.\n\n"
             + cylinders_table(rec.cylinder_data) + "\n\n" + cylinders_sentence(rec.cylinder_data) + "\n\n"
+            + fig(OWN_FIGURE, f"{rec.source}: each controller's tracking error on sine2 sized to the cylinder.") + "\n"
             f"The reference family on this cylinder, noise-free, {DURATION:g} s, final-{WINDOW:g} s max |e| [m]; a "
             f"reference beyond the cylinder (`hs.feasibility`) is marked and blames no controller.\n\n"
             + family_table(rec.family) + "\n\n" + family_sentence(rec.family) + "\n")
