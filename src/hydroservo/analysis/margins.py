@@ -147,17 +147,20 @@ def loop_margins(plant: PlantParams, controller, dt: float = 5e-4, delay_samples
     import control
 
     loop = open_loop(plant, controller, dt, delay_samples)
-    at = response_at(loop, dt)
+    matrices = _matrices(loop)
+    at = _response_at(matrices, dt)
     omega = np.logspace(math.log10(GRID_LOW), math.log10(math.pi / dt * (1 - 1e-9)),
                         v.integer("n_freq", n_freq, 10))
-    resp = frequency_response(loop, omega, dt)
-    lower, upper, worst_pm, wpcs, wgcs = _all_margins(loop, at, omega, resp)
-    gm, pm, _wpc, wgc = margin_choice([1.0 / abs(at(w)) for w in wpcs], [_phase_margin(at(w)) for w in wgcs],
-                                      [], wpcs, wgcs, [])
+    resp = _response(matrices, np.exp(1j * omega * dt))
+    nyquist = complex(_response(matrices, np.array([-1.0 + 0.0j]))[0])  # z = −1, ω = π/dt: L is real there
+    wpcs, gms, wgcs, pms = _crossings(at, omega, resp)
+    lower, upper = _critical_gains(gms, nyquist)
+    gm, pm, _wpc, wgc = margin_choice(gms, pms, [], wpcs, wgcs, [])
     ms = _sensitivity_peak(at, omega, resp)
     rho = float(np.max(np.abs(control.poles(control.feedback(loop, 1)))))
     return LoopMargins(float(dt), int(delay_samples), float(gm), float(pm), ms,
-                       float(wgc) if np.isfinite(wgc) else math.nan, rho, lower, upper, worst_pm, tuple(wgcs))
+                       float(wgc) if np.isfinite(wgc) else math.nan, rho, lower, upper,
+                       float(min(pms)) if pms else math.inf, tuple(wgcs))
 
 
 #: Lowest frequency of :func:`loop_margins`' grid [rad/s]: below a PID's integral corner and any
@@ -195,24 +198,32 @@ def frequency_response(loop, omega: np.ndarray, dt: float) -> np.ndarray:
     ``omega``, by one batched linear solve: the arithmetic of python-control's
     ``StateSpace.__call__`` (a solve per frequency; equal to it bit for bit where compared,
     ``tests/test_margins.py``), without its per-frequency Python loop (29 µs a point against 3)."""
-    a, b, c, d = (np.asarray(m, dtype=float) for m in (loop.A, loop.B, loop.C, loop.D))
-    n = a.shape[0]
-    z = np.exp(1j * omega * dt)
-    x = np.linalg.solve(z[:, None, None] * np.eye(n) - a, np.broadcast_to(b.astype(complex), (z.size, n, 1)))
-    return (c @ x)[:, 0, 0] + d[0, 0]
+    return _response(_matrices(loop), np.exp(1j * omega * dt))
 
 
-def response_at(loop, dt: float):
-    """ω ↦ L(e^{jωdt}) of the discrete SISO state-space ``loop``, one frequency a call: the
-    arithmetic of :func:`frequency_response` (python-control's ``loop(z)`` costs some 0.5 ms a
-    call here, most of it a failed import of slycot; this about 20 µs)."""
+def _matrices(loop) -> tuple:
+    """What :func:`_response` needs of a python-control SISO state-space system, made once:
+    (A, B as complex, C, D₀₀, the identity of A's size)."""
     a, b, c, d = (np.asarray(m, dtype=float) for m in (loop.A, loop.B, loop.C, loop.D))
-    eye, bc, d0 = np.eye(a.shape[0]), b.astype(complex), complex(d[0, 0])
+    return a, b.astype(complex), c, d[0, 0], np.eye(a.shape[0])
+
+
+def _response(matrices: tuple, z: np.ndarray) -> np.ndarray:
+    """C (zI − A)⁻¹ B + D at every point of ``z`` (SISO), by one batched linear solve."""
+    a, b, c, d, eye = matrices
+    x = np.linalg.solve(z[:, None, None] * eye - a, np.broadcast_to(b, (z.size,) + b.shape))
+    return (c @ x)[:, 0, 0] + d
+
+
+def _response_at(matrices: tuple, dt: float):
+    """ω ↦ L(e^{jωdt}), one frequency a call (the root finders'): :func:`_response` at one point
+    (python-control's ``loop(z)`` costs some 0.5 ms a call here, most of it a failed import of
+    slycot), NaN exactly at a pole on the unit circle."""
 
     def at(w: float) -> complex:
         try:
-            return complex((c @ np.linalg.solve(np.exp(1j * w * dt) * eye - a, bc))[0, 0] + d0)
-        except np.linalg.LinAlgError:  # exactly at a pole on the unit circle
+            return complex(_response(matrices, np.exp(1j * np.array([w]) * dt))[0])
+        except np.linalg.LinAlgError:
             return complex(math.nan, math.nan)
 
     return at
@@ -238,23 +249,28 @@ def _phase_margin(value: complex) -> float:
     return (math.degrees(math.pi + np.angle(value)) + 180.0) % 360.0 - 180.0
 
 
-def _all_margins(loop, at, omega: np.ndarray, resp: np.ndarray) -> tuple[float, float, float, list, list]:
-    """(lower gain margin, upper gain margin, worst phase margin, the −180° crossings, the gain
-    crossovers, each ascending) over every crossing that the grid ``omega`` brackets (``resp``:
-    L on it), each refined on L(e^{jωdt}) (``at``)."""
-    phase = lambda x: at(x).imag
-    gain = lambda x: abs(at(x)) - 1.0
-    wpcs = [w for w in _grid_roots(phase, resp.imag, omega, keep=lambda i: resp.real[i] < 0 or resp.real[i + 1] < 0)
-            if w > 0 and at(w).real < 0 and abs(at(w)) * CRITICAL_GAIN_FLOOR <= 1.0]
-    wgcs = [w for w in _grid_roots(gain, np.abs(resp) - 1.0, omega) if w > 0]
-    crit = [1.0 / abs(at(w)) for w in wpcs]
-    nyq = complex(np.ravel(loop(-1.0))[0])  # z = −1, ω = π/dt: L is real there
-    if nyq.real < 0 and abs(nyq.imag) <= 1e-9 * max(abs(nyq), 1e-300):
-        crit.append(1.0 / abs(nyq))
+def _crossings(at, omega: np.ndarray, resp: np.ndarray) -> tuple[list, list, list, list]:
+    """(the −180° crossings, their gain margins 1/|L|, the gain crossovers, their phase margins
+    [deg]), each ascending: every crossing that the grid ``omega`` brackets (``resp``: L on it),
+    refined on L(e^{jωdt}) (``at``); a −180° crossing only where Re L < 0 and the critical gain
+    factor is at least :data:`CRITICAL_GAIN_FLOOR`."""
+    phase = [(w, at(w)) for w in _grid_roots(lambda x: at(x).imag, resp.imag, omega,
+                                             keep=lambda i: resp.real[i] < 0 or resp.real[i + 1] < 0) if w > 0]
+    phase = [(w, val) for w, val in phase if val.real < 0 and abs(val) * CRITICAL_GAIN_FLOOR <= 1.0]
+    wgcs = [w for w in _grid_roots(lambda x: abs(at(x)) - 1.0, np.abs(resp) - 1.0, omega) if w > 0]
+    return [w for w, _ in phase], [1.0 / abs(val) for _, val in phase], wgcs, [_phase_margin(at(w)) for w in wgcs]
+
+
+def _critical_gains(gms: list, nyquist: complex) -> tuple[float, float]:
+    """(lower, upper) gain margin: the largest critical gain factor below 1 (0: none) and the
+    smallest above 1 (inf: none), over the −180° crossings' ``gms`` and L at Nyquist where it is
+    real and negative."""
+    crit = list(gms)
+    if nyquist.real < 0 and abs(nyquist.imag) <= 1e-9 * max(abs(nyquist), 1e-300):
+        crit.append(1.0 / abs(nyquist))
     lower = max([k for k in crit if k < 1.0], default=0.0)
     upper = min([k for k in crit if k > 1.0], default=math.inf)
-    pms = [_phase_margin(at(w)) for w in wgcs]
-    return float(lower), float(upper), float(min(pms)) if pms else math.inf, wpcs, wgcs
+    return float(lower), float(upper)
 
 
 def _sensitivity_peak(at, omega: np.ndarray, resp: np.ndarray) -> float:
