@@ -23,7 +23,8 @@ from ...plants.cylinder import PlantParams
 from ...signals.references import reference
 from ..scenario import Scenario, run_scenarios
 
-__all__ = ["CYLINDERS_PATH", "CONTROLLERS", "CASES", "cylinder_runs", "load_cylinders", "main"]
+__all__ = ["CYLINDERS_PATH", "CONTROLLERS", "CASES", "cylinder_runs", "cylinder_scenarios", "cylinder_records",
+           "load_cylinders", "main"]
 
 CYLINDERS_PATH = Path(__file__).with_name("cylinders.json")
 CONTROLLERS = ("fofa", "lofc", "pid", "pidff")
@@ -35,7 +36,13 @@ def _amplitude(ref) -> float:
 
 
 def cylinder_runs(plants: dict, made: dict | None = None, nominals: dict | None = None) -> list[dict]:
-    """Every controller designed for each plant (``{name: PlantParams}``) on each sized case.
+    """Every controller designed for each plant (``{name: PlantParams}``) on each sized case
+    (:func:`cylinder_scenarios`, run; :func:`cylinder_records`)."""
+    return cylinder_records(run_scenarios(cylinder_scenarios(plants, made, nominals), on_error="record"))
+
+
+def cylinder_scenarios(plants: dict, made: dict | None = None, nominals: dict | None = None) -> list[Scenario]:
+    """The scenarios of :func:`cylinder_runs`: each controller on each case sized to each plant.
 
     ``made``: {name: {controller name: controller}} to run instead of the ``for_plant`` designs
     (a configuration file's controllers); ``nominals``: {name: the plant they were designed for}
@@ -50,9 +57,14 @@ def cylinder_runs(plants: dict, made: dict | None = None, nominals: dict | None 
                 scen.append(Scenario(plant, ctrl, ref, seed=0, nominal=nominal, label=f"{cyl}: {case}",
                                      tags={"cylinder": cyl, "controller": c, "case": case,
                                            "amplitude": _amplitude(ref)}))
+    return scen
+
+
+def cylinder_records(outcomes) -> list[dict]:
+    """The stored form of each outcome of :func:`cylinder_scenarios`' runs."""
     out = []
-    for sc, o in zip(scen, run_scenarios(scen, on_error="record")):
-        err = o.metrics.get("steady_max_abs_error")
+    for o in outcomes:
+        sc, err = o.scenario, o.metrics.get("steady_max_abs_error")
         out.append({**sc.tags, "status": str(o.status), "t_stop": float(o.t_stop),
                     "steady_max_abs_error": float(err) if o.ok and err is not None else None,
                     "f_h": float(sc.plant.hydraulic_natural_frequency / math.tau),

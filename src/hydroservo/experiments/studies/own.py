@@ -14,9 +14,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from ...signals.references import reference
-from ..scenario import Scenario
-from .cylinders import CONTROLLERS, cylinder_runs
+from ..scenario import run_scenarios
+from .cylinders import CONTROLLERS, cylinder_records, cylinder_scenarios
 from .family import run_family
 from .plan import display
 
@@ -45,10 +44,10 @@ def own_cylinder_study(cfg) -> OwnCylinderRecord:
     name = Path(cfg.source).stem
     made = {c: cfg.controller(c) for c in CONTROLLERS}
     nominal = cfg.nominal if cfg.design.for_plant else cfg.plant
-    runs = cylinder_runs({name: cfg.plant}, made={name: made}, nominals={name: nominal})
+    scen = cylinder_scenarios({name: cfg.plant}, made={name: made}, nominals={name: nominal})
+    outcomes = run_scenarios(scen, keep=["series" if sc.tags["case"] == "sine2" else "metrics" for sc in scen],
+                             on_error="record")  # sine2's series for the figure
+    series = {display(o.scenario.tags["controller"]): o.result for o in outcomes if o.result is not None}
     fam = run_family(cfg.plant, CONTROLLERS, made=made, nominal=nominal)
-    sine2 = reference("sine2", plant=cfg.plant)
-    series = {display(c): Scenario(cfg.plant, made[c], sine2, seed=0, nominal=nominal).simulate() for c in CONTROLLERS}
     return OwnCylinderRecord(Path(cfg.source).name, bool(cfg.design.for_plant), cfg.design.tolerance,
-                             tuple(runs), tuple(fam), series)
-
+                             tuple(cylinder_records(outcomes)), tuple(fam), series)
