@@ -265,38 +265,22 @@ def compute(outcomes: list[Outcome], calls=(), duration_scale: float = 1.0, robu
         outcomes=tuple(outcomes), robustness=robustness, fairness=fairness,
         theta1_min_fofa_default=float(default.theta_min[0]),
         loop_margins=analyses["loop_margins"] if "loop_margins" in analyses else loop_margins_study(),
-        selection=_stored_selection(), super_twisting=_stored_super_twisting(),
-        observer_gain=_stored_observer_gain(), family=tuple(run_family()),
-        cylinders=_stored_cylinders(),
-        pareto=pareto)
+        family=tuple(run_family()), pareto=pareto, **_stored_studies())
 
 
-def _stored_cylinders() -> dict | None:
-    """The stored runs of the published cylinders (:mod:`.cylinders`), if the package holds them."""
-    from .cylinders import CYLINDERS_PATH, load_cylinders
+def _stored_studies() -> dict:
+    """The studies the package stores as data, read and not re-run, each None where the package
+    holds none: the selection (:mod:`.selection`), super-twisting (:mod:`.super_twisting`) and
+    observer-gain (:mod:`.observer_gain`) studies and the published cylinders' runs (:mod:`.cylinders`)."""
+    from . import cylinders, observer_gain, selection, super_twisting
 
-    return load_cylinders() if CYLINDERS_PATH.exists() else None
+    def read(path, load):
+        return load() if path.exists() else None
 
-
-def _stored_selection() -> dict | None:
-    """The stored selection study (:mod:`.selection`), if the package holds one."""
-    from .selection import SELECTION_PATH, load_selection
-
-    return load_selection() if SELECTION_PATH.exists() else None
-
-
-def _stored_super_twisting() -> dict | None:
-    """The stored super-twisting study (:mod:`.super_twisting`), if the package holds one."""
-    from .super_twisting import STUDY_PATH, load_study
-
-    return load_study() if STUDY_PATH.exists() else None
-
-
-def _stored_observer_gain() -> dict | None:
-    """The stored observer-gain study (:mod:`.observer_gain`), if the package holds one."""
-    from .observer_gain import STUDY_PATH, load_study
-
-    return load_study() if STUDY_PATH.exists() else None
+    return {"selection": read(selection.SELECTION_PATH, selection.load_selection),
+            "super_twisting": read(super_twisting.STUDY_PATH, super_twisting.load_study),
+            "observer_gain": read(observer_gain.STUDY_PATH, observer_gain.load_study),
+            "cylinders": read(cylinders.CYLINDERS_PATH, cylinders.load_cylinders)}
 
 
 def run_studies(*, duration_scale: float = 1.0, progress: bool = False, threads: int | None = None,
