@@ -90,3 +90,19 @@ def test_a_streamed_call_tells_its_progress_segment_by_segment(monkeypatch):
     n = round(DURATION / DT) + 1
     assert len(bar.steps) == -(-n // 100_003)  # one step per segment
     assert sum(bar.steps) == pytest.approx(3.0) and all(0 < k < 3 for k in bar.steps)
+
+
+@pytest.mark.parametrize("segment", [2**18, 100_003])
+def test_a_streamed_call_evaluates_each_slice_of_its_input_tables_once(segment, monkeypatch):
+    """Consecutive segments share the table slice that holds the grid point after a segment's last
+    sample; it is kept (inputs._chunks' memo), not evaluated again for the next segment."""
+    from hydroservo.simulation import inputs
+
+    starts = []
+    evaluate = inputs.evaluate_signal
+    monkeypatch.setattr(inputs, "evaluate_signal", lambda name, f, t: starts.append(float(t[0])) or evaluate(name, f, t))
+    monkeypatch.setattr(engine, "STREAM_SAMPLES", segment)
+    r = hs.simulate_batch(hs.PlantParams(), hs.PID(), "sine2", DURATION, dt=DT, keep="metrics")
+    assert r.ok.all()
+    n_grid = 2 * int(round(DURATION / DT)) * hs.PlantParams().substeps_for(DT) + 1
+    assert len(starts) == len(set(starts)) == -(-n_grid // inputs.EVAL_CHUNK)

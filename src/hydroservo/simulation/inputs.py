@@ -63,7 +63,11 @@ PURE_REFERENCES = (Sine, MultiSine, PointToPoint)
 #: of more samples, whose inputs are all element-wise analytic functions of time, is computed
 #: segment by segment, with one segment's reference and input tables in memory at a time
 #: (:mod:`hydroservo.simulation.streaming`); a run may then be as long as its user likes.
-STREAM_SAMPLES = 4 * EVAL_CHUNK
+#: Two slices, not four: a segment's reference rows (16 MiB) then stay under glibc's largest
+#: dynamic mmap threshold (32 MiB), so the memory of one segment is reused for the next instead
+#: of being mapped afresh and faulted in page by page (the printed PID's 20 M-sample run at
+#: Ts = 1 µs: 300,000 page faults → 17,000, 4.4 → 3.3 s; docs/performance.md, "Long runs").
+STREAM_SAMPLES = 2 * EVAL_CHUNK
 
 
 def sample_times(n: int, dt: float, start: int = 0, stop: int | None = None) -> np.ndarray:
@@ -188,13 +192,22 @@ def _evaluate_signal_sliced(name: str, func, size: int, h: float) -> np.ndarray:
     return out
 
 
-def _chunks(evaluate, total: int, a: int, b: int) -> np.ndarray:
+def _chunks(evaluate, total: int, a: int, b: int, memo: dict | None = None, key=None) -> np.ndarray:
     """Entries ``a … b−1`` of an element-wise evaluation of ``total`` entries that is done in
     :data:`EVAL_CHUNK` slices from 0 (``evaluate(c0, c1)``: entries c0 … c1−1): the same slices
-    as the whole evaluation makes, so the same values bit for bit."""
+    as the whole evaluation makes, so the same values bit for bit. ``memo``: where the last slice
+    evaluated is kept under ``key`` (a streamed run's input table: the slice that holds the grid
+    point after one segment's last sample is the first of the next segment's)."""
     parts = []
     for c0 in range(a - a % EVAL_CHUNK, b, EVAL_CHUNK):
-        part = evaluate(c0, min(total, c0 + EVAL_CHUNK))
+        c1 = min(total, c0 + EVAL_CHUNK)
+        last = None if memo is None else memo.get(key)
+        if last is not None and last[0] == c0:
+            part = last[1]
+        else:
+            part = evaluate(c0, c1)
+        if memo is not None and c1 >= b:
+            memo[key] = (c0, part)
         parts.append(part[max(a - c0, 0):b - c0])
     return parts[0] if len(parts) == 1 else np.concatenate(parts)
 
@@ -204,10 +217,12 @@ def reference_rows(ref, n: int, dt: float, a: int, b: int) -> np.ndarray:
     return _chunks(lambda c0, c1: _evaluate_reference(ref, sample_times(n, dt, c0, c1)), n, a, b)
 
 
-def table_rows(specs: list, n: int, dt: float, nsub: int, a: int, b: int):
+def table_rows(specs: list, n: int, dt: float, nsub: int, a: int, b: int, memo: dict | None = None):
     """:func:`tables` restricted to the grid points of samples ``a … b−1`` and the step after
-    the last of them (sine tables only): (tables, index, scale)."""
+    the last of them (sine tables only): (tables, index, scale). ``memo``: a dict that the calls
+    for one run's consecutive segments share (:func:`_chunks`), so that the slice two segments
+    share is evaluated once."""
     size, h = 2 * (n - 1) * nsub + 1, dt / (2 * nsub)
     g0, g1 = 2 * a * nsub, min(size, 2 * b * nsub + 1)
     return _grouped(specs, lambda key, func, name: _chunks(
-        lambda c0, c1: evaluate_signal(name, func, sample_times(size, h, c0, c1)), size, g0, g1))
+        lambda c0, c1: evaluate_signal(name, func, sample_times(size, h, c0, c1)), size, g0, g1, memo, key))

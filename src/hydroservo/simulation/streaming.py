@@ -105,6 +105,7 @@ def _stream(runs, specs, ref_objs, ref_index, first, bounds, n, dt, nsub, positi
                for key, idx in groups.items()}
     live = {key: np.arange(len(idx)) for key, idx in groups.items()}
     lo, hi = np.full(len(ref_objs), np.inf), np.full(len(ref_objs), -np.inf)
+    force_memo, flow_memo = {}, {}  # the table slice each segment shares with the next
     with thread_count(threads):
         for a in range(0, n, STREAM_SAMPLES):
             b = min(n, a + STREAM_SAMPLES)
@@ -117,8 +118,8 @@ def _stream(runs, specs, ref_objs, ref_index, first, bounds, n, dt, nsub, positi
             if not going:
                 continue
             refs = rows[0][np.newaxis] if len(rows) == 1 else np.stack(rows)
-            inputs = (*table_rows([f for f, _ in specs], n, dt, nsub, a, b),
-                      *table_rows([q for _, q in specs], n, dt, nsub, a, b))
+            inputs = (*table_rows([f for f, _ in specs], n, dt, nsub, a, b, force_memo),
+                      *table_rows([q for _, q in specs], n, dt, nsub, a, b, flow_memo))
             for key, idx in groups.items():
                 part = live[key]
                 if part.size == 0:
