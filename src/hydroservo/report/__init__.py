@@ -43,7 +43,8 @@ from ..experiments.studies.reproduction import (CASES, CONFIGURATIONS, CONTROLLE
                                                 NOISE_LEVELS, OMEGA_SCAN, SCAN_EXPONENTS, SCAN_NOISE, STEADY_WINDOW,
                                                 VALVE_TAUS, DelayRecord, DiscretisationRecord, GammaScanRecord,
                                                 MainRecord, NoiseRecord, OmegaRecord, PidStabilityRecord, RunSpec,
-                                                Studies, ValveRecord, all_metrics, differing_fields, run_studies)
+                                                Studies, ValveRecord, all_metrics, differing_fields, run_studies,
+                                                start_beside)
 from ..outcomes.results import json_safe
 from . import findings, markdown, paper
 from .findings import Findings, find
@@ -122,8 +123,6 @@ def reproduce(out_dir="results", progress: bool = True, *, duration_scale: float
         its controllers on its plant in the published-cylinder runs and on the reference family
         (:mod:`hydroservo.experiments.studies.own`). Every other section stays on the paper's plant.
     """
-    from .figures import Drawing, figure_jobs
-
     if not (isinstance(duration_scale, (int, float)) and 0 < duration_scale <= 1):
         raise ValueError(f"duration_scale = {duration_scale!r} is not allowed: a number in (0, 1]")
     if workers is not None and not (isinstance(workers, int) and not isinstance(workers, bool) and workers >= 1):
@@ -133,6 +132,10 @@ def reproduce(out_dir="results", progress: bool = True, *, duration_scale: float
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
+    # the analyses beside the simulations start before matplotlib is imported here (about 0.8 s)
+    started = start_beside(duration_scale=float(duration_scale), progress=progress)
+    from .figures import Drawing, figure_jobs
+
     with Drawing(out / "figures", workers=workers, progress=progress) as drawing:
 
         def runs_done(runs) -> None:  # the runs' figures are drawn beside the other studies
@@ -143,7 +146,8 @@ def reproduce(out_dir="results", progress: bool = True, *, duration_scale: float
                       file=sys.stderr, flush=True)
             drawing.start(jobs)
 
-        st = run_studies(duration_scale=float(duration_scale), progress=progress, on_runs=runs_done, config=config)
+        st = run_studies(duration_scale=float(duration_scale), progress=progress, on_runs=runs_done, config=config,
+                         started=started)
         fs = find(st)
         t1 = time.perf_counter()
         if progress:

@@ -57,7 +57,7 @@ __all__ = [
     "DelayRecord", "PidStabilityRecord", "LoopMarginsRow", "LoopMarginsRecord", "TheoremRecord", "ConvergenceRecord", "DisturbanceEstimateRecord",
     "ExcitationRecord", "GammaDefault", "DefaultDifference", "NotPrintedValues", "BatchCall", "Studies",
     # running and computing (here)
-    "Outcome", "all_metrics", "run_all", "compute", "run_studies", "differing_fields", "differing_defaults",
+    "Outcome", "all_metrics", "run_all", "compute", "run_studies", "start_beside", "Started", "differing_fields", "differing_defaults",
     "not_printed", "pid_stability", "loop_margins_study", "side_analyses", "beside_simulations", "fairness_study",
     "pareto_study", "run_records", "runs_only", "report_loops", "later_loops", "FIRST_LOOPS",
 ]
@@ -283,8 +283,57 @@ def _stored_studies() -> dict:
             "cylinders": read(cylinders.CYLINDERS_PATH, cylinders.load_cylinders)}
 
 
+def _begin(text: str, quick: bool, progress: bool) -> float:
+    if progress:
+        print(f"{text}{' (quick)' if quick else ''} ...", file=sys.stderr, flush=True)
+    return time.perf_counter()
+
+
+@dataclass(frozen=True)
+class Started:
+    """The processes :func:`start_beside` started: the compile-ahead one (``warm``, with a cold
+    cache; else None) and the one computing :func:`beside_simulations` (``side``), whether the
+    printed PID's 1 µs runs are left to this process (``pid_here``), and what ``side`` computes
+    (``side_what``, for the progress lines)."""
+
+    warm: Beside | None
+    side: Beside
+    pid_here: bool
+    side_what: str
+
+
+def start_beside(*, duration_scale: float = 1.0, progress: bool = False, concurrent: bool | None = None) -> Started:
+    """Start what :func:`run_studies` computes beside its simulations (``concurrent``, None: where
+    there are 2 or more CPUs): with a cold numba cache a process compiling the report's later
+    loops, and the process of :func:`beside_simulations`. Called by :func:`run_studies`, or by
+    its caller first (``run_studies(started=...)``): :func:`hydroservo.report.reproduce` starts
+    them before it imports the plotting stack, so that the second process computes while this
+    one imports (about a second: neither process needs the other's imports)."""
+    import functools
+    import os
+
+    from . import fairness
+
+    quick = duration_scale < 1.0
+    if concurrent is None:
+        concurrent = (os.cpu_count() or 1) >= 2
+    later = later_loops()
+    warm = None
+    if concurrent and cached_loops() < len(later):  # a cold cache: a second process compiles these
+        _begin(f"compiling {len(later)} of the report's loops in a second process", quick, progress)
+        warm = Beside(functools.partial(warm_loops, [(registry.controller_entry(c).make(), p) for c, p in later]))
+    # the printed PID's 1 µs run goes beside the other simulations, except with a cold cache: its
+    # loop is one of the FIRST_LOOPS this process compiles, so it runs here first
+    pid_here = not quick and warm is not None
+    side_what = ("PID stability, loop margins, the printed PID's continuous-time analysis"
+                 + ("" if quick or pid_here else f" and its run at Ts = 1 µs on {', '.join(fairness.PID_SIMULATED_CASES)}"))
+    _begin(side_what + (" (in a second process)" if concurrent else ""), quick, progress)
+    side = Beside(functools.partial(beside_simulations, quick, pid_runs=not (quick or pid_here)), enabled=concurrent)
+    return Started(warm, side, pid_here, side_what)
+
+
 def run_studies(*, duration_scale: float = 1.0, progress: bool = False, threads: int | None = None,
-                concurrent: bool | None = None, on_runs=None, config=None) -> Studies:
+                concurrent: bool | None = None, on_runs=None, config=None, started: Started | None = None) -> Studies:
     """Plan, run (in batches) and compute every study.
 
     ``config``: a :class:`~hydroservo.config.Config` whose cylinder gets the report's
@@ -296,39 +345,25 @@ def run_studies(*, duration_scale: float = 1.0, progress: bool = False, threads:
     simulations run here (None: where there are 2 or more CPUs); the records are the same either
     way.
     ``on_runs``: called with :func:`runs_only`'s Studies as soon as the plan's runs are done,
-    before the robustness and fairness studies (the report starts drawing their figures then)."""
-    import functools
-    import os
-
+    before the robustness and fairness studies (the report starts drawing their figures then).
+    ``started``: what :func:`start_beside` started for this call (None: it is called here, with
+    ``duration_scale``, ``progress`` and ``concurrent``)."""
     from . import fairness
     from . import robustness as rb
 
-    specs = plan()
     quick = duration_scale < 1.0
-    if concurrent is None:
-        concurrent = (os.cpu_count() or 1) >= 2
+    if started is None:
+        started = start_beside(duration_scale=duration_scale, progress=progress, concurrent=concurrent)
+    warm, side, pid_here, side_what = started.warm, started.side, started.pid_here, started.side_what
+    specs = plan()
 
     def begin(text: str) -> float:
-        if progress:
-            print(f"{text}{' (quick)' if quick else ''} ...", file=sys.stderr, flush=True)
-        return time.perf_counter()
+        return _begin(text, quick, progress)
 
     def end(text: str, t0: float) -> None:
         if progress:
             print(f"{text} done in {time.perf_counter() - t0:.1f} s", file=sys.stderr, flush=True)
 
-    later = later_loops()
-    warm = None
-    if concurrent and cached_loops() < len(later):  # a cold cache: a second process compiles these
-        begin(f"compiling {len(later)} of the report's loops in a second process")
-        warm = Beside(functools.partial(warm_loops, [(registry.controller_entry(c).make(), p) for c, p in later]))
-    # the printed PID's 1 µs run goes beside the other simulations, except with a cold cache: its
-    # loop is one of the FIRST_LOOPS this process compiles, so it runs here first
-    pid_here = not quick and warm is not None
-    side_what = ("PID stability, loop margins, the printed PID's continuous-time analysis"
-                 + ("" if quick or pid_here else f" and its run at Ts = 1 µs on {', '.join(fairness.PID_SIMULATED_CASES)}"))
-    begin(side_what + (" (in a second process)" if concurrent else ""))
-    side = Beside(functools.partial(beside_simulations, quick, pid_runs=not (quick or pid_here)), enabled=concurrent)
     pid_runs = {}
     if pid_here:
         t0 = begin(f"printed PID at Ts = 1 µs on {', '.join(fairness.PID_SIMULATED_CASES)} (one streamed run each)")
