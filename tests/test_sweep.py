@@ -243,26 +243,40 @@ def _count(path: Path) -> int:
         return 0
 
 
+#: The sweep CLI in a child that SIGKILLs itself while it computes its third chunk, the two before
+#: it stored: a kill partway through at the same point on any machine (a kill timed by polling
+#: the store from outside came too late under load, once the whole sweep was stored).
+_KILLED_CHILD = """
+import os, signal, sys
+from hydroservo.experiments.sweep import run as sweep_run
+from hydroservo.cli.app import main
+
+compute, calls = sweep_run.run_chunk, []
+
+def run_chunk(sweep, ids, threads=None):
+    calls.append(ids)
+    rows = compute(sweep, ids, threads)
+    if len(calls) == 3:  # computed, not yet stored
+        os.kill(os.getpid(), signal.SIGKILL)
+    return rows
+
+sweep_run.run_chunk = run_chunk
+sys.exit(main(sys.argv[1:]))
+"""
+
+
 def test_resume_after_sigkill_runs_exactly_the_missing_ids(tmp_path, small, reference_rows):
-    # a slower variant of the small sweep, so that the kill lands partway
-    text = SMALL.replace("duration = 0.5", "duration = 1.0").replace("[2.5e-4, 5e-4]", "[1e-4, 2e-4]")
-    sweep_file = tmp_path / "slow.toml"
-    sweep_file.write_text(text, encoding="utf-8")
-    sw = parse_sweep(text, str(sweep_file))
+    sweep_file = tmp_path / "small.toml"
+    sweep_file.write_text(SMALL, encoding="utf-8")
+    sw = parse_sweep(SMALL, str(sweep_file))
     store = tmp_path / "killed.sqlite"
-    proc = subprocess.Popen([sys.executable, "-m", "hydroservo", "sweep", str(sweep_file), "--store", str(store),
-                             "--chunk", "3", "--quiet"], env=_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-    try:
-        deadline = time.monotonic() + 60
-        while _count(store) < 6 and proc.poll() is None and time.monotonic() < deadline:
-            time.sleep(0.005)
-        os.kill(proc.pid, signal.SIGKILL)
-    finally:
-        proc.wait(timeout=30)
-    assert proc.returncode == -signal.SIGKILL
+    child = tmp_path / "killed_child.py"
+    child.write_text(_KILLED_CHILD, encoding="utf-8")
+    proc = subprocess.run([sys.executable, str(child), "sweep", str(sweep_file), "--store", str(store), "--chunk", "3",
+                           "--quiet"], env=_env(), capture_output=True, text=True, timeout=120)
+    assert proc.returncode == -signal.SIGKILL, proc.stderr
     partial = _count(store)
-    assert 6 <= partial < sw.n_runs, partial
-    assert partial % 3 == 0  # whole chunks only
+    assert partial == 6 < sw.n_runs  # the two whole chunks stored before the kill, nothing of the third
     proc2 = _cli("sweep", str(sweep_file), "--store", str(store), "--resume")
     assert proc2.returncode == 0, proc2.stderr
     assert f"stored {sw.n_runs - partial} runs" in proc2.stdout
