@@ -107,7 +107,7 @@ def test_the_margins_are_python_control_s_where_it_finds_the_crossings():
 def test_a_pole_on_the_unit_circle_is_not_a_crossing(pid, dt, delay):
     """The undamped Hopsan cylinder's hydraulic mode is a pole of L on the unit circle, where Im L
     changes sign through infinity. With these gains the root finder landed on the pole itself and
-    raised scipy's 'function value is NaN' (found in the 1,051-loop comparison); the bracket is
+    raised scipy's 'function value is NaN' (found in a comparison like scripts/margins_comparison.py's); the bracket is
     now skipped: the loop is reported, unstable (no PID stabilises this cylinder, test_pid_limits)."""
     from pathlib import Path
 
