@@ -85,15 +85,28 @@ _CPU: list[float] = []  # process CPU time of each call of the last ``timed``
 def timed(fn, repeats: int) -> tuple[float, list[float], object]:
     """(median wall time [s], all times, last result) of ``repeats`` calls of ``fn``; the process
     CPU time of each call is left in ``_CPU`` (on a shared machine it shows how much of the wall
-    time was spent waiting for a core)."""
+    time was spent waiting for a core).
+
+    As :mod:`timeit` times: one garbage collection before the repeats and the cyclic collector
+    off during them (a collection inside a call would add its pause to that call alone). Until
+    2026-12-24 a full collection ran before *each* call instead; walking the whole heap left the
+    caches cold for the call after it, which made a short call look up to twice as slow as it is
+    in a loop (the 1 s FOFA ``simulate`` of the user-style comparison, the two ways alternating
+    in one process: 523-663 against 289-350 ns/sample; 2 s calls within the noise)."""
     times, out = [], None
     _CPU.clear()
-    for _ in range(repeats):
-        gc.collect()
-        c0, t0 = time.process_time(), time.perf_counter()
-        out = fn()
-        times.append(time.perf_counter() - t0)
-        _CPU.append(time.process_time() - c0)
+    gc.collect()
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        for _ in range(repeats):
+            c0, t0 = time.process_time(), time.perf_counter()
+            out = fn()
+            times.append(time.perf_counter() - t0)
+            _CPU.append(time.process_time() - c0)
+    finally:
+        if enabled:
+            gc.enable()
     return statistics.median(times), times, out
 
 
