@@ -48,3 +48,34 @@ def test_distinct_sampling_periods_are_each_evaluated_once(empty_caches):
     assert all(a is b for a, b in zip(first, again))  # hits, all 20 (8 entries used to be kept)
     fresh = inputs._evaluate_reference(ref, np.arange(1000) * dts[7])
     np.testing.assert_array_equal(again[7], fresh)
+
+
+def test_equal_analytic_references_are_one_reference_of_the_batch():
+    """Equal analytic references (frozen, compared by value) are one row of the batch's reference
+    array, not one copy per run object; a user's callables stay apart by identity. The runs' results
+    are those of one shared object, bit for bit."""
+    from hydroservo.simulation.groups import distinct_references
+
+    class R:
+        def __init__(self, ref):
+            self.reference = ref
+
+    refs = [hs.Sine(0.1, 2.0, rate=0.5) for _ in range(3)] + [hs.Sine(0.2, 2.0, rate=0.5)]
+    assert len({id(r) for r in refs}) == 4
+    objs, index = distinct_references([R(r) for r in refs])
+    assert len(objs) == 2 and index.tolist() == [0, 0, 0, 1]
+
+    def f(t):
+        return np.zeros((np.size(t), 4))
+
+    def g(t):
+        return np.zeros((np.size(t), 4))
+
+    objs, index = distinct_references([R(f), R(g), R(f)])
+    assert objs == [f, g] and index.tolist() == [0, 1, 0]
+
+    plants = [hs.PlantParams(m=m) for m in (30.0, 40.0, 50.0)]
+    apart = hs.simulate_batch(plants, hs.FOFA(), [hs.Sine(0.1, 2.0, rate=0.5) for _ in plants], 2.0,
+                              keep="metrics")
+    shared = hs.simulate_batch(plants, hs.FOFA(), hs.Sine(0.1, 2.0, rate=0.5), 2.0, keep="metrics")
+    np.testing.assert_array_equal(np.asarray(apart.summaries), np.asarray(shared.summaries))

@@ -16,7 +16,7 @@ from ..errors import ParameterTypeError
 from ..outcomes.summary import N_ACC, saturation_level
 from ..registry import entry_for_controller
 from ..status import Status
-from .inputs import stacked
+from .inputs import PURE_REFERENCES, stacked
 from .kernel import loop_for, run_threaded
 from .noise import kernel_seed
 from .stack import params_size
@@ -81,12 +81,17 @@ def thread_count(threads: int | None):
 
 
 def distinct_references(runs) -> tuple[list, np.ndarray]:
-    """The distinct reference objects of ``runs`` and each run's index into them."""
-    distinct: dict[int, int] = {}
+    """The distinct references of ``runs`` and each run's index into them: equal ones of the
+    package's analytic references (:data:`~.inputs.PURE_REFERENCES`, frozen, compared by value)
+    count once, any other by identity. By value because equal references are evaluated once
+    (:func:`~.inputs.evaluate_reference` remembers them) and were then stacked once per object:
+    the robustness study's batches hold up to 46 equal references, one per run, and stacking
+    their 46 copies of the same rows was 9 % of the study's time."""
+    distinct: dict = {}
     ref_objs = []
     ref_index = np.empty(len(runs), dtype=np.int64)
     for i, r in enumerate(runs):
-        key = id(r.reference)
+        key = (type(r.reference), r.reference) if type(r.reference) in PURE_REFERENCES else id(r.reference)
         if key not in distinct:
             distinct[key] = len(ref_objs)
             ref_objs.append(r.reference)
