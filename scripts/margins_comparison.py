@@ -99,18 +99,12 @@ def closed_loop_radius(loop, k: float) -> float:
 
 
 def raw_critical_gains(plant, ctrl, dt, delay) -> list[float]:
-    """Every −180° crossing's 1/|L| on our grid, the floor switched off."""
-    floor = mg.CRITICAL_GAIN_FLOOR
-    mg.CRITICAL_GAIN_FLOOR = 0.0
-    try:
-        loop = mg.open_loop(plant, ctrl, dt, delay)
-        matrices = mg._matrices(loop)
-        at = mg._response_at(matrices, dt)
-        omega = np.logspace(math.log10(mg.GRID_LOW), math.log10(math.pi / dt * (1 - 1e-9)), 4000)
-        _wpcs, gms, _wgcs, _pms = mg._crossings(at, omega, mg._response(matrices, np.exp(1j * omega * dt)))
-        return list(gms)
-    finally:
-        mg.CRITICAL_GAIN_FLOOR = floor
+    """Every −180° crossing's 1/|L| on the grid of ``hs.loop_margins``, the floor switched off."""
+    matrices = mg._matrices(mg.open_loop(plant, ctrl, dt, delay))
+    omega = mg.frequency_grid(dt)
+    resp = mg._response(matrices, np.exp(1j * omega * dt))
+    _wpcs, gms, _wgcs, _pms = mg._crossings(mg._response_at(matrices, dt), omega, resp, floor=0.0)
+    return list(gms)
 
 
 def main(argv=None) -> int:

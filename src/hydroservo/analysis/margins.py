@@ -149,8 +149,7 @@ def loop_margins(plant: PlantParams, controller, dt: float = 5e-4, delay_samples
     loop = open_loop(plant, controller, dt, delay_samples)
     matrices = _matrices(loop)
     at = _response_at(matrices, dt)
-    omega = np.logspace(math.log10(GRID_LOW), math.log10(math.pi / dt * (1 - 1e-9)),
-                        v.integer("n_freq", n_freq, 10))
+    omega = frequency_grid(dt, v.integer("n_freq", n_freq, 10))
     resp = _response(matrices, np.exp(1j * omega * dt))
     nyquist = complex(_response(matrices, np.array([-1.0 + 0.0j]))[0])  # z = −1, ω = π/dt: L is real there
     wpcs, gms, wgcs, pms = _crossings(at, omega, resp)
@@ -172,6 +171,12 @@ GRID_LOW = 1e-6
 #: (PIDs and PIDFFs on four cylinders, 0.5 and 1 ms, delay 0 and 1) every such factor was below
 #: 7.7e-10 and every other at 9.6e-4 or more.
 CRITICAL_GAIN_FLOOR = 1e-8
+
+
+def frequency_grid(dt: float, n_freq: int = 4000) -> np.ndarray:
+    """The frequencies [rad/s] :func:`loop_margins` evaluates L at: ``n_freq`` log-spaced from
+    :data:`GRID_LOW` to just below Nyquist, π/dt."""
+    return np.logspace(math.log10(GRID_LOW), math.log10(math.pi / dt * (1 - 1e-9)), n_freq)
 
 
 def margin_choice(gms, pms, sms, wpcs, wgcs, wms) -> tuple[float, float, float, float]:
@@ -250,14 +255,16 @@ def _phase_margin(value: complex) -> float:
     return (math.degrees(math.pi + np.angle(value)) + 180.0) % 360.0 - 180.0
 
 
-def _crossings(at, omega: np.ndarray, resp: np.ndarray) -> tuple[list, list, list, list]:
+def _crossings(at, omega: np.ndarray, resp: np.ndarray, floor: float | None = None) -> tuple[list, list, list, list]:
     """(the −180° crossings, their gain margins 1/|L|, the gain crossovers, their phase margins
     [deg]), each ascending: every crossing that the grid ``omega`` brackets (``resp``: L on it),
     refined on L(e^{jωdt}) (``at``); a −180° crossing only where Re L < 0 and the critical gain
-    factor is at least :data:`CRITICAL_GAIN_FLOOR`."""
+    factor is at least ``floor`` (None: :data:`CRITICAL_GAIN_FLOOR`; 0 counts every one, as
+    ``scripts/margins_comparison.py`` does to show where the floor sits)."""
+    floor = CRITICAL_GAIN_FLOOR if floor is None else floor
     phase = [(w, at(w)) for w in _grid_roots(lambda x: at(x).imag, resp.imag, omega,
                                              keep=lambda i: resp.real[i] < 0 or resp.real[i + 1] < 0) if w > 0]
-    phase = [(w, val) for w, val in phase if val.real < 0 and abs(val) * CRITICAL_GAIN_FLOOR <= 1.0]
+    phase = [(w, val) for w, val in phase if val.real < 0 and abs(val) * floor <= 1.0]
     wgcs = [w for w in _grid_roots(lambda x: abs(at(x)) - 1.0, np.abs(resp) - 1.0, omega) if w > 0]
     return [w for w, _ in phase], [1.0 / abs(val) for _, val in phase], wgcs, [_phase_margin(at(w)) for w in wgcs]
 
