@@ -26,7 +26,12 @@ from numba.extending import overload
 from .. import registry
 
 _INLINED: dict = {}
-_INLINE = {"forceinline": True}
+#: How a clone is compiled: inlined into its caller, and without the CPython and cfunc wrappers
+#: that numba would otherwise generate and compile for a function callable from Python (a clone
+#: is called from compiled code only). The wrappers were a quarter of the compile time of a
+#: cold first ``simulate`` of FOFA (13.2 → 9.6 s, four alternating pairs); the inlined code, and
+#: every result, are the same bit for bit.
+_INLINE = {"forceinline": True, "no_cpython_wrapper": True, "no_cfunc_wrapper": True}
 
 
 def inlined(kernel):
