@@ -32,16 +32,15 @@ from ...outcomes.metrics import steady_mask
 from ...outcomes.verdict import assess, metrics
 from ...plants.cylinder import PlantParams
 from ...signals.references import reference
-from ...simulation.warm import cached_loops, warm_loops
 from ..scenario import run_scenarios
 from .plan import (CASES, CONFIGURATIONS, CONTROLLERS, CONVERGED_REL_ERROR, DELAYS, DT, EXCITATION_WINDOW,
                    GAMMA_SUBJECT, NO_ADAPTATION, NOISE_CONTROLLERS, NOISE_LEVELS, OMEGA_SCAN, PAPER_PLANT,
                    SCAN_EXPONENTS, SCAN_NOISE, STEADY_WINDOW, VALVE_TAUS, X4_SMOOTHING, RunSpec, adaptive_controllers,
                    display, duration_of, gamma_subject, omega_scan, plan)
 from .analyses import beside_simulations, loop_margins_study, pid_stability, side_analyses
-from .beside import Beside
 from .family import run_family
 from .loops import FIRST_LOOPS, later_loops, report_loops
+from .side import Started, announce, start_beside
 from .records import (BatchCall, ConvergenceRecord, DefaultDifference, DelayRecord, DiscretisationRecord,
                       DisturbanceEstimateRecord, ExcitationRecord, GammaDefault, GammaScanRecord, LoopMarginsRecord,
                       LoopMarginsRow, MainRecord, NoiseRecord, NotPrintedValues, OmegaRecord, PidStabilityRecord, Studies, TheoremRecord,
@@ -283,55 +282,6 @@ def _stored_studies() -> dict:
             "cylinders": read(cylinders.CYLINDERS_PATH, cylinders.load_cylinders)}
 
 
-def _begin(text: str, quick: bool, progress: bool) -> float:
-    if progress:
-        print(f"{text}{' (quick)' if quick else ''} ...", file=sys.stderr, flush=True)
-    return time.perf_counter()
-
-
-@dataclass(frozen=True)
-class Started:
-    """The processes :func:`start_beside` started: the compile-ahead one (``warm``, with a cold
-    cache; else None) and the one computing :func:`beside_simulations` (``side``), whether the
-    printed PID's 1 µs runs are left to this process (``pid_here``), and what ``side`` computes
-    (``side_what``, for the progress lines)."""
-
-    warm: Beside | None
-    side: Beside
-    pid_here: bool
-    side_what: str
-
-
-def start_beside(*, duration_scale: float = 1.0, progress: bool = False, concurrent: bool | None = None) -> Started:
-    """Start what :func:`run_studies` computes beside its simulations (``concurrent``, None: where
-    there are 2 or more CPUs): with a cold numba cache a process compiling the report's later
-    loops, and the process of :func:`beside_simulations`. Called by :func:`run_studies`, or by
-    its caller first (``run_studies(started=...)``): :func:`hydroservo.report.reproduce` starts
-    them before it imports the plotting stack, so that the second process computes while this
-    one imports (about a second: neither process needs the other's imports)."""
-    import functools
-    import os
-
-    from . import fairness
-
-    quick = duration_scale < 1.0
-    if concurrent is None:
-        concurrent = (os.cpu_count() or 1) >= 2
-    later = later_loops()
-    warm = None
-    if concurrent and cached_loops() < len(later):  # a cold cache: a second process compiles these
-        _begin(f"compiling {len(later)} of the report's loops in a second process", quick, progress)
-        warm = Beside(functools.partial(warm_loops, [(registry.controller_entry(c).make(), p) for c, p in later]))
-    # the printed PID's 1 µs run goes beside the other simulations, except with a cold cache: its
-    # loop is one of the FIRST_LOOPS this process compiles, so it runs here first
-    pid_here = not quick and warm is not None
-    side_what = ("PID stability, loop margins, the printed PID's continuous-time analysis"
-                 + ("" if quick or pid_here else f" and its run at Ts = 1 µs on {', '.join(fairness.PID_SIMULATED_CASES)}"))
-    _begin(side_what + (" (in a second process)" if concurrent else ""), quick, progress)
-    side = Beside(functools.partial(beside_simulations, quick, pid_runs=not (quick or pid_here)), enabled=concurrent)
-    return Started(warm, side, pid_here, side_what)
-
-
 def run_studies(*, duration_scale: float = 1.0, progress: bool = False, threads: int | None = None,
                 concurrent: bool | None = None, on_runs=None, config=None, started: Started | None = None) -> Studies:
     """Plan, run (in batches) and compute every study.
@@ -358,7 +308,7 @@ def run_studies(*, duration_scale: float = 1.0, progress: bool = False, threads:
     specs = plan()
 
     def begin(text: str) -> float:
-        return _begin(text, quick, progress)
+        return announce(text, quick, progress)
 
     def end(text: str, t0: float) -> None:
         if progress:
