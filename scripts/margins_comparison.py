@@ -65,7 +65,7 @@ def controllers(plant, rng, n_random: int) -> list:
         ff = hs.PIDFF.for_plant(plant)
     except (ValueError, TypeError):
         ff = hs.PIDFF()
-    for i in range(n_random):
+    for _ in range(n_random):
         kp, ki, kd = (10.0 ** rng.uniform(lo, hi) for lo, hi in ((-1, 2), (-1, 3), (-3, 1)))
         out.append(("random PID", hs.PID(kp=kp, ki=ki, kd=kd)))
         out.append(("random PIDFF", dataclasses.replace(ff, kp=kp, ki=ki, kd=kd)))
@@ -73,21 +73,25 @@ def controllers(plant, rng, n_random: int) -> list:
 
 
 def control_margins(plant, ctrl, dt, delay):
-    """python-control's margins of the same loop, as a LoopMargins-like record for the margin
-    rule (its crossings; Ms and the spectral radius are ours), and its raw gain margins."""
+    """The loop (``hs.loop_margins``' own) and python-control's gain and phase margins of it
+    (``stability_margins(returnall=True)``; the finite, positive gain margins)."""
     import control
 
     loop = mg.open_loop(plant, ctrl, dt, delay)
-    gms, pms, _sms, wpcs, wgcs, _wms = (np.atleast_1d(np.asarray(a, dtype=float))
-                                        for a in control.stability_margins(loop, returnall=True))
-    gms = gms[np.isfinite(gms) & (gms > 0)]
-    return loop, gms, pms[np.isfinite(pms)]
+    gms, pms, *_ = (np.atleast_1d(np.asarray(a, dtype=float)) for a in control.stability_margins(loop, returnall=True))
+    return loop, gms[np.isfinite(gms) & (gms > 0)], pms[np.isfinite(pms)]
+
+
+def critical_gains(gms) -> tuple[float, float]:
+    """(lower, upper) gain margin from python-control's gain margins, picked as ``hs.loop_margins``
+    picks its own (``margins._critical_gains``; no Nyquist term: those crossings are python-control's)."""
+    return mg._critical_gains(list(gms), complex(0.0))
 
 
 def violation_from(ours, gms, pms) -> float:
-    lower = max([k for k in gms if k < 1.0], default=0.0)
-    upper = min([k for k in gms if k > 1.0], default=math.inf)
-    rec = dataclasses.replace(ours, lower_gain_margin=float(lower), upper_gain_margin=float(upper),
+    """The margin rule's violation with python-control's crossings in place of ours."""
+    lower, upper = critical_gains(gms)
+    rec = dataclasses.replace(ours, lower_gain_margin=lower, upper_gain_margin=upper,
                               worst_phase_margin=float(min(pms)) if len(pms) else math.inf)
     return margin_violation(rec)
 
@@ -137,7 +141,7 @@ def main(argv=None) -> int:
                         same_verdict += 1
                     else:
                         verdicts.append((name, label, dt, delay, ours, gms, pms))
-                    theirs_lower = max([k for k in gms if k < 1.0], default=0.0)
+                    theirs_lower = critical_gains(gms)[0]
                     if theirs_lower > 0.0 and ours.lower_gain_margin == 0.0:
                         k = 0.5 * theirs_lower
                         rho = closed_loop_radius(loop, k) if theirs_lower > POLE_RESOLUTION else math.nan
