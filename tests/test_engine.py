@@ -207,6 +207,36 @@ def test_decimated_series_are_the_full_series_thinned():
         hs.metrics(dec, steady_window=0.1)
 
 
+@pytest.mark.parametrize("controller, reference, duration", [
+    (hs.FOFA(), "sine2", 0.5),
+    (hs.FOFA.paper_literal(), "sine1", 1.0),  # stops early: its last logged row is a valid sample
+])
+def test_simulate_decimated_is_the_full_run_thinned(controller, reference, duration):
+    full = hs.simulate(hs.PlantParams(), controller, reference, duration)
+    dec = hs.simulate(hs.PlantParams(), controller, reference, duration, decimate=7)
+    assert dec.log_every == 7 and dec.status == full.status and dec.t_stop == full.t_stop
+    for name in ("t", "x_ref", "x", "x_ob", "y_meas", "u", "x_hat", "theta_hat", "aux", "valve_root"):
+        np.testing.assert_array_equal(getattr(dec, name), getattr(full, name)[::7], err_msg=name)
+    np.testing.assert_array_equal(dec.summary, full.summary)  # every sample, in the loop
+    m_dec, m_full = hs.metrics(dec), hs.metrics(full)
+    obs_dec, obs_full = m_dec.pop("observer_rms_error"), m_full.pop("observer_rms_error")
+    assert m_dec == m_full
+    if obs_full is None:  # stopped before the final window
+        assert obs_dec is None
+    else:  # the observer's error is the one metric read from the series: over the kept samples
+        window = full.t > full.duration - full.steady_window + 0.5 * full.dt  # the final window
+        kept = window & (np.arange(full.t.size) % 7 == 0)
+        rms = np.sqrt(np.mean((full.x_hat[kept] - full.x_ob[kept]) ** 2, axis=0))
+        np.testing.assert_allclose(obs_dec, rms, rtol=1e-12)
+        assert obs_dec != obs_full
+
+
+@pytest.mark.parametrize("bad", [0, -3, 2.5, "7", True])
+def test_simulate_refuses_a_bad_decimate(bad):
+    with pytest.raises((hs.ParameterError, hs.ParameterTypeError), match="decimate"):
+        hs.simulate(hs.PlantParams(), hs.LOFC(), "sine2", 0.01, decimate=bad)
+
+
 def test_one_diverging_run_spoils_no_other():
     ctrls = [hs.FOFA(), hs.FOFA.paper_literal(), hs.LOFC()]
     batch = hs.simulate_batch(hs.PlantParams(), ctrls, "sine1", duration=1.0, keep="series")

@@ -52,7 +52,8 @@ def tracking_metrics(result, steady_window: float | None = None) -> dict:
         lower bound: the adaptation is pinned) and ``theta1_hat_floor_fraction`` (share of
         samples there), all None without θ̂; ``observer_rms_error`` (x̂i − xi over the final
         window, or None; x̂4 estimates the whole unknown input d + θᵀΦ − θ̂ᵀΦ̂ of its model, so
-        its error against d also holds the parameter mismatch), ``status``, ``t_stop``,
+        its error against d also holds the parameter mismatch; the one figure read from the
+        series, so for a decimated run that of its kept samples), ``status``, ``t_stop``,
         and ``completed``. A run that stopped before the final window has None as its steady
         figures.
     """

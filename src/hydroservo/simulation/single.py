@@ -149,6 +149,7 @@ def simulate(
     delay_samples: int = RunSettings.delay_samples,
     steady_window: float = RunSettings.steady_window,
     tracking_bound: float | None = RunSettings.tracking_bound,
+    decimate: int = 1,
 ) -> SimulationResult:
     """Simulate one closed loop: a sampled controller on the continuous plant.
 
@@ -193,6 +194,12 @@ def simulate(
         (default): 20 % of the reference's peak-to-peak range over the run, at least 1 cm, at
         most stroke/2, plus the initial error |x_d(0) − y(0)|
         (:func:`~hydroservo.simulation.settings.default_tracking_bound`).
+    decimate : int
+        Keep every ``decimate``-th sample of the time series (1, the default: every sample).
+        The run itself and its ``summary`` (the metrics of :func:`hydroservo.metrics` over the
+        run's own window) still see every sample; a long run's logs take 1/``decimate`` of the
+        memory (the reference and input tables are still whole: a run longer than those allow
+        is refused, naming the figures).
 
     Returns
     -------
@@ -210,7 +217,8 @@ def simulate(
     run = Run(plant, controller, ref, check_seed("seed", seed), check_run_value("noise_std", noise_std),
               check_run_value("pressure_noise_std", pressure_noise_std), check_delay("delay_samples", delay_samples),
               initial_state(plant, x0), as_disturbance(disturbance), check_run_value("tracking_bound", tracking_bound))
-    raw = execute([run], n + 1, dt, nsub, position_limit, steady_window, keep_series=True)
+    raw = execute([run], n + 1, dt, nsub, position_limit, steady_window, keep_series=True,
+                  log_every=v.integer("decimate", decimate, 1))
     return build_result(run, raw, 0, n + 1, dt, nsub, steady_window)
 
 
