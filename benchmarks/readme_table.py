@@ -249,10 +249,15 @@ def render(res: dict) -> str:
         rp = st.get("reproduce")
         if rp:
             cold, warm, peak = (_target(t) for t in ("reproduce_cold_s", "reproduce_warm_s", "reproduce_peak_mb"))
+            def spread(kind: str) -> str:  # the runs behind a median, where there were several
+                runs = rp.get(f"{kind}_runs_s") or []
+                return f" (median of {len(runs)}: {min(runs):.1f}-{max(runs):.1f} s)" if len(runs) > 1 else ""
+
             lines += [f"| `hydroservo reproduce`, cold (empty cache, figures included) | "
-                      f"{_target_text(*cold)} | {_fmt(rp['cold_s'], 's')} | {_check(rp['cold_s'], *cold[:2])} |",
-                      f"| `hydroservo reproduce`, warm | {_target_text(*warm)} | {_fmt(rp['warm_s'], 's')} | "
-                      f"{_check(rp['warm_s'], *warm[:2])} |"]
+                      f"{_target_text(*cold)} | {_fmt(rp['cold_s'], 's')}{spread('cold')} | "
+                      f"{_check(rp['cold_s'], *cold[:2])} |",
+                      f"| `hydroservo reproduce`, warm | {_target_text(*warm)} | {_fmt(rp['warm_s'], 's')}"
+                      f"{spread('warm')} | {_check(rp['warm_s'], *warm[:2])} |"]
             if rp.get("peak_mb") is not None:
                 lines.append(f"| `hydroservo reproduce`, peak resident memory of its largest process | "
                              f"{_target_text(*peak)} | {_fmt(rp['peak_mb'], 'MB')} | {_check(rp['peak_mb'], *peak[:2])} |")

@@ -26,7 +26,9 @@ machine this project runs on is shared and noisy, so medians and ratios are what
    with an empty numba cache, minus a warm call in the same process; then the same with the cache
    that run filled: the cache-load time), and ``hydroservo reproduce --out TMP --quiet`` cold
    (``NUMBA_CACHE_DIR`` an empty temporary folder) and warm (a second run on that folder), with
-   its peak resident memory (:data:`REPRODUCE_PROBE`).
+   its peak resident memory (:data:`REPRODUCE_PROBE`): three such pairs (``--quick``: one), the
+   median of each kind quoted, every run's time kept in the JSON (a single run of a report that
+   keeps both cores busy moved by a second or more with the machine's load).
 5. **Peak memory** of a 10,000-run metrics-only batch of the 2 s case (2 threads) in a fresh
    subprocess, after a warm-up call: the resident memory (RSS: everything, NumPy, Python objects,
    numba's own) just before the batch, and its high-water mark during it (``VmHWM`` of
@@ -327,7 +329,7 @@ REPRODUCE_PROBE = textwrap.dedent("""
 """)
 
 
-def startup(with_reproduce: bool) -> dict:
+def startup(with_reproduce: bool, reproduce_repeats: int = 3) -> dict:
     out: dict = {}
     with tempfile.TemporaryDirectory(prefix="hs-bench-cache-") as cache:
         cold = _probe(cache)
@@ -343,19 +345,24 @@ def startup(with_reproduce: bool) -> dict:
     log(f"  compile {out['compile']['compile_total_s']:.1f} s (empty cache), "
         f"cache load {out['compile']['cache_load_total_s']:.2f} s")
     if with_reproduce:
-        with tempfile.TemporaryDirectory(prefix="hs-bench-cache-") as cache, \
-                tempfile.TemporaryDirectory(prefix="hs-bench-out-") as tmp:
-            times, peaks = {}, {}
-            for label in ("cold", "warm"):
-                t0 = time.perf_counter()
-                proc = subprocess.run([sys.executable, "-c", REPRODUCE_PROBE, str(Path(tmp) / label)],
-                                      env=_env(cache), check=True, cwd=ROOT, capture_output=True, text=True)
-                times[label] = time.perf_counter() - t0
-                peaks[label] = json.loads(proc.stdout.strip().splitlines()[-1])["peak"] / 1e6
-                log(f"  reproduce {label}: {times[label]:.1f} s, peak {peaks[label]:.0f} MB")
+        times: dict = {"cold": [], "warm": []}
+        peaks: dict = {"cold": [], "warm": []}
+        for _ in range(reproduce_repeats):  # each pair: a fresh cache (cold), then that cache (warm)
+            with tempfile.TemporaryDirectory(prefix="hs-bench-cache-") as cache, \
+                    tempfile.TemporaryDirectory(prefix="hs-bench-out-") as tmp:
+                for label in ("cold", "warm"):
+                    t0 = time.perf_counter()
+                    proc = subprocess.run([sys.executable, "-c", REPRODUCE_PROBE, str(Path(tmp) / label)],
+                                          env=_env(cache), check=True, cwd=ROOT, capture_output=True, text=True)
+                    times[label].append(time.perf_counter() - t0)
+                    peaks[label].append(json.loads(proc.stdout.strip().splitlines()[-1])["peak"] / 1e6)
+                    log(f"  reproduce {label}: {times[label][-1]:.1f} s, peak {peaks[label][-1]:.0f} MB")
         out["reproduce"] = {"command": "python3 -m hydroservo reproduce --out TMP --quiet",
-                            "cold_s": times["cold"], "warm_s": times["warm"], "peak_mb": max(peaks.values()),
-                            "peak_cold_mb": peaks["cold"], "peak_warm_mb": peaks["warm"]}
+                            "repeats": reproduce_repeats,
+                            "cold_s": float(np.median(times["cold"])), "warm_s": float(np.median(times["warm"])),
+                            "cold_runs_s": times["cold"], "warm_runs_s": times["warm"],
+                            "peak_mb": max(max(peaks["cold"]), max(peaks["warm"])),
+                            "peak_cold_mb": max(peaks["cold"]), "peak_warm_mb": max(peaks["warm"])}
     return out
 
 
@@ -453,7 +460,7 @@ def main(argv=None) -> int:
     res["duration_scaling"] = duration_scaling([5.0, 20.0, 80.0], runs=4, repeats=3 if q else 5)
     log("4. start-up (subprocesses)")
     res["load"]["startup"] = load_average()
-    res["startup"] = startup(with_reproduce=not args.no_reproduce)
+    res["startup"] = startup(with_reproduce=not args.no_reproduce, reproduce_repeats=1 if q else 3)
     log("5. memory (subprocess)")
     res["load"]["memory"] = load_average()
     res["memory"] = memory(runs=10_000, duration=SHORT)

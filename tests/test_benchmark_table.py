@@ -142,6 +142,18 @@ def test_measured_figures_rendered_from_the_json():
     assert "22 MB (2,307 bytes per run)" in md and "182 MB" in md
 
 
+def test_repeated_reproduce_runs_show_their_median_and_range():
+    res = synthetic()
+    res["startup"]["reproduce"].update(cold_s=34.0, warm_s=14.2, cold_runs_s=[36.5, 33.1, 34.0],
+                                       warm_runs_s=[14.9, 14.2, 13.8])
+    md = rt.render(res)
+    assert "| `hydroservo reproduce`, cold (empty cache, figures included) | ≤ 35 s | 34.0 s (median of 3: " \
+           "33.1-36.5 s) | met |" in md
+    assert "| `hydroservo reproduce`, warm | ≤ 15 s | 14.2 s (median of 3: 13.8-14.9 s) | met |" in md
+    targets = {t["id"]: t for t in rt.evaluate_targets(res)}
+    assert targets["reproduce_warm_s"]["met"] and targets["reproduce_cold_s"]["measured"] == "34.0 s"
+
+
 def test_missing_parts_are_said_not_invented():
     res = synthetic()
     del res["startup"]["reproduce"], res["reference_loops"]["controllers"]["fofa"]["control"]
