@@ -10,7 +10,8 @@ from :func:`kernel_seed` of the run's seed.
 
 Why not numba's own generator: its state is the executing thread's, reached through an
 out-of-line call at every draw. Here the state is the run's own arrays, and the normals are
-drawn :data:`BLOCK` at a time by a tight loop (:func:`_fill`, out of line), which the loop's
+drawn :data:`BLOCK` at a time by a tight loop (:func:`_fill`, entered once per :data:`BLOCK`
+draws), which the loop's
 inlined :func:`standard_normal` hands out in order, so a sample reads one number where it used
 to run the polar method's rejection loop, its log and its square root in the middle of its own
 chain. A loop of 2·10⁷ draws costs 19 ns per draw instead of 39 on this project's 2-core
