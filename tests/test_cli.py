@@ -66,6 +66,24 @@ def test_run_writes_data_and_the_report_metrics(tmp_path, capsys):
         np.testing.assert_allclose(npz["t"], data[:, 0], rtol=1e-9)
 
 
+def test_run_decimate_keeps_every_nth_sample_and_the_metrics_of_every_sample(tmp_path, capsys, monkeypatch):
+    base = ["run", "--case", "sine2", "--controller", "fofa", "--duration", "2", "--no-figures"]
+    assert main([*base, "--out", str(tmp_path / "full")]) == 0
+    assert main([*base, "--decimate", "10", "--out", str(tmp_path / "dec")]) == 0
+    assert "every 10th sample kept (401 rows)" in capsys.readouterr().out
+    full, dec = (strict_json(tmp_path / d / "metrics.json") for d in ("full", "dec"))
+    assert dec["run"]["decimate"] == 10 and dec["info"]["log_every"] == 10 and full["info"]["log_every"] == 1
+    for key in ("max_abs_error", "steady_max_abs_error", "rms_error", "max_abs_u", "u_total_variation_per_s"):
+        assert dec[key] == full[key], key  # from the loop's summary of every sample
+    rows = {d: np.loadtxt(tmp_path / d / "timeseries.csv", delimiter=",", skiprows=1) for d in ("full", "dec")}
+    np.testing.assert_array_equal(rows["dec"], rows["full"][::10])
+    assert exit_code([*base, "--decimate", "0", "--out", str(tmp_path / "bad")]) == 2
+    assert "--decimate 0 is not allowed" in capsys.readouterr().err
+    monkeypatch.chdir(tmp_path)  # the default folder names the decimation
+    assert main([*base, "--decimate", "4"]) == 0
+    assert (tmp_path / "results" / "run-sine2-fofa-default-T2-every4" / "metrics.json").is_file()
+
+
 def test_run_writes_figures(tmp_path):
     pytest.importorskip("hydroservo.plotting")
     out = tmp_path / "fofa"

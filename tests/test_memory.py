@@ -7,6 +7,7 @@ import subprocess
 import sys
 import tracemalloc
 
+import numpy as np
 import pytest
 
 import hydroservo as hs
@@ -26,6 +27,42 @@ def test_the_cli_says_so_in_one_line_and_exits_2(tmp_path):
     assert proc.returncode == 2
     assert len(proc.stderr.strip().splitlines()) == 1 and "GB" in proc.stderr and "Traceback" not in proc.stderr
     assert not (tmp_path / "out").exists()
+
+
+def test_the_cli_names_its_own_ways_out_and_decimate_fits(tmp_path, monkeypatch, capsys):
+    """``hydroservo run`` refused past the safe share names ``--decimate N`` (not the library's
+    keyword), and the same run with ``--decimate 10`` fits: its logs take a tenth."""
+    from hydroservo.cli import main
+
+    seen = []
+    original = memory.check_memory
+
+    def record(estimate, **kwargs):
+        seen.append((estimate, kwargs["keep_series"]))
+        return original(estimate, **kwargs, available=10**15)
+
+    argv = ["run", "--case", "sine2", "--controller", "lofc", "--duration", "100", "--no-figures"]
+    monkeypatch.setattr("hydroservo.simulation.execute.check_memory", record)
+    monkeypatch.setattr("hydroservo.analysis.feasibility.check_memory", record)
+    assert main([*argv, "--decimate", "10", "--out", str(tmp_path / "probe")]) == 0
+    decimated = max(e for e, series in seen if series)
+    seen.clear()
+    assert main([*argv, "--out", str(tmp_path / "probe_full")]) == 0
+    full = max(e for e, series in seen if series)
+    others = max(e for e, series in seen if not series)  # the feasibility check's samples
+    assert full > 2 * max(decimated, others)
+    monkeypatch.undo()
+    capsys.readouterr()
+
+    limit = (full + max(decimated, others)) / 2  # the safe share of what this fake machine has
+    monkeypatch.setattr(memory, "available_bytes", lambda: int(limit / memory.SAFE_SHARE))
+    assert main([*argv, "--out", str(tmp_path / "full")]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and "--decimate N" in err and "keep=" not in err and "GB" in err
+    assert not (tmp_path / "full").exists()
+    assert main([*argv, "--decimate", "10", "--out", str(tmp_path / "decimated")]) == 0
+    data = np.loadtxt(tmp_path / "decimated" / "timeseries.csv", delimiter=",", skiprows=1)
+    assert data.shape[0] == 200_000 // 10 + 1
 
 
 def test_a_batch_keeping_series_is_refused_where_metrics_only_would_fit():

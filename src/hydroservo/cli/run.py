@@ -12,6 +12,7 @@ from pathlib import Path
 from .. import registry
 from .._version import __version__
 from ..errors import HydroservoWarning, UsageError
+from ..simulation.memory import SAFE_SHARE, MemoryBudgetError, gigabytes
 from ..signals.references import EXTRA_REFERENCE_NAMES, REFERENCE_NAMES
 from ..signals.sampled import CSV_MAX_DURATION, CSV_MAX_SAMPLE_SPACING, CSV_TIME_UNITS
 from .common import (EXIT_FAILED, EXIT_OK, PROG, Formatter, add_config_options, add_default_out_options,
@@ -51,14 +52,14 @@ _NAME_PARTS = (("plant_model", "{}"), ("delay_samples", "delay{}"), ("disturbanc
 
 
 def default_out(case: str, controller: str, cfg, config_file, reference_csv=None, smoothing=None,
-                time_unit="s") -> Path:
+                time_unit="s", decimate: int = 1) -> Path:
     """``results/run-CASE-CONTROLLER-CONFIGURATION[-CONFIGSTEM][-SETTINGS]``: runs that differ in
     what they simulate do not share a folder.
 
     CASE is ``csv-STEM`` for a reference CSV (then ``-smoothS`` and ``-ms`` if given); SETTINGS
     are the [simulation] values that differ from the defaults, from the file or the flags, in
     the order plant model, ``delayN``, ``dist-NAME``, ``subN``, ``dtS``, ``TS`` (duration),
-    ``noiseS``, ``pnoiseS`` and, with any noise, ``seedN``: e.g.
+    ``noiseS``, ``pnoiseS`` and, with any noise, ``seedN``; ``everyN`` for ``--decimate N``: e.g.
     ``results/run-sine2-fofa-paper-noise1e-06-seed3``, ``results/run-csv-log-pid-default-my``.
     """
     if reference_csv is not None:
@@ -74,6 +75,8 @@ def default_out(case: str, controller: str, cfg, config_file, reference_csv=None
     parts += [pattern.format(number_text(changed[key])) for key, pattern in _NAME_PARTS if key in changed]
     if getattr(cfg.simulation, "noise_std", 0) or getattr(cfg.simulation, "pressure_noise_std", 0):
         parts.append(f"seed{getattr(cfg.simulation, 'seed', None)}")
+    if decimate > 1:
+        parts.append(f"every{decimate}")
     return Path("results") / "-".join(str(p) for p in parts)
 
 
@@ -88,6 +91,7 @@ def _settings(args, cfg, case) -> dict:
     return {"case": case, "controller": args.controller, "config_file": resolved(args.config),
             "reference_csv": resolved(args.reference_csv), "smoothing": args.smoothing,
             "time_unit": args.time_unit if args.reference_csv is not None else None,
+            "decimate": args.decimate,
             **{f"simulation.{key}": value for key, value in sim.items()}}
 
 
@@ -120,6 +124,8 @@ def _check_run_flags(args) -> None:
                         ("--max-duration", args.max_duration)):
         if value is not None and args.reference_csv is None:
             raise UsageError(f"{flag} applies to --reference-csv only")
+    if args.decimate < 1:
+        raise UsageError(f"--decimate {args.decimate} is not allowed: an integer >= 1 (keep every N-th sample)")
     if args.time_unit is None:
         args.time_unit = "s"
     if args.max_duration is None:
@@ -141,6 +147,8 @@ def _print_summary(result, summary, verdict, ctrl, cfg, args, case) -> None:
     print(f"  steady max |e|  {fmt(summary.get('steady_max_abs_error'), 'm')} (last {window:g} s)")
     print(f"  rms e           {fmt(summary.get('rms_error'), 'm')}")
     print(f"  max |u|         {fmt(summary.get('max_abs_u'), 'V')}")
+    if result.log_every > 1:
+        print(f"  series          every {result.log_every}th sample kept ({result.t.size} rows)")
     if verdict:
         print(f"  warnings        {len(verdict)}")
         for w in verdict:
@@ -182,7 +190,7 @@ def cmd_run(args) -> int:
         out = Path(args.out)
     else:
         out = default_out(case, args.controller, cfg, args.config, args.reference_csv, args.smoothing,
-                          args.time_unit)
+                          args.time_unit, args.decimate)
         guard_default_out(out, out / "metrics.json", settings, lambda rec: rec["run"]["settings"],
                           force=args.force, what="run")
 
@@ -200,8 +208,17 @@ def cmd_run(args) -> int:
         ref = reference(case, plant=cfg.plant if args.size_to_plant else None)
     feasible = _feasibility(cfg, ref, run_settings)
     # one Scenario, as every study runs it: the [simulation] settings, x0_offset included
-    result = Scenario(cfg.plant, ctrl, ref, run_settings, cfg.simulation.seed,
-                      nominal=cfg.nominal if cfg.design.for_plant else None).simulate()
+    scenario = Scenario(cfg.plant, ctrl, ref, run_settings, cfg.simulation.seed,
+                        nominal=cfg.nominal if cfg.design.for_plant else None)
+    try:
+        result = scenario.simulate(decimate=args.decimate)
+    except MemoryBudgetError as err:  # the ways out, as this command's flags
+        if err.estimate is None or not err.keep_series:
+            raise
+        raise UsageError(f"a duration of {err.samples * err.dt:g} s is too long to keep: {err.samples} samples "
+                         f"at dt = {err.dt:g} s need about {gigabytes(err.estimate)}, more than "
+                         f"{SAFE_SHARE:.0%} of the {gigabytes(err.available)} available; use --decimate N "
+                         f"(keep every N-th sample) or a shorter --duration") from None
 
     try:
         out.mkdir(parents=True, exist_ok=True)
@@ -226,6 +243,7 @@ def cmd_run(args) -> int:
         "smoothing": args.smoothing,
         "time_unit": args.time_unit if args.reference_csv is not None else None,
         "strict": args.strict,
+        "decimate": args.decimate,
         "disturbance": cfg.simulation.disturbance,
         "plugins": list(getattr(args, "plugin", None) or []),
         "settings": settings,
@@ -361,6 +379,10 @@ def add_parsers(sub) -> None:
                    help="smoothing factor of the spline fitted to --reference-csv (sum of squared "
                         "residuals allowed, m²; 0 interpolates; default: estimated from the data's noise)")
     add_default_out_options(p, "run")
+    p.add_argument("--decimate", type=int, metavar="N", default=1,
+                   help="keep every N-th sample of the time series written and drawn (default 1: every "
+                        "sample); the run and its metrics still use every sample, except the observer's "
+                        "rms error and the warnings, which read the kept samples")
     p.add_argument("--no-figures", action="store_true", help="write the data files only, no PNG figures")
     p.add_argument("--size-to-plant", action="store_true",
                    help="size the --case reference for the configuration's plant (its stroke, valve speed and "

@@ -113,14 +113,15 @@ class Scenario:
         """
         return run_feasibility(self.plant, self.reference, self.settings, self.duration)
 
-    def simulate(self):
-        """This scenario as one :func:`hydroservo.simulate` call (its full time series)."""
+    def simulate(self, decimate: int = 1):
+        """This scenario as one :func:`hydroservo.simulate` call (its time series: every sample,
+        or every ``decimate``-th)."""
         s = self.settings
         return simulate(self.plant, self.controller, self.reference, self.duration, s.dt, seed=self.seed,
                         disturbance=s.disturbance_arg, noise_std=s.noise_std,
                         pressure_noise_std=s.pressure_noise_std, substeps=s.substeps, x0=self.x0(),
                         position_limit=s.position_limit, delay_samples=s.delay_samples,
-                        steady_window=s.steady_window, tracking_bound=s.tracking_bound)
+                        steady_window=s.steady_window, tracking_bound=s.tracking_bound, decimate=decimate)
 
 
 @dataclass(frozen=True, eq=False)

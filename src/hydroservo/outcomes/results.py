@@ -197,6 +197,7 @@ class SimulationResult(_RunStatus):
             "dt": self.dt, "duration": self.duration, "substeps": self.substeps, "seed": self.seed,
             "noise_std": self.noise_std, "pressure_noise_std": self.pressure_noise_std,
             "status": str(self.status), "t_stop": self.t_stop, "message": self.message,
+            "log_every": self.log_every,
         }
 
     def to_csv(self, path) -> Path:

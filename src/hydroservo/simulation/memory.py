@@ -18,7 +18,7 @@ import os
 
 from ..errors import ParameterError
 
-__all__ = ["MemoryBudgetError", "SAFE_SHARE", "available_bytes", "estimate_bytes", "check_memory"]
+__all__ = ["MemoryBudgetError", "SAFE_SHARE", "available_bytes", "estimate_bytes", "check_memory", "gigabytes"]
 
 #: Share of the available memory a single call may plan to use.
 SAFE_SHARE = 0.5
@@ -30,7 +30,17 @@ _FLOAT = 8
 
 
 class MemoryBudgetError(ParameterError):
-    """A call would need more memory than it may take (a ValueError: the inputs ask too much)."""
+    """A call would need more memory than it may take (a ValueError: the inputs ask too much).
+
+    Besides the message, it carries the figures: ``estimate`` and ``available`` [bytes],
+    ``samples`` (per run), ``dt`` [s] and ``keep_series`` (whether time series were to be
+    kept), so that a caller with other ways out (a command's flags) can name them."""
+
+    estimate: int | None = None
+    available: int | None = None
+    samples: int | None = None
+    dt: float | None = None
+    keep_series: bool | None = None
 
 
 def available_bytes() -> int | None:
@@ -59,7 +69,8 @@ def estimate_bytes(n: int, nsub: int, *, n_refs: int, n_tables: int, runs_kept: 
     return _FLOAT * (refs + n_tables * grid + 2 * runs_kept * rows * width)
 
 
-def _gb(x: float) -> str:
+def gigabytes(x: float) -> str:
+    """``x`` bytes as ``"1.23 GB"``."""
     return f"{x / 1e9:.3g} GB"
 
 
@@ -74,7 +85,9 @@ def check_memory(estimate: int, *, n: int, dt: float, keep_series: bool, availab
         return
     ways = ("keep='metrics' (simulate_batch), decimate=N, or a shorter duration" if keep_series
             else "a shorter duration, or several shorter runs")
-    raise MemoryBudgetError(
+    err = MemoryBudgetError(
         "duration", (n - 1) * dt,
-        f"what this machine can hold: {n - 1} samples at dt = {dt:g} s need about {_gb(estimate)}, more than "
-        f"{SAFE_SHARE:.0%} of the {_gb(avail)} available; use {ways}")
+        f"what this machine can hold: {n - 1} samples at dt = {dt:g} s need about {gigabytes(estimate)}, more than "
+        f"{SAFE_SHARE:.0%} of the {gigabytes(avail)} available; use {ways}")
+    err.estimate, err.available, err.samples, err.dt, err.keep_series = estimate, avail, n - 1, dt, keep_series
+    raise err
