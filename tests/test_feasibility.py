@@ -273,3 +273,46 @@ def test_an_envelope_points_feasibility_reads_its_plant_relative_to_the_base():
     assert nominal_point("sine2").feasibility().feasible
     short = hs.PlantParams(stroke=0.5)  # sine2 travels ±0.31 m in its 20 s: beyond ±0.25 m
     assert nominal_point("sine2").feasibility(short).limits == ("travel",)
+
+
+# --------------------------------------------------------------------------- long references, in slices
+
+_SLICED_CASES = [
+    ("sine2", {}),
+    ("p2p", {"disturbance": "paper"}),
+    ("multisine", {"stroke": 0.2}),
+    (hs.Sine(0.05, 2 * math.pi * 0.5, rate=math.inf), {"disturbance": "paper"}),  # from rest: the start check
+    (hs.Sine(0.3, 2 * math.pi * 2.0, rate=math.inf), {"margin": 0.0}),  # beyond the plant: the worst samples
+]
+
+
+@pytest.mark.parametrize("reference, kwargs", _SLICED_CASES)
+@pytest.mark.parametrize("chunk", [1, 997, 4096])
+def test_a_reference_checked_in_slices_gives_the_whole_runs_verdict_and_figures(reference, kwargs, chunk,
+                                                                                 monkeypatch):
+    """A long analytic reference is checked slice by slice (no array of the whole run); every
+    figure is that of the check at once: the worst sample of each limit (the first of equal
+    ones), its time, and the start check's bound from the whole run's span."""
+    from hydroservo.analysis import feasibility as fz
+
+    plant = hs.PlantParams()
+    whole = hs.feasibility(plant, reference, 4.0, **kwargs)
+    monkeypatch.setattr(fz, "FEASIBILITY_CHUNK", chunk)
+    sliced = hs.feasibility(plant, reference, 4.0, **kwargs)
+    assert sliced == whole
+
+
+def test_a_long_reference_is_checked_without_the_whole_runs_arrays():
+    import tracemalloc
+
+    plant, ref = hs.PlantParams(), hs.reference("sine2")
+    hs.feasibility(plant, ref, 1.0)
+    n = 2_000_000  # 1,000 s at 0.5 ms: 256 MB of samples and needs at once
+    tracemalloc.start()
+    try:
+        result = hs.feasibility(plant, ref, n * 5e-4)
+        _, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    assert result.feasible
+    assert peak < 16 * 8 * n / 4, peak  # a few slices' worth, not the run's

@@ -57,8 +57,9 @@ from ..errors import ParameterError, ParameterTypeError
 from ..plants.cylinder import PlantParams
 from ..signals.disturbances import SineDisturbance
 from ..simulation.execute import as_reference
+from ..simulation.inputs import EVAL_CHUNK, PURE_REFERENCES, _evaluate_reference, evaluate_reference, sample_times
 from ..simulation.memory import check_memory
-from ..simulation.settings import PAPER_DT, RunSettings, default_tracking_bound
+from ..simulation.settings import PAPER_DT, RunSettings, tracking_bound_of_span
 
 __all__ = ["DEFAULT_MARGIN", "LIMITS", "Feasibility", "LimitCheck", "feasibility", "run_feasibility"]
 
@@ -202,16 +203,61 @@ def _stroke(plant, stroke) -> float | None:
     return value
 
 
-def _check(name: str, need: np.ndarray, capacity: np.ndarray, t: np.ndarray, unit: str, allowed: float) -> LimitCheck:
-    need = np.asarray(need, dtype=float)
-    capacity = np.broadcast_to(np.asarray(capacity, dtype=float), need.shape)
+def _ratios(need: np.ndarray, capacity) -> np.ndarray:
+    """need / capacity per sample: 0 where nothing is needed, inf where the capacity is 0 or the
+    quotient is undefined."""
     with np.errstate(divide="ignore", invalid="ignore"):
         ratio = np.where(need > 0.0, need / capacity, 0.0)
-    ratio = np.where(np.isnan(ratio), math.inf, ratio)
-    k = int(np.argmax(ratio))
-    r = float(ratio[k])
-    return LimitCheck(name=name, need=float(need[k]), capacity=float(capacity[k]), ratio=r, met=bool(r <= allowed),
-                      t=float(t[k]), unit=unit, allowed=allowed)
+    return np.where(np.isnan(ratio), math.inf, ratio)
+
+
+class _Worst:
+    """The sample with the largest need / capacity of one limit, over the reference's chunks in
+    time order: the first such sample, as ``np.argmax`` over the whole run picks it."""
+
+    def __init__(self, name: str, unit: str, allowed: float):
+        self.name, self.unit, self.allowed = name, unit, allowed
+        self.ratio = self.need = self.capacity = self.t = None
+
+    def add(self, need, capacity, t: np.ndarray) -> None:
+        need = np.asarray(need, dtype=float)
+        capacity = np.broadcast_to(np.asarray(capacity, dtype=float), need.shape)
+        ratio = _ratios(need, capacity)
+        k = int(np.argmax(ratio))
+        if self.ratio is None or ratio[k] > self.ratio:  # strictly: an earlier chunk's equal ratio stays
+            self.ratio, self.need, self.capacity, self.t = float(ratio[k]), float(need[k]), float(capacity[k]), float(t[k])
+
+    def check(self) -> LimitCheck:
+        return LimitCheck(name=self.name, need=self.need, capacity=self.capacity, ratio=self.ratio,
+                          met=bool(self.ratio <= self.allowed), t=self.t, unit=self.unit, allowed=self.allowed)
+
+
+def _check(name: str, need: np.ndarray, capacity: np.ndarray, t: np.ndarray, unit: str, allowed: float) -> LimitCheck:
+    worst = _Worst(name, unit, allowed)
+    worst.add(need, capacity, t)
+    return worst.check()
+
+
+#: Samples per slice of a long analytic reference checked by :func:`feasibility` (the slices of
+#: the simulation's own evaluation, :data:`hydroservo.simulation.inputs.EVAL_CHUNK`).
+FEASIBILITY_CHUNK = EVAL_CHUNK
+
+
+def _reference_samples(ref, n: int, dt: float):
+    """The reference's (t, x) at t_k = k·dt, k < n, as the simulation evaluates it: one of the
+    package's analytic references (element-wise in t) longer than :data:`FEASIBILITY_CHUNK` in
+    slices of that many samples, so that no array of the whole run is made; any other at once
+    (refused, as a run would be, past what the machine can hold). A short analytic reference is
+    the simulation's remembered evaluation (:func:`~hydroservo.simulation.inputs.evaluate_reference`)."""
+    if type(ref) in PURE_REFERENCES and n > FEASIBILITY_CHUNK:
+        for a in range(0, n, FEASIBILITY_CHUNK):
+            t = sample_times(n, dt, a, min(n, a + FEASIBILITY_CHUNK))
+            yield t, _evaluate_reference(ref, t)  # not remembered: a slice's key would be a grid's from 0
+        return
+    # the samples and the derived needs (about 16 floats a sample)
+    check_memory(8 * 16 * n, n=n, dt=dt, keep_series=False)
+    t = sample_times(n, dt)
+    yield t, evaluate_reference(ref, t)
 
 
 def feasibility(plant, reference, duration=None, *, stroke=None, dt: float = PAPER_DT,
@@ -271,18 +317,6 @@ def feasibility(plant, reference, duration=None, *, stroke=None, dt: float = PAP
     dist = _disturbance(disturbance)
     half_stroke = None if (s := _stroke(plant, stroke)) is None else 0.5 * s
 
-    # the samples and the derived needs (about 16 floats a sample): refused, as a run would be,
-    # past what the machine can hold
-    check_memory(8 * 16 * (n + 1), n=n + 1, dt=dt, keep_series=False)
-    t = np.arange(n + 1) * dt
-    x = np.asarray(ref.evaluate(t), dtype=float)
-    if x.shape != (t.size, 4):
-        raise ParameterError("reference", f"evaluate() returned shape {x.shape}", f"shape ({t.size}, 4)")
-    if not np.all(np.isfinite(x)):
-        bad = t[np.argmax(~np.all(np.isfinite(x), axis=1))]
-        raise ParameterError("reference", f"NaN/inf at t = {bad} s", "finite values (x, ẋ, ẍ, x⃛) at every sample")
-    pos, vel, acc = np.abs(x[:, 0]), np.abs(x[:, 1]), np.abs(x[:, 2])
-
     force_d = speed_d = 0.0
     if dist is not None:
         lam = 4.0 * plant.beta_e * plant.Ct / plant.Vt
@@ -290,19 +324,31 @@ def feasibility(plant, reference, duration=None, *, stroke=None, dt: float = PAP
         speed_d = abs(dist.amplitude) / plant.hydraulic_natural_frequency**2
 
     allowed = 1.0 - margin
-    force_need = plant.m * acc + plant.B * vel + force_d
-    p_need = force_need / plant.A
-    root = np.sqrt(np.maximum(plant.Ps - p_need, 0.0))
-    v_cap = np.maximum(plant.kt * plant.u_max * root - plant.Ct * p_need, 0.0) / plant.A
-    velocity = _check("velocity", vel + speed_d, v_cap, t, "m/s", allowed)
-    force = _check("force", force_need, plant.Ps * plant.A, t, "N", allowed)
-    travel = None if half_stroke is None else _check("travel", pos, half_stroke, t, "m", 1.0)
+    worst_velocity = _Worst("velocity", "m/s", allowed)
+    worst_force = _Worst("force", "N", allowed)
+    worst_travel = None if half_stroke is None else _Worst("travel", "m", 1.0)
+    lowest, highest, first = math.inf, -math.inf, None
+    for t, x in _reference_samples(ref, n + 1, dt):
+        if first is None:
+            first = x[0]
+        pos, vel, acc = np.abs(x[:, 0]), np.abs(x[:, 1]), np.abs(x[:, 2])
+        lowest, highest = min(lowest, float(x[:, 0].min())), max(highest, float(x[:, 0].max()))
+        force_need = plant.m * acc + plant.B * vel + force_d
+        p_need = force_need / plant.A
+        root = np.sqrt(np.maximum(plant.Ps - p_need, 0.0))
+        v_cap = np.maximum(plant.kt * plant.u_max * root - plant.Ct * p_need, 0.0) / plant.A
+        worst_velocity.add(vel + speed_d, v_cap, t)
+        worst_force.add(force_need, plant.Ps * plant.A, t)
+        if worst_travel is not None:
+            worst_travel.add(pos, half_stroke, t)
+    velocity, force = worst_velocity.check(), worst_force.check()
+    travel = None if worst_travel is None else worst_travel.check()
     start = None
-    v0 = float(vel[0])
+    v0 = abs(float(first[1]))
     if v0 > 0.0:  # moving at t = 0 while the cylinder is at rest: catch up within the tracking bound
-        bound = default_tracking_bound(x[:, 0], plant)
+        bound = tracking_bound_of_span(highest - lowest, plant)  # the default bound of the run
         need = plant.m * v0 * v0 / (2.0 * bound) + plant.B * v0 + force_d
-        start = _check("start", np.array([need]), plant.Ps * plant.A, t[:1], "N", allowed)
+        start = _check("start", np.array([need]), plant.Ps * plant.A, np.zeros(1), "N", allowed)
     name = getattr(ref, "name", type(ref).__name__)
     return Feasibility(velocity=velocity, force=force, travel=travel, margin=margin, reference=str(name),
                        duration=duration, dt=dt, disturbance=dist is not None, start=start)
