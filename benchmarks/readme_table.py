@@ -237,9 +237,14 @@ def render(res: dict) -> str:
         c = st["compile"]
         names = c["controllers"]
         disp = [(_get(res, "per_sample", "controllers", n, "display") or n.upper()) for n in names]
+        rp_caption = st.get("reproduce") or {}
+        pairs = rp_caption.get("repeats") or len(rp_caption.get("cold_runs_s") or []) or 1
         lines += ["**Start-up** (fresh subprocesses; compile = first `simulate` call of each controller with an "
                   "empty numba cache minus a warm call, in that order; cache load = the same with the cache "
-                  "that run filled)", "", "| quantity | target | measured | |", "|---|---|---|---|",
+                  "that run filled; `reproduce`: "
+                  + (f"the median of {pairs} pairs of a cold run (an empty cache) and a warm one (that cache)"
+                     if pairs > 1 else "one cold run (an empty cache) and one warm run (that cache)") + ")",
+                  "", "| quantity | target | measured | |", "|---|---|---|---|",
                   f"| compile time ({' / '.join(disp)}) | — | "
                   f"{' / '.join('%.1f' % c['compile_s'][n] for n in names)} s (total {c['compile_total_s']:.1f} s) | |",
                   f"| cache load ({' / '.join(disp)}) | — | "
