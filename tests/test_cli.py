@@ -84,6 +84,27 @@ def test_run_decimate_keeps_every_nth_sample_and_the_metrics_of_every_sample(tmp
     assert (tmp_path / "results" / "run-sine2-fofa-default-T2-every4" / "metrics.json").is_file()
 
 
+def test_run_metrics_only_writes_the_metrics_of_the_full_run_and_nothing_else(tmp_path, capsys, monkeypatch):
+    base = ["run", "--case", "p2p", "--controller", "lofc", "--duration", "3"]
+    assert main([*base, "--no-figures", "--out", str(tmp_path / "full")]) == 0
+    assert main([*base, "--metrics-only", "--out", str(tmp_path / "only")]) == 0
+    printed = capsys.readouterr().out
+    assert "none kept (--metrics-only)" in printed and "warnings        not checked" in printed
+    assert sorted(p.name for p in (tmp_path / "only").iterdir()) == ["metrics.json"]
+    full, only = (strict_json(tmp_path / d / "metrics.json") for d in ("full", "only"))
+    assert only["warnings"] is None and only["observer_rms_error"] is None and only["run"]["metrics_only"]
+    assert only["info"]["log_every"] is None and full["info"]["log_every"] == 1
+    assert {k: v for k, v in only["info"].items() if k != "log_every"} == \
+        {k: v for k, v in full["info"].items() if k != "log_every"}
+    for key in [k for k in full if k not in ("warnings", "observer_rms_error", "info", "run")]:
+        assert only[key] == full[key], key  # the loop's summary of every sample: the same numbers
+    assert exit_code([*base, "--metrics-only", "--decimate", "2", "--out", str(tmp_path / "bad")]) == 2
+    assert "--metrics-only does not keep" in capsys.readouterr().err
+    monkeypatch.chdir(tmp_path)
+    assert main([*base, "--metrics-only"]) == 0
+    assert (tmp_path / "results" / "run-p2p-lofc-default-T3-metrics" / "metrics.json").is_file()
+
+
 def test_run_writes_figures(tmp_path):
     pytest.importorskip("hydroservo.plotting")
     out = tmp_path / "fofa"

@@ -3,6 +3,7 @@ call past a safe share of the available memory is refused with the figures and t
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 import tracemalloc
@@ -60,9 +61,41 @@ def test_the_cli_names_its_own_ways_out_and_decimate_fits(tmp_path, monkeypatch,
     err = capsys.readouterr().err
     assert len(err.strip().splitlines()) == 1 and "--decimate N" in err and "keep=" not in err and "GB" in err
     assert not (tmp_path / "full").exists()
+    assert "--metrics-only" in err
     assert main([*argv, "--decimate", "10", "--out", str(tmp_path / "decimated")]) == 0
     data = np.loadtxt(tmp_path / "decimated" / "timeseries.csv", delimiter=",", skiprows=1)
     assert data.shape[0] == 200_000 // 10 + 1
+    assert main([*argv, "--metrics-only", "--out", str(tmp_path / "metrics")]) == 0  # no logs at all
+    assert sorted(p.name for p in (tmp_path / "metrics").iterdir()) == ["metrics.json"]
+
+
+def test_a_long_metrics_only_cli_run_is_streamed_where_its_series_could_not_be_kept(tmp_path, monkeypatch,
+                                                                                     capsys):
+    """``hydroservo run --metrics-only``: a run of more than one streamed segment plans one
+    segment's memory, so it runs on a machine that refuses the same run with its series."""
+    from hydroservo.cli import main
+    from hydroservo.simulation.inputs import STREAM_SAMPLES
+
+    seen = []
+    original = memory.check_memory
+
+    def record(estimate, **kwargs):
+        seen.append(estimate)
+        return original(estimate, **kwargs, available=10**15)
+
+    duration = 2.5 * STREAM_SAMPLES * 5e-4  # 2.5 segments of sine2 at the paper's dt
+    argv = ["run", "--case", "sine2", "--controller", "lofc", "--duration", f"{duration:g}"]
+    monkeypatch.setattr("hydroservo.simulation.execute.check_memory", record)
+    assert main([*argv, "--metrics-only", "--out", str(tmp_path / "probe")]) == 0
+    planned = max(seen)
+    n = int(round(duration / 5e-4)) + 1
+    assert planned < 8 * 16 * n / 2  # a segment's worth, not the run's
+    monkeypatch.undo()
+    monkeypatch.setattr(memory, "available_bytes", lambda: int(2 * planned / memory.SAFE_SHARE))
+    assert main([*argv, "--no-figures", "--out", str(tmp_path / "series")]) == 2
+    assert "--metrics-only" in capsys.readouterr().err
+    assert main([*argv, "--metrics-only", "--out", str(tmp_path / "metrics")]) == 0
+    assert json.loads((tmp_path / "metrics" / "metrics.json").read_text())["completed"]
 
 
 def test_a_batch_keeping_series_is_refused_where_metrics_only_would_fit():

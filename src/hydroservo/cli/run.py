@@ -52,14 +52,15 @@ _NAME_PARTS = (("plant_model", "{}"), ("delay_samples", "delay{}"), ("disturbanc
 
 
 def default_out(case: str, controller: str, cfg, config_file, reference_csv=None, smoothing=None,
-                time_unit="s", decimate: int = 1) -> Path:
+                time_unit="s", decimate: int = 1, metrics_only: bool = False) -> Path:
     """``results/run-CASE-CONTROLLER-CONFIGURATION[-CONFIGSTEM][-SETTINGS]``: runs that differ in
     what they simulate do not share a folder.
 
     CASE is ``csv-STEM`` for a reference CSV (then ``-smoothS`` and ``-ms`` if given); SETTINGS
     are the [simulation] values that differ from the defaults, from the file or the flags, in
     the order plant model, ``delayN``, ``dist-NAME``, ``subN``, ``dtS``, ``TS`` (duration),
-    ``noiseS``, ``pnoiseS`` and, with any noise, ``seedN``; ``everyN`` for ``--decimate N``: e.g.
+    ``noiseS``, ``pnoiseS`` and, with any noise, ``seedN``; ``everyN`` for ``--decimate N`` and
+    ``metrics`` for ``--metrics-only``: e.g.
     ``results/run-sine2-fofa-paper-noise1e-06-seed3``, ``results/run-csv-log-pid-default-my``.
     """
     if reference_csv is not None:
@@ -77,6 +78,8 @@ def default_out(case: str, controller: str, cfg, config_file, reference_csv=None
         parts.append(f"seed{getattr(cfg.simulation, 'seed', None)}")
     if decimate > 1:
         parts.append(f"every{decimate}")
+    if metrics_only:
+        parts.append("metrics")
     return Path("results") / "-".join(str(p) for p in parts)
 
 
@@ -91,7 +94,7 @@ def _settings(args, cfg, case) -> dict:
     return {"case": case, "controller": args.controller, "config_file": resolved(args.config),
             "reference_csv": resolved(args.reference_csv), "smoothing": args.smoothing,
             "time_unit": args.time_unit if args.reference_csv is not None else None,
-            "decimate": args.decimate,
+            "decimate": args.decimate, "metrics_only": args.metrics_only,
             **{f"simulation.{key}": value for key, value in sim.items()}}
 
 
@@ -126,6 +129,8 @@ def _check_run_flags(args) -> None:
             raise UsageError(f"{flag} applies to --reference-csv only")
     if args.decimate < 1:
         raise UsageError(f"--decimate {args.decimate} is not allowed: an integer >= 1 (keep every N-th sample)")
+    if args.metrics_only and args.decimate != 1:
+        raise UsageError("--decimate applies to the series, which --metrics-only does not keep: give one of them")
     if args.time_unit is None:
         args.time_unit = "s"
     if args.max_duration is None:
@@ -137,19 +142,25 @@ def _check_run_flags(args) -> None:
               f"{args.reference_csv}", file=sys.stderr)
 
 
-def _print_summary(result, summary, verdict, ctrl, cfg, args, case) -> None:
+def _print_summary(info: dict, summary, verdict, ctrl, cfg, args, case, rows: int | None) -> None:
+    """The run's summary lines; ``info`` its provenance (SimulationResult.info()), ``rows`` the
+    rows of its series (None: a metrics-only run), ``verdict`` its warnings (None: not checked)."""
     name = getattr(ctrl, "name", args.controller)
-    print(f"{name} on {case} ({_configuration_text(cfg, args.config)}, noise {result.noise_std:g} m, "
-          f"seed {result.seed}): {result.status}, {result.t_stop:g} of {result.duration:g} s "
-          f"at dt = {result.dt:g} s")
+    print(f"{name} on {case} ({_configuration_text(cfg, args.config)}, noise {info['noise_std']:g} m, "
+          f"seed {info['seed']}): {info['status']}, {info['t_stop']:g} of {info['duration']:g} s "
+          f"at dt = {info['dt']:g} s")
     print(f"  max |e|         {fmt(summary.get('max_abs_error'), 'm')}")
-    window = min(summary.get("steady_window", 5.0), result.t_stop)
+    window = min(summary.get("steady_window", 5.0), info["t_stop"])
     print(f"  steady max |e|  {fmt(summary.get('steady_max_abs_error'), 'm')} (last {window:g} s)")
     print(f"  rms e           {fmt(summary.get('rms_error'), 'm')}")
     print(f"  max |u|         {fmt(summary.get('max_abs_u'), 'V')}")
-    if result.log_every > 1:
-        print(f"  series          every {result.log_every}th sample kept ({result.t.size} rows)")
-    if verdict:
+    if rows is None:
+        print("  series          none kept (--metrics-only)")
+    elif info["log_every"] > 1:
+        print(f"  series          every {info['log_every']}th sample kept ({rows} rows)")
+    if verdict is None:
+        print("  warnings        not checked: they read the series, which --metrics-only does not keep")
+    elif verdict:
         print(f"  warnings        {len(verdict)}")
         for w in verdict:
             print(f"    {w}")
@@ -158,6 +169,22 @@ def _print_summary(result, summary, verdict, ctrl, cfg, args, case) -> None:
 
 
 # --------------------------------------------------------------------------- commands
+
+
+def _check_series_memory(scenario, decimate: int) -> None:
+    """Refuse at once (MemoryBudgetError) a run whose series cannot fit whatever its plant and
+    controller: the least the run will plan (its reference, and logs of the plant's state and the
+    scalar series, one RK4 step per sample; :func:`hydroservo.simulation.memory.estimate_bytes`),
+    before the reference's feasibility is checked over the whole duration. The run checks its
+    full estimate itself."""
+    from ..simulation.memory import check_memory, estimate_bytes
+
+    s = scenario.settings
+    n = int(round(scenario.duration / s.dt)) + 1
+    rows = (n - 1) // decimate + 1
+    check_memory(estimate_bytes(n, 1, n_refs=1, n_tables=0, runs_kept=1, rows=rows, width=3 + 4), n=n, dt=s.dt,
+                 keep_series=True)
+
 
 
 #: The warning code of a reference that needs more than the cylinder has.
@@ -190,7 +217,7 @@ def cmd_run(args) -> int:
         out = Path(args.out)
     else:
         out = default_out(case, args.controller, cfg, args.config, args.reference_csv, args.smoothing,
-                          args.time_unit, args.decimate)
+                          args.time_unit, args.decimate, args.metrics_only)
         guard_default_out(out, out / "metrics.json", settings, lambda rec: rec["run"]["settings"],
                           force=args.force, what="run")
 
@@ -206,19 +233,26 @@ def cmd_run(args) -> int:
             run_settings = run_settings.replace(duration=duration)
     else:
         ref = reference(case, plant=cfg.plant if args.size_to_plant else None)
-    feasible = _feasibility(cfg, ref, run_settings)
     # one Scenario, as every study runs it: the [simulation] settings, x0_offset included
     scenario = Scenario(cfg.plant, ctrl, ref, run_settings, cfg.simulation.seed,
                         nominal=cfg.nominal if cfg.design.for_plant else None)
+    result = None
     try:
-        result = scenario.simulate(decimate=args.decimate)
+        if not args.metrics_only:  # refused at once where even the least the run keeps cannot fit
+            _check_series_memory(scenario, args.decimate)
+        feasible = _feasibility(cfg, ref, run_settings)
+        if args.metrics_only:  # no series: streamed where the loop can, so time, not memory, bounds it
+            batch = scenario.simulate_metrics(progress=True)
+        else:
+            result = scenario.simulate(decimate=args.decimate)
     except MemoryBudgetError as err:  # the ways out, as this command's flags
-        if err.estimate is None or not err.keep_series:
+        if err.estimate is None:
             raise
-        raise UsageError(f"a duration of {err.samples * err.dt:g} s is too long to keep: {err.samples} samples "
-                         f"at dt = {err.dt:g} s need about {gigabytes(err.estimate)}, more than "
-                         f"{SAFE_SHARE:.0%} of the {gigabytes(err.available)} available; use --decimate N "
-                         f"(keep every N-th sample) or a shorter --duration") from None
+        ways = ("--metrics-only, --decimate N (keep every N-th sample) or a shorter --duration" if err.keep_series
+                else "a shorter --duration (a noisy run, or a reference read from a file, is not streamed)")
+        raise UsageError(f"a duration of {err.samples * err.dt:g} s is too long for this machine: {err.samples} "
+                         f"samples at dt = {err.dt:g} s need about {gigabytes(err.estimate)} or more, more than "
+                         f"{SAFE_SHARE:.0%} of the {gigabytes(err.available)} available; use {ways}") from None
 
     try:
         out.mkdir(parents=True, exist_ok=True)
@@ -226,13 +260,18 @@ def cmd_run(args) -> int:
         where = f"--out {out}" if args.out is not None else str(out)
         raise UsageError(f"{where}: cannot create the directory: {err.strerror or err}") from None
 
-    summary = metrics(result)
-    verdict = assess(result, summary)
+    if result is not None:
+        summary, info, ok, message = metrics(result), result.info(), result.ok, result.message
+        verdict = assess(result, summary)
+    else:
+        summary = {**batch.metrics_of(0), "observer_rms_error": None}
+        info, ok, message = batch.info_of(0), bool(batch.ok[0]), batch.messages[0]
+        verdict = None
     record = dict(summary)
-    record["warnings"] = [w.to_dict() for w in verdict]
+    record["warnings"] = None if verdict is None else [w.to_dict() for w in verdict]
     record["feasibility"] = {"feasible": feasible.feasible, "limits": list(feasible.limits),
                              "message": feasible.message}
-    record["info"] = result.info()
+    record["info"] = info
     record["run"] = {
         "hydroservo_version": __version__,
         "case": case,
@@ -244,28 +283,29 @@ def cmd_run(args) -> int:
         "time_unit": args.time_unit if args.reference_csv is not None else None,
         "strict": args.strict,
         "decimate": args.decimate,
+        "metrics_only": args.metrics_only,
         "disturbance": cfg.simulation.disturbance,
         "plugins": list(getattr(args, "plugin", None) or []),
         "settings": settings,
     }
     from ..outcomes.results import json_safe
 
-    written = [result.to_csv(out / "timeseries.csv"), result.to_npz(out / "timeseries.npz")]
+    written = [] if result is None else [result.to_csv(out / "timeseries.csv"), result.to_npz(out / "timeseries.npz")]
     metrics_path = out / "metrics.json"
     metrics_path.write_text(json.dumps(json_safe(record), indent=2, default=repr) + "\n", encoding="utf-8")
     written.append(metrics_path)
 
-    _print_summary(result, summary, verdict, ctrl, cfg, args, case)
-    if not result.ok:
-        print(f"{PROG} run: the run stopped early: {result.message}", file=sys.stderr)
-    code = EXIT_OK if result.ok else EXIT_FAILED
-    codes = [w.code for w in verdict] + ([] if feasible.feasible else [INFEASIBLE])
+    _print_summary(info, summary, verdict, ctrl, cfg, args, case, None if result is None else result.t.size)
+    if not ok:
+        print(f"{PROG} run: the run stopped early: {message}", file=sys.stderr)
+    code = EXIT_OK if ok else EXIT_FAILED
+    codes = [w.code for w in verdict or ()] + ([] if feasible.feasible else [INFEASIBLE])
     if codes and args.strict:
         print(f"{PROG} run: --strict: {len(codes)} warning{'s' if len(codes) > 1 else ''} "
               f"({', '.join(codes)})", file=sys.stderr)
         code = EXIT_FAILED
 
-    if not args.no_figures:
+    if result is not None and not args.no_figures:
         try:
             from .. import plotting
         except ImportError as err:  # a broken installation, not a user error: say so plainly
@@ -383,6 +423,10 @@ def add_parsers(sub) -> None:
                    help="keep every N-th sample of the time series written and drawn (default 1: every "
                         "sample); the run and its metrics still use every sample, except the observer's "
                         "rms error and the warnings, which read the kept samples")
+    p.add_argument("--metrics-only", action="store_true",
+                   help="keep no time series: write metrics.json only (no CSV, NPZ or figures, no warnings, "
+                        "which read the series); a noise-free run of a --case reference is then streamed, so "
+                        "it may be as long as you have time for, with a progress bar on a terminal")
     p.add_argument("--no-figures", action="store_true", help="write the data files only, no PNG figures")
     p.add_argument("--size-to-plant", action="store_true",
                    help="size the --case reference for the configuration's plant (its stroke, valve speed and "

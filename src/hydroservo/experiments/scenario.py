@@ -123,6 +123,14 @@ class Scenario:
                         position_limit=s.position_limit, delay_samples=s.delay_samples,
                         steady_window=s.steady_window, tracking_bound=s.tracking_bound, decimate=decimate)
 
+    def simulate_metrics(self, *, progress: bool = False):
+        """This scenario as a metrics-only run: a :class:`~hydroservo.BatchResult` of one run
+        (``metrics_of(0)``, ``info_of(0)``), which keeps no series, so that its length is limited
+        by time, not memory, where the loop streams its inputs (the package's analytic references,
+        noise-free: :mod:`hydroservo.simulation.streaming`). ``progress``: a progress bar (tqdm) on
+        a terminal."""
+        return _batch([self], "metrics", None, progress)
+
 
 @dataclass(frozen=True, eq=False)
 class ScenarioOutcome:
@@ -150,7 +158,7 @@ def _group_key(sc: Scenario) -> tuple:
     return (s.dt, sc.duration, substeps, s.position_limit, s.steady_window, s.tracking_bound)
 
 
-def _batch(scenarios: list[Scenario], keep: str, threads: int | None):
+def _batch(scenarios: list[Scenario], keep: str, threads: int | None, progress: bool = False):
     first = scenarios[0].settings
     return simulate_batch(
         [sc.plant for sc in scenarios], [sc.controller for sc in scenarios], [sc.reference for sc in scenarios],
@@ -160,7 +168,7 @@ def _batch(scenarios: list[Scenario], keep: str, threads: int | None):
         delay_samples=[sc.settings.delay_samples for sc in scenarios], x0=[sc.x0() for sc in scenarios],
         disturbance=[sc.settings.disturbance_arg for sc in scenarios], substeps=_group_key(scenarios[0])[2],
         position_limit=first.position_limit, steady_window=first.steady_window,
-        tracking_bound=first.tracking_bound, keep=keep, threads=threads)
+        tracking_bound=first.tracking_bound, keep=keep, threads=threads, progress=progress)
 
 
 def _outcomes_of(scenarios: list[Scenario], batch, keep: str) -> list[ScenarioOutcome]:

@@ -176,29 +176,11 @@ class SimulationResult(_RunStatus):
         return cols
 
     def info(self) -> dict:
-        """Provenance: what was run, how, and how it ended (JSON-friendly)."""
-        from dataclasses import asdict, is_dataclass
-
-        def plain(obj):
-            if is_dataclass(obj):
-                return {k: v for k, v in asdict(obj).items() if not callable(v) and not isinstance(v, np.ndarray)}
-            return repr(obj)
-
-        ctrl_params = plain(self.controller)
-        if hasattr(self.controller, "beta2_effective"):
-            ctrl_params["beta2_effective"] = self.controller.beta2_effective
-        return {
-            "controller": getattr(self.controller, "name", type(self.controller).__name__),
-            "controller_params": ctrl_params,
-            "plant_params": plain(self.plant),
-            "theta_true": list(self.plant.theta),
-            "reference": getattr(self.reference, "name", repr(self.reference)),
-            "plant_model": type(self.plant).__name__, "delay_samples": self.delay_samples,
-            "dt": self.dt, "duration": self.duration, "substeps": self.substeps, "seed": self.seed,
-            "noise_std": self.noise_std, "pressure_noise_std": self.pressure_noise_std,
-            "status": str(self.status), "t_stop": self.t_stop, "message": self.message,
-            "log_every": self.log_every,
-        }
+        """Provenance: what was run, how, and how it ended (JSON-friendly; :func:`run_info`)."""
+        return run_info(self.controller, self.plant, self.reference, dt=self.dt, duration=self.duration,
+                        substeps=self.substeps, seed=self.seed, noise_std=self.noise_std,
+                        pressure_noise_std=self.pressure_noise_std, delay_samples=self.delay_samples,
+                        status=self.status, t_stop=self.t_stop, message=self.message, log_every=self.log_every)
 
     def to_csv(self, path) -> Path:
         """Write the time series as CSV with a header row; returns the path."""
@@ -251,3 +233,34 @@ class OpenLoopResult(_RunStatus):
     status: Status
     t_stop: float
     plant: object
+
+
+def run_info(controller, plant, reference, *, dt: float, duration: float, substeps: int, seed, noise_std: float,
+             pressure_noise_std: float, delay_samples: int, status, t_stop: float, message: str,
+             log_every: int | None) -> dict:
+    """A run's provenance, JSON-friendly: what was run (the controller's and the plant's fields,
+    the reference), how (dt, duration, substeps, seed, noise, delay) and how it ended;
+    ``log_every`` the decimation of its series (None: a metrics-only run kept none). What
+    :meth:`SimulationResult.info` and :meth:`hydroservo.BatchResult.info_of` return."""
+    from dataclasses import asdict, is_dataclass
+
+    def plain(obj):
+        if is_dataclass(obj):
+            return {k: v for k, v in asdict(obj).items() if not callable(v) and not isinstance(v, np.ndarray)}
+        return repr(obj)
+
+    ctrl_params = plain(controller)
+    if hasattr(controller, "beta2_effective"):
+        ctrl_params["beta2_effective"] = controller.beta2_effective
+    return {
+        "controller": getattr(controller, "name", type(controller).__name__),
+        "controller_params": ctrl_params,
+        "plant_params": plain(plant),
+        "theta_true": list(plant.theta),
+        "reference": getattr(reference, "name", repr(reference)),
+        "plant_model": type(plant).__name__, "delay_samples": delay_samples,
+        "dt": dt, "duration": duration, "substeps": substeps, "seed": seed,
+        "noise_std": noise_std, "pressure_noise_std": pressure_noise_std,
+        "status": str(status), "t_stop": t_stop, "message": message,
+        "log_every": log_every,
+    }

@@ -15,7 +15,7 @@ from ..signals.disturbances import as_disturbance
 from .execute import Run, as_reference, check_seed, execute, initial_state
 from ..errors import ParameterError, ParameterTypeError
 from ..registry import entry_for_controller
-from ..outcomes.results import SimulationResult
+from ..outcomes.results import SimulationResult, run_info
 from .settings import RunSettings, check_run_value
 from .single import build_result, check_delay, check_plant, run_options
 from ..status import Status
@@ -124,6 +124,16 @@ class BatchResult:
         out = to_dict(self.summaries[i], self.dt, self.steady_window, run.controller_entry.has_estimates)
         out.update(status=str(self.status[i]), t_stop=float(self.t_stop[i]), completed=bool(self.ok[i]))
         return out
+
+    def info_of(self, i: int) -> dict:
+        """The provenance of run ``i`` (:meth:`hydroservo.SimulationResult.info`'s dict; ``log_every``
+        None where the batch kept metrics only)."""
+        run = self.runs[i]
+        return run_info(run.controller, run.plant, run.reference, dt=self.dt, duration=self.duration,
+                        substeps=self.substeps, seed=run.seed, noise_std=run.noise_std,
+                        pressure_noise_std=run.pressure_noise_std, delay_samples=run.delay_samples,
+                        status=self.status[i], t_stop=float(self.t_stop[i]), message=self.messages[i],
+                        log_every=self._raw.log_every if self._keep == "series" else None)
 
     def to_dataframe(self):
         """One row per run: what was run (controller, plant model, reference, seed, noise, delay,
