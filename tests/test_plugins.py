@@ -286,5 +286,7 @@ def test_cli_modules_are_short_and_import_no_cycle():
     for module, deps in imports.items():
         if module not in ("__init__", "app"):
             assert "app" not in deps, f"cli/{module}.py imports app"
-            assert deps <= {"common"}, f"cli/{module}.py imports {deps - {'common'}}"
+            own = {d for d in deps if d.startswith(f"{module}_")}  # a command's own helper module, e.g. run_naming
+            assert deps - own <= {"common"}, f"cli/{module}.py imports {deps - own - {'common'}}"
+            assert all(imports.get(d, set()) <= {"common"} for d in own), f"a helper of cli/{module}.py imports more"
     assert "common" not in imports["common"] and not imports["common"]
