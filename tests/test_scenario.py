@@ -35,6 +35,22 @@ def test_outcome_equals_simulate_for_every_plant_model(plant):
     np.testing.assert_array_equal(outcomes[0].result.u, outcomes[0].scenario.simulate().u)
 
 
+@pytest.mark.parametrize("settings", [SHORT.replace(x0_offset=0.01, noise_std=1e-6, delay_samples=1), SHORT],
+                         ids=["offset, noise, delay", "plain"])
+def test_simulate_metrics_is_the_series_run_without_its_series(settings):
+    """Scenario.simulate_metrics: the metrics of every sample and the provenance that
+    Scenario.simulate gives, from one metrics-only run that keeps no series."""
+    sc = hs.Scenario(hs.PlantParams(), hs.FOFA(), "sine2", settings, seed=3)
+    full, only = sc.simulate(), sc.simulate_metrics()
+    assert len(only) == 1 and only.status[0] == full.status and only.t_stop[0] == full.t_stop
+    expected = hs.metrics(full)
+    got = only.metrics_of(0)
+    assert {k: got[k] for k in got} == {k: expected[k] for k in got}
+    assert only.info_of(0) == {**full.info(), "log_every": None}
+    with pytest.raises(hs.ParameterError, match="series"):
+        only[0]
+
+
 def test_initial_offset_is_relative_to_the_reference_start():
     ref = hs.PointToPoint(waypoints=((1.0, 0.1),), start=0.02)
     sc = hs.Scenario(hs.PlantParams(), hs.LOFC(), ref, hs.RunSettings(duration=0.5, x0_offset=-0.005))
