@@ -316,3 +316,44 @@ def test_a_long_reference_is_checked_without_the_whole_runs_arrays():
         tracemalloc.stop()
     assert result.feasible
     assert peak < 16 * 8 * n / 4, peak  # a few slices' worth, not the run's
+
+
+def _worst_by_numpy(x, m, B, A, Ps, kt, u_max, Ct, force_d, speed_d, half_stroke):
+    """The rules of the module docstring, written with whole arrays: the test's own reading."""
+    vel, acc, pos = np.abs(x[:, 1]), np.abs(x[:, 2]), np.abs(x[:, 0])
+    force_need = m * acc + B * vel + force_d
+    p_need = force_need / A
+    v_cap = np.maximum(kt * u_max * np.sqrt(np.maximum(Ps - p_need, 0.0)) - Ct * p_need, 0.0) / A
+    rows = []
+    for need, cap in ((vel + speed_d, v_cap), (force_need, np.full_like(vel, Ps * A)), (pos, np.full_like(vel, half_stroke))):
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ratio = np.where(need > 0.0, need / cap, 0.0)
+        ratio = np.where(np.isnan(ratio), np.inf, ratio)
+        k = int(np.argmax(ratio))
+        rows.append((ratio[k], need[k], cap[k], k))
+    return np.array(rows), float(x[:, 0].min()), float(x[:, 0].max())
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_the_limits_kernel_is_the_rules_written_with_whole_arrays(seed):
+    """worst_samples against the same rules in NumPy, bit for bit, on random samples (plateaus
+    and zero capacities included: ties and infinite ratios)."""
+    from hydroservo.analysis.feasibility import worst_samples
+
+    rng = np.random.default_rng(seed)
+    x = rng.normal(0.0, [0.1, 0.3, 3.0, 30.0], size=(500, 4))
+    x[100:140] = x[100]  # a plateau: equal ratios, the first one counts
+    p = hs.PlantParams(m=float(rng.uniform(10, 500)), B=float(rng.uniform(0, 500)))
+    half = float(rng.choice([0.05, 0.2, np.inf]))
+    force_d, speed_d = float(rng.uniform(0, 50)), float(rng.uniform(0, 0.01))
+    if seed == 0:
+        x[:, 2] = 1e6  # a load pressure past Ps: no valve speed, an infinite velocity ratio
+    args = (p.m, p.B, p.A, p.Ps, p.kt, p.u_max, p.Ct, force_d, speed_d, half)
+    out = np.empty((3, 4))
+    lo, hi = worst_samples(x, *args, out)
+    expected, lo_e, hi_e = _worst_by_numpy(x, *args)
+    rows = 3 if np.isfinite(half) else 2
+    np.testing.assert_array_equal(out[:rows], expected[:rows])
+    assert (lo, hi) == (lo_e, hi_e)
+    if seed == 0:
+        assert out[0, 0] == np.inf

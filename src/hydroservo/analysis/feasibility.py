@@ -51,6 +51,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from .. import _validate as v
 from ..errors import ParameterError, ParameterTypeError
@@ -232,6 +233,47 @@ class _Worst:
                           met=bool(self.ratio <= self.allowed), t=self.t, unit=self.unit, allowed=self.allowed)
 
 
+    def take(self, ratio: float, need: float, capacity: float, t: float) -> None:
+        """A chunk's worst sample (:func:`worst_samples`), kept where it is worse than the earlier ones'."""
+        if self.ratio is None or ratio > self.ratio:
+            self.ratio, self.need, self.capacity, self.t = float(ratio), float(need), float(capacity), float(t)
+
+
+#: Rows of :func:`worst_samples`' output: the limits it checks sample by sample.
+VELOCITY, FORCE, TRAVEL = 0, 1, 2
+
+
+@njit(cache=True, error_model="numpy")
+def worst_samples(x, m, B, A, Ps, kt, u_max, Ct, force_d, speed_d, half_stroke, out):
+    """The velocity, force and travel limits over the reference samples ``x`` (rows x_d, ẋ_d,
+    ẍ_d, x⃛_d): for each, the first sample where need / capacity is largest, written to
+    ``out[limit] = (ratio, need, capacity, k)`` (rows :data:`VELOCITY`, :data:`FORCE`,
+    :data:`TRAVEL`; ``half_stroke`` inf: no stroke, the travel row unread). Returns the lowest
+    and highest x_d (the run's span, for the start check's tracking bound).
+
+    The rules of the module docstring, per sample: P_need = (m·|ẍ_d| + B·|ẋ_d| + F_d)/A;
+    v_cap = max(k_t·u_max·√max(Ps − P_need, 0) − C_t·P_need, 0)/A against |ẋ_d| + v_d; the force
+    m·|ẍ_d| + B·|ẋ_d| + F_d against Ps·A; |x_d| against half the stroke. A ratio is 0 where
+    nothing is needed and inf where the capacity is 0."""
+    stall = Ps * A
+    lo, hi = np.inf, -np.inf
+    for k in range(x.shape[0]):
+        pos, vel, acc = x[k, 0], abs(x[k, 1]), abs(x[k, 2])
+        lo, hi = min(lo, pos), max(hi, pos)
+        force_need = m * acc + B * vel + force_d
+        p_need = force_need / A
+        root = math.sqrt(max(Ps - p_need, 0.0))
+        v_cap = max(kt * u_max * root - Ct * p_need, 0.0) / A
+        for row, need, cap in ((VELOCITY, vel + speed_d, v_cap), (FORCE, force_need, stall),
+                               (TRAVEL, abs(pos), half_stroke)):
+            ratio = need / cap if need > 0.0 else 0.0
+            if ratio != ratio:  # NaN: capacity and need both without a finite quotient
+                ratio = np.inf
+            if k == 0 or ratio > out[row, 0]:  # strictly: the first of equal ratios stays
+                out[row, 0], out[row, 1], out[row, 2], out[row, 3] = ratio, need, cap, k
+    return lo, hi
+
+
 def _check(name: str, need: np.ndarray, capacity: np.ndarray, t: np.ndarray, unit: str, allowed: float) -> LimitCheck:
     worst = _Worst(name, unit, allowed)
     worst.add(need, capacity, t)
@@ -328,19 +370,17 @@ def feasibility(plant, reference, duration=None, *, stroke=None, dt: float = PAP
     worst_force = _Worst("force", "N", allowed)
     worst_travel = None if half_stroke is None else _Worst("travel", "m", 1.0)
     lowest, highest, first = math.inf, -math.inf, None
+    worst = np.empty((3, 4))
     for t, x in _reference_samples(ref, n + 1, dt):
         if first is None:
             first = x[0]
-        pos, vel, acc = np.abs(x[:, 0]), np.abs(x[:, 1]), np.abs(x[:, 2])
-        lowest, highest = min(lowest, float(x[:, 0].min())), max(highest, float(x[:, 0].max()))
-        force_need = plant.m * acc + plant.B * vel + force_d
-        p_need = force_need / plant.A
-        root = np.sqrt(np.maximum(plant.Ps - p_need, 0.0))
-        v_cap = np.maximum(plant.kt * plant.u_max * root - plant.Ct * p_need, 0.0) / plant.A
-        worst_velocity.add(vel + speed_d, v_cap, t)
-        worst_force.add(force_need, plant.Ps * plant.A, t)
-        if worst_travel is not None:
-            worst_travel.add(pos, half_stroke, t)
+        lo, hi = worst_samples(x, plant.m, plant.B, plant.A, plant.Ps, plant.kt, plant.u_max, plant.Ct, force_d,
+                               speed_d, math.inf if half_stroke is None else half_stroke, worst)
+        lowest, highest = min(lowest, lo), max(highest, hi)
+        for limit, row in ((worst_velocity, VELOCITY), (worst_force, FORCE), (worst_travel, TRAVEL)):
+            if limit is not None:
+                ratio, need, capacity, k = worst[row]
+                limit.take(ratio, need, capacity, t[int(k)])
     velocity, force = worst_velocity.check(), worst_force.check()
     travel = None if worst_travel is None else worst_travel.check()
     start = None
