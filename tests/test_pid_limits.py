@@ -97,6 +97,30 @@ def test_the_half_hertz_pid_on_the_family_against_the_default(limits):
     assert round(min(ratios), 1) == 1.2 and round(max(ratios), 1) == 4.5
 
 
+def test_the_half_hertz_pid_keeps_the_papers_plant_sized_references_within_a_few_per_cent(limits):
+    """docs ("What a PID with accepted margins can track"): the cylinders table's PID on the
+    paper's plant is the class default (18 % and 15.5 % of the amplitude on sine2 and p2p sized
+    to it); the PID of the |S| floor at 0.5 Hz, which meets the same margin rule, keeps both
+    within a few per cent, and at sine2's own frequency (π/2 rad/s) no PID of the grid meeting
+    the rule does better than its |S| = 0.063."""
+    slow, _ = limits
+    plant = hs.PlantParams()
+    share = {}
+    for name in ("sine2", "p2p"):
+        ref = hs.reference(name, plant=plant)
+        amplitude = max(abs(w[1]) for w in ref.waypoints) if name == "p2p" else ref.amplitude
+        for label, ctrl in (("default", hs.PID()), ("best", slow.pid)):
+            r = hs.simulate(plant, ctrl, ref)
+            assert r.status == "ok", (name, label)
+            share[name, label] = hs.metrics(r)["steady_max_abs_error"] / amplitude
+    assert round(100 * share["sine2", "default"]) == 18 and round(100 * share["p2p", "default"], 1) == 15.5
+    assert round(100 * share["sine2", "best"], 1) == 3.8 and round(100 * share["p2p", "best"], 1) == 2.2
+    (at_sine2,) = pid_tracking_limits(plant, omegas=(hs.reference("sine2", plant=plant).omega,))
+    assert round(at_sine2.sensitivity, 3) == 0.063
+    assert at_sine2.sensitivity == pytest.approx(_sensitivity_python_control(slow.pid, at_sine2.omega), rel=1e-9)
+    assert round(_sensitivity_python_control(hs.PID(), at_sine2.omega), 2) == 0.29  # the default
+
+
 def test_on_the_undamped_cylinder_no_pid_of_the_grid_is_even_stable():
     """hopsan_position_servo (B = Ct = 0, its valve critically centred in eq. 5): the linearised
     resonance sits on the imaginary axis and no PID moves it left (docs)."""
