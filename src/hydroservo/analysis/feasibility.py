@@ -232,7 +232,6 @@ class _Worst:
         return LimitCheck(name=self.name, need=self.need, capacity=self.capacity, ratio=self.ratio,
                           met=bool(self.ratio <= self.allowed), t=self.t, unit=self.unit, allowed=self.allowed)
 
-
     def take(self, ratio: float, need: float, capacity: float, t: float) -> None:
         """A chunk's worst sample (:func:`worst_samples`), kept where it is worse than the earlier ones'."""
         if self.ratio is None or ratio > self.ratio:
@@ -296,7 +295,8 @@ def _reference_samples(ref, n: int, dt: float):
             t = sample_times(n, dt, a, min(n, a + FEASIBILITY_CHUNK))
             yield t, _evaluate_reference(ref, t)  # not remembered: a slice's key would be a grid's from 0
         return
-    # the samples and the derived needs (about 16 floats a sample)
+    # the samples, their times and what evaluating them takes (a spline's temporaries): 16 floats
+    # a sample bound it
     check_memory(8 * 16 * n, n=n, dt=dt, keep_series=False)
     t = sample_times(n, dt)
     yield t, evaluate_reference(ref, t)
