@@ -51,7 +51,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
 from .. import _validate as v
 from ..errors import ParameterError, ParameterTypeError
@@ -61,6 +60,7 @@ from ..simulation.execute import as_reference
 from ..simulation.inputs import EVAL_CHUNK, PURE_REFERENCES, _evaluate_reference, evaluate_reference, sample_times
 from ..simulation.memory import check_memory
 from ..simulation.settings import PAPER_DT, RunSettings, tracking_bound_of_span
+from .limits_kernel import FORCE, TRAVEL, VELOCITY, limit_ratio, worst_samples
 
 __all__ = ["DEFAULT_MARGIN", "LIMITS", "Feasibility", "LimitCheck", "feasibility", "run_feasibility"]
 
@@ -204,14 +204,6 @@ def _stroke(plant, stroke) -> float | None:
     return value
 
 
-def _ratios(need: np.ndarray, capacity) -> np.ndarray:
-    """need / capacity per sample: 0 where nothing is needed, inf where the capacity is 0 or the
-    quotient is undefined."""
-    with np.errstate(divide="ignore", invalid="ignore"):
-        ratio = np.where(need > 0.0, need / capacity, 0.0)
-    return np.where(np.isnan(ratio), math.inf, ratio)
-
-
 class _Worst:
     """The sample with the largest need / capacity of one limit, over the reference's chunks in
     time order: the first such sample, as ``np.argmax`` over the whole run picks it."""
@@ -220,63 +212,15 @@ class _Worst:
         self.name, self.unit, self.allowed = name, unit, allowed
         self.ratio = self.need = self.capacity = self.t = None
 
-    def add(self, need, capacity, t: np.ndarray) -> None:
-        need = np.asarray(need, dtype=float)
-        capacity = np.broadcast_to(np.asarray(capacity, dtype=float), need.shape)
-        ratio = _ratios(need, capacity)
-        k = int(np.argmax(ratio))
-        if self.ratio is None or ratio[k] > self.ratio:  # strictly: an earlier chunk's equal ratio stays
-            self.ratio, self.need, self.capacity, self.t = float(ratio[k]), float(need[k]), float(capacity[k]), float(t[k])
+    def take(self, ratio: float, need: float, capacity: float, t: float) -> None:
+        """A chunk's worst sample (:func:`~.limits_kernel.worst_samples`), kept where it is worse
+        than the earlier chunks' (strictly: an earlier equal ratio stays)."""
+        if self.ratio is None or ratio > self.ratio:
+            self.ratio, self.need, self.capacity, self.t = float(ratio), float(need), float(capacity), float(t)
 
     def check(self) -> LimitCheck:
         return LimitCheck(name=self.name, need=self.need, capacity=self.capacity, ratio=self.ratio,
                           met=bool(self.ratio <= self.allowed), t=self.t, unit=self.unit, allowed=self.allowed)
-
-    def take(self, ratio: float, need: float, capacity: float, t: float) -> None:
-        """A chunk's worst sample (:func:`worst_samples`), kept where it is worse than the earlier ones'."""
-        if self.ratio is None or ratio > self.ratio:
-            self.ratio, self.need, self.capacity, self.t = float(ratio), float(need), float(capacity), float(t)
-
-
-#: Rows of :func:`worst_samples`' output: the limits it checks sample by sample.
-VELOCITY, FORCE, TRAVEL = 0, 1, 2
-
-
-@njit(cache=True, error_model="numpy")
-def worst_samples(x, m, B, A, Ps, kt, u_max, Ct, force_d, speed_d, half_stroke, out):
-    """The velocity, force and travel limits over the reference samples ``x`` (rows x_d, ẋ_d,
-    ẍ_d, x⃛_d): for each, the first sample where need / capacity is largest, written to
-    ``out[limit] = (ratio, need, capacity, k)`` (rows :data:`VELOCITY`, :data:`FORCE`,
-    :data:`TRAVEL`; ``half_stroke`` inf: no stroke, the travel row unread). Returns the lowest
-    and highest x_d (the run's span, for the start check's tracking bound).
-
-    The rules of the module docstring, per sample: P_need = (m·|ẍ_d| + B·|ẋ_d| + F_d)/A;
-    v_cap = max(k_t·u_max·√max(Ps − P_need, 0) − C_t·P_need, 0)/A against |ẋ_d| + v_d; the force
-    m·|ẍ_d| + B·|ẋ_d| + F_d against Ps·A; |x_d| against half the stroke. A ratio is 0 where
-    nothing is needed and inf where the capacity is 0."""
-    stall = Ps * A
-    lo, hi = np.inf, -np.inf
-    for k in range(x.shape[0]):
-        pos, vel, acc = x[k, 0], abs(x[k, 1]), abs(x[k, 2])
-        lo, hi = min(lo, pos), max(hi, pos)
-        force_need = m * acc + B * vel + force_d
-        p_need = force_need / A
-        root = math.sqrt(max(Ps - p_need, 0.0))
-        v_cap = max(kt * u_max * root - Ct * p_need, 0.0) / A
-        for row, need, cap in ((VELOCITY, vel + speed_d, v_cap), (FORCE, force_need, stall),
-                               (TRAVEL, abs(pos), half_stroke)):
-            ratio = need / cap if need > 0.0 else 0.0
-            if ratio != ratio:  # NaN: capacity and need both without a finite quotient
-                ratio = np.inf
-            if k == 0 or ratio > out[row, 0]:  # strictly: the first of equal ratios stays
-                out[row, 0], out[row, 1], out[row, 2], out[row, 3] = ratio, need, cap, k
-    return lo, hi
-
-
-def _check(name: str, need: np.ndarray, capacity: np.ndarray, t: np.ndarray, unit: str, allowed: float) -> LimitCheck:
-    worst = _Worst(name, unit, allowed)
-    worst.add(need, capacity, t)
-    return worst.check()
 
 
 #: Samples per slice of a long analytic reference checked by :func:`feasibility` (the slices of
@@ -388,7 +332,9 @@ def feasibility(plant, reference, duration=None, *, stroke=None, dt: float = PAP
     if v0 > 0.0:  # moving at t = 0 while the cylinder is at rest: catch up within the tracking bound
         bound = tracking_bound_of_span(highest - lowest, plant)  # the default bound of the run
         need = plant.m * v0 * v0 / (2.0 * bound) + plant.B * v0 + force_d
-        start = _check("start", np.array([need]), plant.Ps * plant.A, np.zeros(1), "N", allowed)
+        worst_start = _Worst("start", "N", allowed)
+        worst_start.take(limit_ratio(need, plant.Ps * plant.A), need, plant.Ps * plant.A, 0.0)
+        start = worst_start.check()
     name = getattr(ref, "name", type(ref).__name__)
     return Feasibility(velocity=velocity, force=force, travel=travel, margin=margin, reference=str(name),
                        duration=duration, dt=dt, disturbance=dist is not None, start=start)

@@ -11,7 +11,7 @@ from pathlib import Path
 from .. import registry
 from .._version import __version__
 from ..errors import HydroservoWarning, UsageError
-from ..simulation.memory import SAFE_SHARE, MemoryBudgetError, gigabytes
+from ..simulation.memory import SAFE_SHARE, MemoryBudgetError, check_memory, estimate_bytes, gigabytes
 from ..signals.references import EXTRA_REFERENCE_NAMES, REFERENCE_NAMES
 from ..signals.sampled import CSV_MAX_DURATION, CSV_MAX_SAMPLE_SPACING, CSV_TIME_UNITS
 from .common import (EXIT_FAILED, EXIT_OK, PROG, Formatter, add_config_options, add_default_out_options,
@@ -80,14 +80,11 @@ def _check_series_memory(scenario, decimate: int) -> None:
     scalar series, one RK4 step per sample; :func:`hydroservo.simulation.memory.estimate_bytes`),
     before the reference's feasibility is checked over the whole duration. The run checks its
     full estimate itself."""
-    from ..simulation.memory import check_memory, estimate_bytes
-
     s = scenario.settings
     n = int(round(scenario.duration / s.dt)) + 1
     rows = (n - 1) // decimate + 1
     check_memory(estimate_bytes(n, 1, n_refs=1, n_tables=0, runs_kept=1, rows=rows, width=3 + 4), n=n, dt=s.dt,
                  keep_series=True)
-
 
 
 #: The warning code of a reference that needs more than the cylinder has.
