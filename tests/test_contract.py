@@ -317,6 +317,10 @@ def test_strict_raises_a_parameter_type_error_naming_the_failures():
             hs.check_controller(cls, strict=True)
     assert isinstance(info.value, hs.ParameterTypeError)
     assert [c.name for c in info.value.failures] == ["step"] and not info.value.report.ok
+    import pickle
+
+    back = pickle.loads(pickle.dumps(info.value))  # a worker's error reaches the caller whole
+    assert type(back) is hs.ControllerContractError and str(back) == str(info.value)
 
 
 # --------------------------------------------------------------------------- the loop reads the declaration

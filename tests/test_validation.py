@@ -221,6 +221,24 @@ def test_error_carries_field_value_and_allowed():
     assert "> 0" in err.allowed
 
 
+def test_errors_survive_pickling_with_their_fields():
+    """What a worker process (a Dask sweep, a forked drawing process) raises reaches the caller
+    as the same class, message and fields."""
+    import pickle
+
+    from hydroservo.simulation.memory import MemoryBudgetError
+
+    for err in (ParameterError("PlantParams.m", -40.0, "a number > 0"),
+                hs.ParameterTypeError("plant", 3, "a hydroservo.PlantParams"),
+                MemoryBudgetError("use a shorter duration", estimate=10**12, available=10**9, samples=2 * 10**9,
+                                  dt=5e-4, keep_series=True)):
+        back = pickle.loads(pickle.dumps(err))
+        assert type(back) is type(err) and str(back) == str(err)
+        assert (back.field, back.value, back.allowed) == (err.field, err.value, err.allowed)
+    assert (back.estimate, back.available, back.samples, back.dt, back.keep_series) == \
+        (10**12, 10**9, 2 * 10**9, 5e-4, True)
+
+
 def test_valid_boundary_values_are_accepted():
     """The limits themselves, where allowed, are not errors."""
     hs.PlantParams(B=0.0, Ct=0.0)

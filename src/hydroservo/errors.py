@@ -32,6 +32,9 @@ class ParameterError(HydroservoError, ValueError):
         self.allowed = allowed
         super().__init__(f"{field} = {value!r} is not allowed: {allowed}")
 
+    def __reduce__(self):  # pickled with its fields (a Dask worker's error reaches the client whole)
+        return type(self), (self.field, self.value, self.allowed)
+
 
 class ParameterTypeError(HydroservoError, TypeError):
     """A parameter has the wrong type."""
@@ -41,6 +44,9 @@ class ParameterTypeError(HydroservoError, TypeError):
         self.value = value
         self.allowed = allowed
         super().__init__(f"{field} = {value!r} has the wrong type: expected {allowed}")
+
+    def __reduce__(self):
+        return type(self), (self.field, self.value, self.allowed)
 
 
 class ConfigError(HydroservoError, ValueError):

@@ -146,8 +146,6 @@ def cmd_run(args) -> int:
         else:
             result = scenario.simulate(decimate=args.decimate)
     except MemoryBudgetError as err:  # the ways out, as this command's flags
-        if err.estimate is None:
-            raise
         ways = ("--metrics-only, --decimate N (keep every N-th sample) or a shorter --duration" if err.keep_series
                 else "a shorter --duration (a noisy run, or a reference read from a file, is not streamed)")
         raise UsageError(f"a duration of {err.samples * err.dt:g} s is too long for this machine: {err.samples} "

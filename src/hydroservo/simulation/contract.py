@@ -74,6 +74,9 @@ class ControllerContractError(ParameterTypeError):
         Exception.__init__(self, f"controller {report.controller} does not meet the controller contract "
                                  f"({', '.join(c.name for c in self.failures)} failed): {text}")
 
+    def __reduce__(self):
+        return type(self), (self.report,)
+
 
 def check_controller(controller, *, strict: bool = False, run: bool = True) -> ContractReport:
     """Run a registered controller through the controller↔loop contract.

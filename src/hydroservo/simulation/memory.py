@@ -36,11 +36,20 @@ class MemoryBudgetError(ParameterError):
     ``samples`` (per run), ``dt`` [s] and ``keep_series`` (whether time series were to be
     kept), so that a caller with other ways out (a command's flags) can name them."""
 
-    estimate: int | None = None
-    available: int | None = None
-    samples: int | None = None
-    dt: float | None = None
-    keep_series: bool | None = None
+    def __init__(self, allowed: str, *, estimate: int, available: int, samples: int, dt: float, keep_series: bool):
+        self.estimate, self.available, self.samples, self.dt, self.keep_series = (estimate, available, samples, dt,
+                                                                                  keep_series)
+        super().__init__("duration", samples * dt, allowed)
+
+    def __reduce__(self):
+        return _memory_budget_error, (self.allowed, self.estimate, self.available, self.samples, self.dt,
+                                      self.keep_series)
+
+
+def _memory_budget_error(allowed, estimate, available, samples, dt, keep_series) -> MemoryBudgetError:
+    """A :class:`MemoryBudgetError` from its pickled fields."""
+    return MemoryBudgetError(allowed, estimate=estimate, available=available, samples=samples, dt=dt,
+                             keep_series=keep_series)
 
 
 def available_bytes() -> int | None:
@@ -85,9 +94,7 @@ def check_memory(estimate: int, *, n: int, dt: float, keep_series: bool, availab
         return
     ways = ("keep='metrics' (simulate_batch), decimate=N, or a shorter duration" if keep_series
             else "a shorter duration, or several shorter runs")
-    err = MemoryBudgetError(
-        "duration", (n - 1) * dt,
+    raise MemoryBudgetError(
         f"what this machine can hold: {n - 1} samples at dt = {dt:g} s need about {gigabytes(estimate)}, more than "
-        f"{SAFE_SHARE:.0%} of the {gigabytes(avail)} available; use {ways}")
-    err.estimate, err.available, err.samples, err.dt, err.keep_series = estimate, avail, n - 1, dt, keep_series
-    raise err
+        f"{SAFE_SHARE:.0%} of the {gigabytes(avail)} available; use {ways}",
+        estimate=estimate, available=avail, samples=n - 1, dt=dt, keep_series=keep_series)
