@@ -57,7 +57,7 @@ from ..errors import ParameterError, ParameterTypeError
 from ..plants.cylinder import PlantParams
 from ..signals.disturbances import SineDisturbance
 from ..simulation.execute import as_reference
-from ..simulation.inputs import EVAL_CHUNK, PURE_REFERENCES, _evaluate_reference, evaluate_reference, sample_times
+from ..simulation.inputs import EVAL_CHUNK, PURE_REFERENCES, evaluate_reference, reference_rows, sample_times
 from ..simulation.memory import check_memory
 from ..simulation.settings import PAPER_DT, RunSettings, tracking_bound_of_span
 from .limits_kernel import FORCE, TRAVEL, VELOCITY, limit_ratio, worst_samples
@@ -235,9 +235,10 @@ def _reference_samples(ref, n: int, dt: float):
     (refused, as a run would be, past what the machine can hold). A short analytic reference is
     the simulation's remembered evaluation (:func:`~hydroservo.simulation.inputs.evaluate_reference`)."""
     if type(ref) in PURE_REFERENCES and n > FEASIBILITY_CHUNK:
+        memo: dict = {}
         for a in range(0, n, FEASIBILITY_CHUNK):
-            t = sample_times(n, dt, a, min(n, a + FEASIBILITY_CHUNK))
-            yield t, _evaluate_reference(ref, t)  # not remembered: a slice's key would be a grid's from 0
+            b = min(n, a + FEASIBILITY_CHUNK)
+            yield sample_times(n, dt, a, b), reference_rows(ref, n, dt, a, b, memo)  # a streamed run's rows
         return
     # the samples, their times and what evaluating them takes (a spline's temporaries): 16 floats
     # a sample bound it

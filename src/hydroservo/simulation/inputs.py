@@ -66,7 +66,8 @@ PURE_REFERENCES = (Sine, MultiSine, PointToPoint)
 #: Two slices, not four: a segment's reference rows (16 MiB) then stay under glibc's largest
 #: dynamic mmap threshold (32 MiB), so the memory of one segment is reused for the next instead
 #: of being mapped afresh and faulted in page by page (the printed PID's 20 M-sample run at
-#: Ts = 1 µs: 300,000 page faults → 17,000, 4.4 → 3.3 s; docs/performance.md, "Long runs").
+#: Ts = 1 µs, with the shared table slice that :func:`table_rows` keeps: 300,241 page faults →
+#: 8,693, 3.9-4.4 → 3.0-3.6 s; docs/performance.md, "Long runs").
 STREAM_SAMPLES = 2 * EVAL_CHUNK
 
 
@@ -212,9 +213,11 @@ def _chunks(evaluate, total: int, a: int, b: int, memo: dict | None = None, key=
     return parts[0] if len(parts) == 1 else np.concatenate(parts)
 
 
-def reference_rows(ref, n: int, dt: float, a: int, b: int) -> np.ndarray:
-    """Rows ``a … b−1`` of :func:`evaluate_reference` (``ref, n=n, dt=dt``), of an analytic reference."""
-    return _chunks(lambda c0, c1: _evaluate_reference(ref, sample_times(n, dt, c0, c1)), n, a, b)
+def reference_rows(ref, n: int, dt: float, a: int, b: int, memo: dict | None = None) -> np.ndarray:
+    """Rows ``a … b−1`` of :func:`evaluate_reference` (``ref, n=n, dt=dt``), of an analytic reference;
+    ``memo``: a dict that the calls for consecutive rows share (:func:`_chunks`: a slice that two
+    calls need is evaluated once)."""
+    return _chunks(lambda c0, c1: _evaluate_reference(ref, sample_times(n, dt, c0, c1)), n, a, b, memo)
 
 
 def table_rows(specs: list, n: int, dt: float, nsub: int, a: int, b: int, memo: dict | None = None):
