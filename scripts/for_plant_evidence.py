@@ -21,7 +21,7 @@ from pathlib import Path
 
 import hydroservo as hs
 from hydroservo import registry
-from hydroservo.analysis.margins import loop_margins
+from hydroservo.linear.margins import loop_margins
 from hydroservo.config import load_config
 from hydroservo.controllers.interface import plant_time_scales, scaled_rate, valve_speed
 from hydroservo.controllers.pid_design import loop_design

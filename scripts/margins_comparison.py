@@ -33,9 +33,9 @@ from pathlib import Path
 import numpy as np
 
 import hydroservo as hs
-from hydroservo.analysis import margins as mg
+from hydroservo.linear import margins as mg
 from hydroservo.config import load_config
-from hydroservo.experiments.tuning.constraints import margin_violation
+from hydroservo.linear.margins import margin_violation
 
 CYLINDERS = Path(__file__).resolve().parents[1] / "examples" / "cylinders"
 DTS = (5e-4, 1e-3)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import hydroservo as hs
-from hydroservo.analysis.linear import pid_loop_matrix, pid_spectral_radius
+from hydroservo.linear.loop import pid_loop_matrix, pid_spectral_radius
 from hydroservo.controllers.fofa import PAPER_GAMMA
 from hydroservo.controllers.lofc import PAPER_LOFC_GAMMA
 from hydroservo.signals.references import blend7

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import hydroservo as hs
-from hydroservo.analysis import linear as analysis
+from hydroservo.linear import loop as analysis
 from hydroservo.experiments import envelope
 from hydroservo.plants.cylinder import PlantParams
 from hydroservo.experiments.studies import fairness

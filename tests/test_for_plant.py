@@ -14,11 +14,11 @@ import pytest
 
 import hydroservo as hs
 from hydroservo import registry
-from hydroservo.analysis.margins import loop_margins
+from hydroservo.linear.margins import loop_margins
 from hydroservo.config import load_config
 from hydroservo.controllers import interface
 from hydroservo.controllers import pid_design
-from hydroservo.experiments.tuning.constraints import margin_violation
+from hydroservo.linear.margins import margin_violation
 from hydroservo.fields import ParamSet, param, paramset
 from hydroservo.simulation.settings import RunSettings
 
@@ -278,6 +278,6 @@ def test_the_margin_rule_is_judged_at_the_sampling_period_it_is_given():
     assert pid_design.design_violation(plant, pid, 1.0, 1.0) == 0.0
     assert pid_design.design_violation(plant, pid, 1.0, 1.0, 5e-4) == 0.0
     slow = pid_design.design_violation(plant, pid, 1.0, 1.0, 5e-3)
-    from hydroservo.experiments.tuning.constraints import margin_violation
+    from hydroservo.linear.margins import margin_violation
 
     assert slow > 0.0 and slow == margin_violation(loop_margins(plant, pid, 5e-3, 1))  # the delayed loop fails

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import hydroservo as hs
-from hydroservo.analysis.linear import analyze_pid_loop
+from hydroservo.linear.loop import analyze_pid_loop
 
 from test_pidff import linear_plant
 
@@ -59,7 +59,7 @@ def test_the_default_loops_are_not_conditionally_stable(ctrl, delay):
     read the default PID as conditionally stable below × 1.8e-10)."""
     import control
 
-    from hydroservo.analysis.margins import open_loop
+    from hydroservo.linear.margins import open_loop
 
     m = hs.loop_margins(hs.PlantParams(), ctrl, DT, delay)
     assert m.stable and m.lower_gain_margin == 0.0 and not m.conditionally_stable
@@ -78,7 +78,7 @@ def test_the_margins_are_python_control_s_where_it_finds_the_crossings():
 
     import control
 
-    from hydroservo.analysis.margins import open_loop
+    from hydroservo.linear.margins import open_loop
     from hydroservo.config import load_config
 
     root = Path(__file__).resolve().parent.parent / "examples" / "cylinders"
@@ -154,7 +154,7 @@ def test_one_stability_margins_call_gives_control_margin_s_choice(ctrl, delay):
 
     import control
 
-    from hydroservo.analysis.margins import margin_choice, open_loop
+    from hydroservo.linear.margins import margin_choice, open_loop
 
     loop = open_loop(hs.PlantParams(), ctrl, DT, delay)
     with warnings.catch_warnings():
@@ -180,7 +180,7 @@ def test_pressure_feedback_enters_the_loop_and_bad_inputs_are_refused():
 def test_the_batched_response_is_python_control_s():
     import control
 
-    from hydroservo.analysis.margins import frequency_response, open_loop
+    from hydroservo.linear.margins import frequency_response, open_loop
 
     for ctrl, delay in ((hs.PID(), 0), (hs.PIDFF(kp_L=1e-9), 1)):
         loop = open_loop(hs.PlantParams(), ctrl, DT, delay)
@@ -199,9 +199,9 @@ def test_a_low_crossover_python_control_misses_is_found_and_judged():
 
     import control
 
-    from hydroservo.analysis.margins import open_loop
+    from hydroservo.linear.margins import open_loop
     from hydroservo.config import load_config
-    from hydroservo.experiments.tuning.constraints import margin_violation
+    from hydroservo.linear.margins import margin_violation
 
     plant = load_config(Path(__file__).resolve().parent.parent / "examples" / "cylinders" / "esposito_ex17_2.toml").plant
     weak = hs.PID(kp=8.78, ki=22.9, kd=0.662, tau_d=1.6e-6, u_max=10.0)
@@ -223,7 +223,7 @@ def test_a_low_crossover_python_control_misses_is_found_and_judged():
 def test_every_gain_crossover_of_the_default_pid_is_listed():
     """The default PID's loop crosses |L| = 1 three times (the test reasons of its lost-tracking
     xfails quote the lowest); an independent grid finds the same three."""
-    from hydroservo.analysis.margins import open_loop
+    from hydroservo.linear.margins import open_loop
 
     m = hs.loop_margins(hs.PlantParams(), hs.PID(), DT, 0)
     loop = open_loop(hs.PlantParams(), hs.PID(), DT, 0)

@@ -19,7 +19,7 @@ import pytest
 from hypothesis import given, settings, strategies as st
 
 import hydroservo as hs
-from hydroservo.analysis.linear import pid_loop, plant_ss
+from hydroservo.linear.loop import pid_loop, plant_ss
 from hydroservo.config import load_config
 from hydroservo.analysis.pid_limits import gain_grid, pid_tracking_limits, screened
 from hydroservo.controllers.pid_design import design_violation

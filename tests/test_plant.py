@@ -9,7 +9,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 import hydroservo as hs
-from hydroservo.analysis.linear import linearize
+from hydroservo.linear.loop import linearize
 
 from _core_helpers import physical_rhs, solve_zoh, zero_crossings
 

@@ -23,7 +23,7 @@ from hydroservo.experiments.studies.reproduction import DelayRecord, MainRecord,
 
 CASES, CONTROLLERS = studies.CASES, studies.CONTROLLERS
 COMPUTING_MODULES = {"numpy", "scipy", "numba", "matplotlib", "hydroservo.simulation.batch", "hydroservo.simulation.single",
-                     "hydroservo.outcomes.metrics", "hydroservo.analysis.linear", "hydroservo.simulation.execute", "hydroservo.simulation.kernel",
+                     "hydroservo.outcomes.metrics", "hydroservo.linear.loop", "hydroservo.simulation.execute", "hydroservo.simulation.kernel",
                      "hydroservo.simulation.groups", "hydroservo.simulation.streaming", "hydroservo.simulation.noise"}
 
 

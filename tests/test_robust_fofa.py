@@ -19,7 +19,7 @@ import pytest
 
 import hydroservo as hs
 from hydroservo.experiments import envelope as env
-from hydroservo.analysis.linear import regressor_excitation
+from hydroservo.analysis.regressor import regressor_excitation
 from hydroservo.controllers.fofa import DEFAULT_THETA_MAX, DEFAULT_THETA_MIN
 from hydroservo.errors import ParameterError
 from hydroservo.signals.references import reference

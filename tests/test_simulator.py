@@ -303,7 +303,7 @@ def test_logged_valve_root_is_the_root_of_eq5_at_the_measured_pressure(plant):
 def test_smooth_loop_regressor_is_collinear_along_theta(plant):
     """θᵀΦ = ẋ3 − d is small along a smooth tracking run, so Φ1 ≈ −(θ2/θ1)Φ2 − (θ3/θ1)Φ3 and the
     weakest direction of the scaled Gram matrix is the common scale of θ (LOFC: smooth u)."""
-    from hydroservo.analysis.linear import regressor_excitation
+    from hydroservo.analysis.regressor import regressor_excitation
 
     ex = regressor_excitation(hs.simulate(plant, hs.LOFC(), "sine2"), window=10.0)
     assert ex["r2_phi1_on_phi23"] > 0.99
@@ -313,7 +313,7 @@ def test_smooth_loop_regressor_is_collinear_along_theta(plant):
 
 
 def test_regressor_excitation_refuses_a_pid_run(plant):
-    from hydroservo.analysis.linear import regressor_excitation
+    from hydroservo.analysis.regressor import regressor_excitation
 
     with pytest.raises(hs.ParameterError, match="result"):
         regressor_excitation(hs.simulate(plant, hs.PID(), "sine2", duration=1.0))

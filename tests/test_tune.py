@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import hydroservo as hs
-from hydroservo.analysis import linear as analysis
+from hydroservo.linear import loop as analysis
 from hydroservo.cli import main
 from hydroservo.config import load_config
 from hydroservo.controllers import FOFA, PID
@@ -364,7 +364,7 @@ def test_a_tiny_pid_tune_meets_the_margins_and_the_previous_default_does_not():
 
 
 def test_the_margin_penalty_grows_with_the_shortfall():
-    from hydroservo.analysis.margins import LoopMargins
+    from hydroservo.linear.margins import LoopMargins
     from hydroservo.experiments.tuning.constraints import margin_violation
 
     def lm(up=4.0, low=0.0, pm=60.0, rho=0.99):

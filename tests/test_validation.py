@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import hydroservo as hs
-from hydroservo.analysis.linear import linearize, pid_loop_matrix
+from hydroservo.linear.loop import linearize, pid_loop_matrix
 from hydroservo.errors import HydroservoError, ParameterError, ParameterTypeError
 from hydroservo.analysis.theorem1 import check_gains
 from hydroservo.experiments.scenario import make_controller, run_scenario

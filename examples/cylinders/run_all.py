@@ -31,7 +31,7 @@ import time
 from pathlib import Path
 
 import hydroservo as hs
-from hydroservo.analysis.linear import analyze_pid_loop
+from hydroservo.linear.loop import analyze_pid_loop
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from table import cylinders
@@ -58,7 +58,7 @@ PID_FACTORS = (1.0, 0.3, 0.1, 0.03, 0.01)
 def scaled_pid(p: hs.PlantParams) -> tuple[hs.PID, float, bool]:
     """The default PID divided by the cylinder's velocity gain relative to the paper's, times the
     largest factor of :data:`PID_FACTORS` for which the linearised sampled loop at rest is stable
-    (``hydroservo.analysis.linear.analyze_pid_loop``, spectral radius < 1, no delay); returns
+    (``hydroservo.linear.loop.analyze_pid_loop``, spectral radius < 1, no delay); returns
     (pid, factor, stable). Where none is stable (an undamped linearisation: B = Ct = 0 leaves no
     s³ term in the loop's characteristic polynomial, whatever the gains) the factor is 1."""
     d = hs.PID()

@@ -39,7 +39,7 @@ from .outcomes.verdict import RunWarning, assess
 from .analysis.identification import IdentificationResult, identify
 from .experiments.excitation import excitation
 from .analysis.feasibility import Feasibility, feasibility
-from .analysis.margins import LoopMargins, loop_margins
+from .linear.margins import LoopMargins, loop_margins
 from .analysis.pid_limits import PidCompletions, PidLimit, pid_completions, pid_tracking_limits
 from .controllers.pid_design import DesignWarning
 

@@ -33,8 +33,8 @@ from .. import _validate as v
 from ..controllers import PID
 from ..errors import ParameterError
 from ..plants.cylinder import PlantParams
-from .linear import pid_controller_ss, sampled_plant
-from .margins import frequency_response
+from ..linear.loop import pid_controller_ss, sampled_plant
+from ..linear.margins import frequency_response
 
 __all__ = ["PidLimit", "pid_tracking_limits", "PidCompletions", "pid_completions", "gain_grid", "screened",
            "DEFAULT_GRID"]

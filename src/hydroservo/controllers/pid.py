@@ -7,6 +7,7 @@ from typing import NamedTuple
 from numba import njit
 
 from .. import status
+from ..linear.loop import LinearFeedback
 from ..fields import param, paramset
 from ..plants.cylinder import PlantParams, saturate
 from ..registry import ControllerState, register_controller
@@ -75,6 +76,10 @@ class PID(OffsetBlendParams):
         check_tolerance(cls.__name__, tolerance)
         check_design_plant(cls.__name__, plant)
         return cls(**{**feedback_design(cls(), plant), **changes})
+
+    def linear_feedback(self) -> LinearFeedback:
+        """The loop the linear analysis reads (:func:`hydroservo.loop_margins`): the gains alone."""
+        return LinearFeedback(self.kp, self.ki, self.kd, self.tau_d)
 
     @classmethod
     def paper_literal(cls) -> "PID":

@@ -12,8 +12,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..linear.loop import linearize
+from ..linear.margins import loop_margins, margin_violation
 from ..errors import HydroservoWarning
 from ..plants.cylinder import PlantParams
+from ..registry import PAPER_PLANT, entry_for_plant
+from ..simulation.settings import PAPER_DT
 
 __all__ = ["DesignWarning", "LoopDesign", "loop_design", "feedback_design", "shape_scaled", "flow_gain_ratio",
            "design_plant", "design_violation", "undamped", "damping_ratio", "pressure_feedback"]
@@ -84,8 +88,6 @@ def design_plant(plant: PlantParams) -> PlantParams:
     (a :class:`PlantParams` subclass: servo valve, two chambers) its paper-model core, the same
     fields without the model's own (the linearisation of :func:`hydroservo.loop_margins` is the
     paper model's; the spool lag or the chamber split is left out of the design)."""
-    from ..registry import PAPER_PLANT, entry_for_plant
-
     if entry_for_plant(plant).name == PAPER_PLANT:
         return plant
     return PlantParams(**{f.name: getattr(plant, f.name) for f in dataclasses.fields(PlantParams)})
@@ -95,10 +97,6 @@ def design_violation(plant: PlantParams, base, a: float, b: float, dt: float | N
     """The margin rule's violation (0: met) of ``base`` scaled by (a, b) on ``plant``: the worst of
     one sample of delay and none at the sampling period ``dt`` (default: the paper's Ts; the
     delayed loop first: it is the one that usually fails, and a failure needs no second loop)."""
-    from ..analysis.margins import loop_margins
-    from ..experiments.tuning.constraints import margin_violation
-    from ..simulation.settings import PAPER_DT
-
     c = base.replace(**shape_scaled(base, a, b))
     worst = 0.0
     for delay in (1, 0):
@@ -120,8 +118,6 @@ def undamped(plant: PlantParams) -> bool:
 def damping_ratio(plant: PlantParams) -> float:
     """ζ of the hydraulic mode of ``plant`` linearised at rest (the complex pair of eqs. 1, 2, 5:
     −Re λ / |λ|); 1 where the mode is not oscillatory."""
-    from ..analysis.linear import linearize
-
     lam = np.linalg.eigvals(linearize(plant)[0])
     pair = lam[np.abs(lam.imag) > 0.0]
     return float(-pair[0].real / abs(pair[0])) if pair.size else 1.0

@@ -17,6 +17,7 @@ from typing import NamedTuple
 from numba import njit
 
 from .. import status
+from ..linear.loop import LinearFeedback
 from ..fields import param, paramset
 from ..plants.cylinder import PlantParams, saturate
 from ..registry import register_controller
@@ -103,6 +104,11 @@ class PIDFF(OffsetBlendParams):
         # the feedback takes kp_L·P_L off u; accelerating the mass needs P_L = m·ẍ_d/A: fed forward
         ka += base.kp_L * plant.m / plant.A
         return cls(**{**feedback_design(base, plant), "kv": kv, "ka": ka, "kp_L": base.kp_L, **changes})
+
+    def linear_feedback(self) -> LinearFeedback:
+        """The loop the linear analysis reads (:func:`hydroservo.loop_margins`): the PID's gains
+        and the load-pressure feedback kp_L; the feed-forward acts outside the loop."""
+        return LinearFeedback(self.kp, self.ki, self.kd, self.tau_d, self.kp_L)
 
     def pid(self) -> PID:
         """The feedback part alone, as a :class:`~hydroservo.PID`."""

@@ -11,7 +11,7 @@ import time
 
 import numpy as np
 
-from ...analysis.linear import pid_spectral_radius
+from ...linear.loop import pid_spectral_radius
 from ...controllers import PID
 from ...plants.cylinder import PlantParams
 from .plan import DT, PID_DT_RANGE
@@ -48,10 +48,10 @@ def pid_stability() -> PidStabilityRecord:
 def loop_margins_study() -> LoopMarginsRecord:
     """GM, PM and Ms (:func:`hydroservo.loop_margins`) of the default PID and PIDFF on the paper's
     plant at Ts = :data:`DT`, without and with one sample of delay, and whether each meets the
-    tuner's margin rule (:func:`hydroservo.experiments.tuning.constraints.margin_violation`)."""
-    from ...analysis.margins import loop_margins
+    tuner's margin rule (:func:`hydroservo.linear.margins.margin_violation`)."""
+    from ...linear.margins import loop_margins
     from ...controllers import PIDFF
-    from ..tuning.constraints import MIN_GAIN_MARGIN_DB, MIN_PHASE_MARGIN_DEG, margin_violation
+    from ...linear.margins import MIN_GAIN_MARGIN_DB, MIN_PHASE_MARGIN_DEG, margin_violation
 
     plant, rows = PlantParams(), []
     for name, ctrl in (("pid", PID()), ("pidff", PIDFF())):

@@ -210,7 +210,7 @@ def pid_continuous_study(simulate_cases=PID_SIMULATED_CASES, stored: dict | None
     """The printed PID (4000, 2000, 4500): continuous-time poles, the sampled loop at 0.5 ms, the
     largest stable Ts (python-control), and runs at Ts = 1 µs (``simulate_cases`` now; the other
     cases from ``stored``, the data of :func:`run_tuning`)."""
-    from ...analysis.linear import (
+    from ...linear.loop import (
         analyze_pid_continuous,
         analyze_pid_loop,
         max_stable_dt,

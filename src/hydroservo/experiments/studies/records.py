@@ -192,7 +192,7 @@ class DisturbanceEstimateRecord:
 
 @dataclass(frozen=True)
 class ExcitationRecord:
-    """:func:`hydroservo.analysis.linear.regressor_excitation` of a default run."""
+    """:func:`hydroservo.analysis.regressor.regressor_excitation` of a default run."""
 
     case: str
     controller: str

@@ -24,7 +24,7 @@ from dataclasses import dataclass, field, fields, replace
 import numpy as np
 
 from ... import registry
-from ...analysis.linear import regressor_excitation
+from ...analysis.regressor import regressor_excitation
 from ...analysis.theorem1 import check_gains
 from ...controllers import FOFA, LOFC, PID
 from ...fields import field_specs

@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ...analysis.linear import regressor_excitation
+from ...analysis.regressor import regressor_excitation
 from ...analysis.theorem1 import check_gains
 from ...controllers import FOFA
 from ...controllers.fofa import NOMINAL_THETA, PAPER_K1, PAPER_K2

@@ -14,7 +14,7 @@ A tuning problem has three parts, each stated and recorded with the result:
   earlier it stops. A point whose reference its plant cannot follow (:func:`hydroservo.feasibility`)
   is skipped, named in the objective's text and charged to no candidate (:mod:`.objective`).
 * **constraints**: for a PID, the linearised sampled loop (python-control, through
-  :func:`hydroservo.analysis.linear.analyze_pid_loop`) is stable with a stated margin, spectral radius
+  :func:`hydroservo.linear.loop.analyze_pid_loop`) is stable with a stated margin, spectral radius
   ≤ 1 − ``stability_margin``, on every distinct (plant, Ts, delay) of the objective and on the
   nominal plant; a candidate that breaks it is not simulated and scores 10 × penalty × (1 + the
   excess). For FOFA, Theorem 1's conditions (:func:`hydroservo.analysis.theorem1.check_gains`) are checked

@@ -1,37 +1,23 @@
 """The constraints of a tuning problem: a PID's (PIDFF's) linearised sampled loop stable with a
-margin and, by default, with a gain margin ≥ :data:`MIN_GAIN_MARGIN_DB` and a phase margin ≥
-:data:`MIN_PHASE_MARGIN_DEG` without and with one sample of delay; Theorem 1's conditions for FOFA
-(:func:`constraint_report`).
+margin and, by default, meeting the margin rule of
+:func:`hydroservo.linear.margins.margin_violation` (a gain margin ≥ 6 dB up and down and a
+phase margin ≥ 30° at every crossover) without and with one sample of delay; Theorem 1's
+conditions for FOFA (:func:`constraint_report`).
 
-The margin rule, on every loop checked (each distinct plant and Ts of :func:`_loops`, delay 0
-and 1), through :func:`hydroservo.loop_margins`:
-
-* the loop is stable (spectral radius ≤ 1 − ``stability_margin``);
-* the upper gain margin (smallest critical gain factor above 1) is ≥ 10^(min_gm_db/20);
-* the loop is not conditionally stable within the same margin: a critical gain factor below 1
-  (python-control then reports GM < 1) must be ≤ 10^(−min_gm_db/20), i.e. the gain may also
-  shrink by ``min_gm_db`` before the loop goes unstable;
-* the phase margin at every gain crossover is ≥ ``min_pm_deg``.
-
-A candidate breaking one is not simulated: its violation (:func:`_violation`) is the largest over
-the loops of the sum of each broken condition's relative shortfall (each capped at 1), or
-3 + 100 × the spectral-radius excess for an unstable loop, so the penalty grows with it.
+The rule is checked on every loop (each distinct plant and Ts of :func:`_loops`, delay 0 and 1)
+through :func:`hydroservo.loop_margins`. A candidate breaking it is not simulated: its violation
+(:func:`_violation`) is the largest over the loops, so the penalty grows with the shortfall.
 """
 
 from __future__ import annotations
 
-import math
+import dataclasses
 
+from ...linear.loop import feedback_of
+from ...linear.margins import MIN_GAIN_MARGIN_DB, MIN_PHASE_MARGIN_DEG, margin_violation
 from ...plants.cylinder import PlantParams
 from ...simulation.settings import PAPER_DT
 from .objective import Objective
-
-#: Smallest gain margin [dB] a tuned PID/PIDFF loop keeps, up and down, without and with one
-#: sample of delay (6 dB: a factor 2).
-MIN_GAIN_MARGIN_DB = 6.0
-#: Smallest phase margin [deg] at every gain crossover, without and with one sample of delay.
-MIN_PHASE_MARGIN_DEG = 30.0
-
 
 #: Loops a PID must be stable on besides the objective's own: the nominal plant at Ts = 0.5 ms,
 #: without and with the envelope's one-sample computation delay.
@@ -57,20 +43,21 @@ def _loops(objective: Objective | None, extra=DEFAULT_STABILITY_LOOPS) -> list[t
 
 
 def _is_loop_controller(ctrl) -> bool:
-    from ...controllers import PID, PIDFF
+    """Whether ``ctrl``'s feedback is a sampled PID loop the linear analysis reads (PID, PIDFF, or
+    any controller with a ``linear_feedback()`` method)."""
+    return callable(getattr(ctrl, "linear_feedback", None))
 
-    return isinstance(ctrl, (PID, PIDFF))
+
+def _pid_part(ctrl):
+    """The PID part of ``ctrl``'s linear feedback, its load-pressure feedback set to 0."""
+    return dataclasses.replace(feedback_of(ctrl), kp_L=0.0)
 
 
 def _pid_radius(plant, pid, dt, delay) -> float:
-    from ...analysis.linear import sampled_spectral_radius
-    from ...controllers import PIDFF
+    from ...linear.loop import sampled_spectral_radius
 
-    if isinstance(pid, PIDFF):
-        if pid.kp_L == 0.0:
-            pid = pid.pid()
-        else:
-            return _margins_of(plant, pid, dt, delay).spectral_radius
+    if feedback_of(pid).kp_L != 0.0:
+        return _margins_of(plant, pid, dt, delay).spectral_radius
     return sampled_spectral_radius(plant, pid, dt, delay)
 
 
@@ -85,7 +72,7 @@ def _has_margins(plant) -> bool:
 
 
 def _margins_of(plant, ctrl, dt, delay):
-    from ...analysis.margins import loop_margins
+    from ...linear.margins import loop_margins
 
     return loop_margins(plant, ctrl, dt, delay)  # the full grid: it also finds the crossings python-control misses
 
@@ -100,26 +87,6 @@ def _margin_loops(objective, stability_loops) -> list[tuple]:
                 seen.add(key)
                 out.append((pl, dt, d))
     return out
-
-
-def margin_violation(m, min_gm_db: float = MIN_GAIN_MARGIN_DB, min_pm_deg: float = MIN_PHASE_MARGIN_DEG,
-                     stability_margin: float = 1e-5) -> float:
-    """0 if a :class:`~hydroservo.analysis.margins.LoopMargins` meets the margin rule, else > 0
-    (the sum of each broken condition's relative shortfall, each at most 1; an unstable loop
-    3 + 100 × its spectral-radius excess)."""
-    excess = m.spectral_radius - (1.0 - stability_margin)
-    if excess > 0:
-        return 3.0 + 100.0 * excess
-    v = 0.0
-    if min_gm_db > 0:
-        up_db = m.upper_gain_margin_db
-        v += min(max(min_gm_db - up_db, 0.0) / min_gm_db, 1.0)
-        if m.lower_gain_margin > 0:
-            down_db = -20.0 * math.log10(m.lower_gain_margin)
-            v += min(max(min_gm_db - down_db, 0.0) / min_gm_db, 1.0)
-    if min_pm_deg > 0 and math.isfinite(m.worst_phase_margin):
-        v += min(max(min_pm_deg - m.worst_phase_margin, 0.0) / min_pm_deg, 1.0)
-    return float(v)
 
 
 def _margin_entry(m, min_gm_db, min_pm_deg, stability_margin) -> dict:
@@ -147,15 +114,15 @@ def constraint_report(ctrl, objective: Objective | None = None, stability_margin
     ``"delay1"``. FOFA: Theorem 1 (:func:`hydroservo.analysis.theorem1.check_gains`, ρ = 0).
     Others: no constraint.
     """
-    from ...controllers import FOFA, PID, PIDFF
+    from ...controllers import FOFA
 
-    if isinstance(ctrl, (PID, PIDFF)):
-        from ...analysis.linear import analyze_pid_loop
+    if _is_loop_controller(ctrl):
+        from ...linear.loop import analyze_pid_loop
 
         radii = [(_pid_radius(pl, ctrl, dt, d), dt, d) for pl, dt, d in _loops(objective, stability_loops)]
         worst = max(radii)
         base = getattr(objective, "plant", None) or PlantParams()
-        pid = ctrl.pid() if isinstance(ctrl, PIDFF) else ctrl  # python-control's own margins of its PID part
+        pid = _pid_part(ctrl)  # python-control's own margins of its PID part
         nominal = analyze_pid_loop(base, pid, PAPER_DT)
         nominal_delay = analyze_pid_loop(base, pid, PAPER_DT, 1)
         rep = {"kind": "sampled-loop stability", "ok": worst[0] <= 1.0 - stability_margin,
@@ -190,7 +157,7 @@ def _with_margins(rep, ctrl, objective, stability_margin, stability_loops, margi
     if not _has_margins(base):
         rep["margins"] = None
         return rep
-    from ...analysis.margins import loop_margins
+    from ...linear.margins import loop_margins
 
     nominal = {f"delay{d}": _margin_entry(loop_margins(base, ctrl, PAPER_DT, d), min_gm_db, min_pm_deg,
                                           stability_margin) for d in (0, 1)}

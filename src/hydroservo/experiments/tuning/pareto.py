@@ -17,7 +17,7 @@ activity :data:`ACTIVITY_PENALTY`. So a candidate that fails on more than 10 % o
 runs has an envelope p90 of at least 1 m.
 
 **Constraints.** PID and PIDFF candidates must meet the tuner's margin rule
-(:func:`.constraints.margin_violation`: GM ≥ 6 dB up and down, PM ≥ 30°, stable) on the design
+(:func:`hydroservo.linear.margins.margin_violation`: GM ≥ 6 dB up and down, PM ≥ 30°, stable) on the design
 plant at each nominal Ts, with and without one sample of delay. An infeasible candidate is not
 simulated and is not on the front; the search sees it as a score worse than any feasible one.
 
@@ -56,7 +56,7 @@ import numpy as np
 from ... import _validate as v
 from ...errors import ParameterError, ParameterTypeError
 from ...registry import controller_entry, controllers
-from .constraints import MIN_GAIN_MARGIN_DB, MIN_PHASE_MARGIN_DEG
+from ...linear.margins import MIN_GAIN_MARGIN_DB, MIN_PHASE_MARGIN_DEG
 from .pareto_design import DesignSet, default_design_set
 from .pareto_objectives import (ACTIVITY_PENALTY, FAILURE_PENALTY, OBJECTIVE_LABELS, OBJECTIVES, PERCENTILE,
                                 Evaluation, evaluate_design, knee_index, loop_violation, non_dominated)

@@ -17,7 +17,8 @@ import numpy as np
 
 from ...errors import ParameterError, ParameterTypeError
 from ..scenario import metric_arrays, run_scenarios
-from .constraints import MIN_GAIN_MARGIN_DB, MIN_PHASE_MARGIN_DEG, _is_loop_controller, margin_violation
+from ...linear.margins import MIN_GAIN_MARGIN_DB, MIN_PHASE_MARGIN_DEG, margin_violation
+from .constraints import _is_loop_controller
 from .pareto_design import DesignSet
 
 __all__ = ["OBJECTIVES", "OBJECTIVE_LABELS", "FAILURE_PENALTY", "ACTIVITY_PENALTY", "PERCENTILE", "Evaluation",
@@ -93,10 +94,10 @@ def loop_violation(ctrl, design: DesignSet, *, min_gain_margin_db: float = MIN_G
                    min_phase_margin_deg: float = MIN_PHASE_MARGIN_DEG) -> float:
     """0 if ``ctrl`` meets the margin rule on every (design plant, Ts) of ``design``'s nominal
     runs with delay 0 and 1 (a PID or PIDFF; other controllers: 0), else the largest violation
-    (:func:`.constraints.margin_violation`)."""
+    (:func:`hydroservo.linear.margins.margin_violation`)."""
     if not _is_loop_controller(ctrl):
         return 0.0
-    from ...analysis.margins import loop_margins
+    from ...linear.margins import loop_margins
 
     worst = 0.0
     for plant, dt in design.loops():

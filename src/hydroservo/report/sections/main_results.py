@@ -110,7 +110,7 @@ def excitation_text(st: Studies, f: Findings) -> str:
         "ẋ3 − d is small against the separate terms θᵢΦᵢ, Φ1 = R·u is nearly the combination "
         f"−(θ2/θ1)Φ2 − (θ3/θ1)Φ3 = ({ratios[0]:.4g})·Φ2 + ({ratios[1]:.4g})·Φ3, and then only ratios of θ "
         "are identifiable, not their common scale. The table takes Φ as each controller logged it over the final "
-        f"{window:g} s of the default runs (`hydroservo.analysis.linear.regressor_excitation`):\n",
+        f"{window:g} s of the default runs (`hydroservo.analysis.regressor.regressor_excitation`):\n",
         "\n".join(rows), ""]
     for e in f.excitation:
         out.append(

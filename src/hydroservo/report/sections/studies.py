@@ -192,7 +192,7 @@ def pid_text(st: Studies, f: Findings) -> str:
            else f"{p.dt_limit * 1e6:.3g} µs")
     kp, ki, kd = p.printed_gains
     dk = p.default_gains
-    return (f"`hydroservo.analysis.linear.pid_spectral_radius` (the PID loop exactly as implemented, linearised at rest, "
+    return (f"`hydroservo.linear.loop.pid_spectral_radius` (the PID loop exactly as implemented, linearised at rest, "
             f"zero-order hold): with the printed gains ({kp:g}, {ki:g}, {kd:g}) the spectral radius at "
             f"{msec(p.dt)} is **{p.rho_printed:.4g}** (" + ("stable" if f.pid.printed_stable else "unstable")
             + f"); it is below 1 only for sampling periods below about **{dtl}**. The project default "

@@ -6,6 +6,11 @@ The loop analysis (:func:`pid_loop`, :func:`analyze_pid_loop`, :func:`analyze_pi
 computes it, an optional one-sample computation delay, ``feedback``, ``poles`` and
 ``stability_margins``. The project's own :func:`pid_loop_matrix` is kept only because a test
 checks it against python-control's closed loop.
+
+The analysis reads a controller through its :class:`LinearFeedback` (the method
+``linear_feedback()`` of :class:`~hydroservo.PID` and :class:`~hydroservo.PIDFF`, or of any
+controller that offers one), not through its class: so this module stands below the controllers,
+and the PID design of ``PID.for_plant`` can use it.
 """
 
 from __future__ import annotations
@@ -13,17 +18,62 @@ from __future__ import annotations
 import math
 import warnings
 from dataclasses import dataclass
+from typing import Protocol, Union
 
 import numpy as np
 
 from .. import _validate as v
-from ..controllers import PID
 from ..errors import ParameterError, ParameterTypeError
 from ..plants.cylinder import PlantParams, valve_root
 
-__all__ = ["linearize", "discretize_zoh", "pid_loop_matrix", "pid_spectral_radius", "regressor_excitation",
+__all__ = ["LinearFeedback", "HasLinearFeedback", "FeedbackLike", "feedback_of", "linearize", "discretize_zoh", "pid_loop_matrix", "pid_spectral_radius",
            "plant_ss", "sampled_plant", "pid_controller_ss", "pid_loop", "LoopAnalysis",
            "analyze_pid_loop", "analyze_pid_continuous", "max_stable_dt", "sampled_spectral_radius"]
+
+
+@dataclass(frozen=True)
+class LinearFeedback:
+    """The sampled linear feedback of a PID-type controller, as the loop analysis reads it.
+
+    u = C(z)·e − kp_L·P_L, with C the PID exactly as :func:`hydroservo.controllers.pid.pid_step`
+    computes it (:func:`pid_controller_ss`): gains ``kp`` [V/m], ``ki`` [V/(m·s)], ``kd``
+    [V·s/m], derivative filter ``tau_d`` [s], and the load-pressure feedback ``kp_L`` [V/Pa] of a
+    PIDFF (0 for a PID). A feed-forward acts outside the loop and has no place here.
+    """
+
+    kp: float
+    ki: float
+    kd: float
+    tau_d: float
+    kp_L: float = 0.0
+
+
+class HasLinearFeedback(Protocol):
+    """A controller the loop analysis can read: :class:`~hydroservo.PID`, :class:`~hydroservo.PIDFF`."""
+
+    def linear_feedback(self) -> LinearFeedback: ...
+
+
+#: What the loop analysis takes for a controller.
+FeedbackLike = Union[LinearFeedback, HasLinearFeedback]
+
+
+def feedback_of(controller: FeedbackLike, name: str = "controller", *, pressure: bool = True) -> LinearFeedback:
+    """``controller``'s :class:`LinearFeedback`: itself if it is one, else what its method
+    ``linear_feedback()`` returns. A loop that models no pressure feedback (``pressure=False``)
+    refuses a kp_L ≠ 0."""
+    if isinstance(controller, LinearFeedback):
+        fb = controller
+    else:
+        method = getattr(controller, "linear_feedback", None)
+        if not callable(method):
+            raise ParameterTypeError(name, controller, "a hydroservo.PID or hydroservo.PIDFF (a controller with a "
+                                     "linear_feedback() method)")
+        fb = method()
+    if not pressure and fb.kp_L != 0.0:
+        raise ParameterError(name, controller, "a loop without load-pressure feedback (kp_L = 0); "
+                             "hs.loop_margins takes a PIDFF's kp_L")
+    return fb
 
 
 def linearize(plant: PlantParams, u0: float = 0.0, p_load0: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
@@ -61,14 +111,13 @@ def discretize_zoh(a: np.ndarray, b: np.ndarray, dt: float) -> tuple[np.ndarray,
     return e[:n, :n], e[:n, n]
 
 
-def pid_loop_matrix(plant: PlantParams, pid: PID, dt: float) -> np.ndarray:
+def pid_loop_matrix(plant: PlantParams, pid: FeedbackLike, dt: float) -> np.ndarray:
     """State matrix of the linearised sampled loop PID + ZOH + plant (regulation, e = −y).
 
     The loop state is (y, ẏ, P_L, ∫e, e_prev, D) with the PID exactly as implemented in
     :func:`hydroservo.controllers.pid.pid_step` (backward-difference derivative, filter τ_d).
     """
-    if not isinstance(pid, PID):
-        raise ParameterTypeError("pid", pid, "a hydroservo.PID")
+    pid = feedback_of(pid, "pid", pressure=False)
     dt = v.positive("dt", dt)
     ad, bd = discretize_zoh(*linearize(plant), dt)
     tau = pid.tau_d
@@ -91,7 +140,7 @@ def pid_loop_matrix(plant: PlantParams, pid: PID, dt: float) -> np.ndarray:
     return z
 
 
-def pid_spectral_radius(plant: PlantParams, pid: PID, dt: float) -> float:
+def pid_spectral_radius(plant: PlantParams, pid: FeedbackLike, dt: float) -> float:
     """Largest |eigenvalue| of :func:`pid_loop_matrix`: the sampled loop is stable iff < 1."""
     return float(np.max(np.abs(np.linalg.eigvals(pid_loop_matrix(plant, pid, dt)))))
 
@@ -144,7 +193,7 @@ def plant_ss(plant: PlantParams, u0: float = 0.0, p_load0: float = 0.0):
     return control.ss(a, b.reshape(3, 1), np.array([[1.0, 0.0, 0.0]]), np.zeros((1, 1)))
 
 
-def pid_controller_ss(pid: PID, dt: float | None):
+def pid_controller_ss(pid: FeedbackLike, dt: float | None):
     """The PID as a python-control state space from e to u.
 
     Sampled (``dt`` > 0): exactly :func:`hydroservo.controllers.pid.pid_step` — state
@@ -155,8 +204,7 @@ def pid_controller_ss(pid: PID, dt: float | None):
     """
     import control
 
-    if not isinstance(pid, PID):
-        raise ParameterTypeError("pid", pid, "a hydroservo.PID")
+    pid = feedback_of(pid, "pid", pressure=False)
     if dt is None:
         s = control.tf("s")
         deriv = pid.kd * s if pid.tau_d == 0.0 else pid.kd * s / (pid.tau_d * s + 1)
@@ -181,7 +229,7 @@ def sampled_plant(plant: PlantParams, dt: float, delay_samples: int = 0):
     return pd
 
 
-def pid_loop(plant: PlantParams, pid: PID, dt: float, delay_samples: int = 0):
+def pid_loop(plant: PlantParams, pid: FeedbackLike, dt: float, delay_samples: int = 0):
     """Open loop L = C·(z^−delay)·P_zoh and closed loop T = L/(1 + L) of the sampled PID, as
     python-control systems (:func:`sampled_plant`; ``feedback``)."""
     import control
@@ -202,7 +250,7 @@ def _margins(open_loop) -> tuple[float, float, float]:
     return float(gm), float(pm), float(wgc)
 
 
-def analyze_pid_loop(plant: PlantParams, pid: PID, dt: float, delay_samples: int = 0) -> LoopAnalysis:
+def analyze_pid_loop(plant: PlantParams, pid: FeedbackLike, dt: float, delay_samples: int = 0) -> LoopAnalysis:
     """Poles, spectral radius and margins of the linearised sampled PID loop (python-control)."""
     open_loop, closed = pid_loop(plant, pid, dt, delay_samples)
     import control
@@ -214,7 +262,7 @@ def analyze_pid_loop(plant: PlantParams, pid: PID, dt: float, delay_samples: int
                         gm, pm, wgc)
 
 
-def analyze_pid_continuous(plant: PlantParams, pid: PID) -> LoopAnalysis:
+def analyze_pid_continuous(plant: PlantParams, pid: FeedbackLike) -> LoopAnalysis:
     """Poles and margins of the continuous-time PID loop kp + ki/s + kd·s on the linearised plant."""
     import control
 
@@ -225,7 +273,7 @@ def analyze_pid_continuous(plant: PlantParams, pid: PID) -> LoopAnalysis:
     return LoopAnalysis(None, 0, poles, math.nan, float(np.max(poles.real)), gm, pm, wgc)
 
 
-def sampled_spectral_radius(plant: PlantParams, pid: PID, dt: float, delay_samples: int = 0) -> float:
+def sampled_spectral_radius(plant: PlantParams, pid: FeedbackLike, dt: float, delay_samples: int = 0) -> float:
     """max |pole| of python-control's closed sampled loop (:func:`pid_loop`), without the margins."""
     import control
 
@@ -233,7 +281,7 @@ def sampled_spectral_radius(plant: PlantParams, pid: PID, dt: float, delay_sampl
     return float(np.max(np.abs(control.poles(closed))))
 
 
-def max_stable_dt(plant: PlantParams, pid: PID, lo: float = 1e-7, hi: float = 1e-2, delay_samples: int = 0,
+def max_stable_dt(plant: PlantParams, pid: FeedbackLike, lo: float = 1e-7, hi: float = 1e-2, delay_samples: int = 0,
                   rel_tol: float = 1e-3) -> float:
     """Largest sampling period in [lo, hi] at which the sampled PID loop is stable (bisection on
     log dt; assumes one stability boundary). Returns ``hi`` if stable there, NaN if unstable at ``lo``."""
@@ -248,52 +296,3 @@ def max_stable_dt(plant: PlantParams, pid: PID, lo: float = 1e-7, hi: float = 1e
         mid = math.sqrt(lo * hi)
         lo, hi = (mid, hi) if stable(mid) else (lo, mid)
     return float(lo)
-
-
-def regressor_excitation(result, window: float = 10.0) -> dict:
-    """How well a closed-loop run excites the parameters θ of eq. (9): persistency of excitation.
-
-    Along any run the plant enforces θᵀΦ = ẋ3 − d (eq. 9), so the three terms θ_i·Φ_i nearly
-    cancel whenever jerk and disturbance are small: the regressor is close to collinear along θ
-    itself, and the common *scale* of θ is hardly identifiable, whatever the adaptation law.
-
-    Parameters
-    ----------
-    result : SimulationResult
-        A FOFA or LOFC run (it logs Φ, see :attr:`SimulationResult.regressor`).
-    window : float
-        Final time window [s] over which Φ is taken.
-
-    Returns
-    -------
-    dict
-        ``condition_number`` of the Gram matrix of Ψ = (θ1Φ1, θ2Φ2, θ3Φ3) (true θ), its
-        ``weakest_direction`` (unit eigenvector of the smallest eigenvalue, in these scaled
-        coordinates) and that direction's ``cos_to_theta_scale`` (|cosine| to (1, 1, 1)/√3, the
-        direction that scales all of θ together), and ``r2_phi1_on_phi23``: the R² of Φ1
-        regressed on Φ2, Φ3, with the fitted ``coefficients`` beside ``(θ2/θ1, θ3/θ1)``.
-    """
-    phi = result.regressor
-    if phi is None:
-        raise ParameterError("result", result.controller, "a FOFA or LOFC run (PID has no regressor)")
-    window = v.positive("window", window)
-    m = result.t >= result.t[-1] - window
-    if m.sum() < 10:
-        raise ParameterError("window", window, "a window holding at least 10 samples of the run")
-    theta = np.asarray(result.plant.theta)
-    psi = phi[m] * theta
-    gram = psi.T @ psi / psi.shape[0]
-    eigval, eigvec = np.linalg.eigh(gram)
-    weakest = eigvec[:, 0] * np.sign(eigvec[:, 0].sum() or 1.0)
-    a, b = phi[m][:, 1:], phi[m][:, 0]
-    coef, *_ = np.linalg.lstsq(a, b, rcond=None)
-    resid = b - a @ coef
-    return {
-        "condition_number": float(eigval[-1] / eigval[0]),
-        "weakest_direction": [float(x) for x in weakest],
-        "cos_to_theta_scale": float(abs(weakest.sum()) / np.sqrt(3.0)),
-        "r2_phi1_on_phi23": float(1.0 - resid.var() / b.var()),
-        "coefficients": [float(c) for c in coef],
-        "theta_ratios": [float(-theta[1] / theta[0]), float(-theta[2] / theta[0])],
-        "window": window,
-    }

@@ -2,29 +2,36 @@
 :func:`loop_margins` (gain margin, phase margin, sensitivity peak Ms), on the loop python-control
 builds.
 
-The loop is that of :mod:`hydroservo.analysis.linear`: eqs. (1), (2), (5) linearised at rest
-(:func:`~hydroservo.analysis.linear.linearize`), ``c2d`` with a zero-order hold, an optional
+The loop is that of :mod:`hydroservo.linear.loop`: eqs. (1), (2), (5) linearised at rest
+(:func:`~hydroservo.linear.loop.linearize`), ``c2d`` with a zero-order hold, an optional
 one-sample computation delay, and the PID exactly as its kernel computes it
-(:func:`~hydroservo.analysis.linear.pid_controller_ss`). A PIDFF's feed-forward acts outside the
+(:func:`~hydroservo.linear.loop.pid_controller_ss`). A PIDFF's feed-forward acts outside the
 loop and does not enter; its pressure feedback kp_L·P_L, when not zero, closes an inner loop on
 the sampled P_L before the PID's loop is opened at the valve voltage.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from .. import _validate as v
-from ..controllers import PID, PIDFF
 from ..errors import ParameterError, ParameterTypeError
 from ..plants.cylinder import PlantParams
 from ..registry import PAPER_PLANT, entry_for_plant
-from .linear import linearize, pid_controller_ss, pid_loop
+from .loop import LinearFeedback, feedback_of, linearize, pid_controller_ss, pid_loop
 
-__all__ = ["LoopMargins", "loop_margins", "open_loop"]
+__all__ = ["LoopMargins", "loop_margins", "open_loop", "margin_violation", "MIN_GAIN_MARGIN_DB",
+           "MIN_PHASE_MARGIN_DEG"]
+
+#: Smallest gain margin [dB] a tuned or designed PID/PIDFF loop keeps, up and down, without and
+#: with one sample of delay (6 dB: a factor 2).
+MIN_GAIN_MARGIN_DB = 6.0
+#: Smallest phase margin [deg] at every gain crossover, without and with one sample of delay.
+MIN_PHASE_MARGIN_DEG = 30.0
 
 
 @dataclass(frozen=True)
@@ -92,12 +99,10 @@ class LoopMargins:
                 f"{'stable' if self.stable else 'UNSTABLE'})")
 
 
-def _feedback_part(controller) -> tuple[PID, float]:
-    if isinstance(controller, PIDFF):
-        return controller.pid(), controller.kp_L
-    if isinstance(controller, PID):
-        return controller, 0.0
-    raise ParameterTypeError("controller", controller, "a hydroservo.PID or hydroservo.PIDFF")
+def _feedback_part(controller) -> tuple[LinearFeedback, float]:
+    """The PID part of ``controller``'s linear feedback (kp_L set to 0) and its kp_L."""
+    fb = feedback_of(controller, "controller")
+    return dataclasses.replace(fb, kp_L=0.0), fb.kp_L
 
 
 def open_loop(plant: PlantParams, controller, dt: float = 5e-4, delay_samples: int = 0):
@@ -293,3 +298,35 @@ def _sensitivity_peak(at, omega: np.ndarray, resp: np.ndarray) -> float:
     best = minimize_scalar(lambda w: abs(1.0 + at(w)), bounds=(lo, hi), method="bounded",
                            options={"xatol": 1e-12 * hi})
     return float(max(s[i], 1.0 / best.fun if best.fun > 0 else math.inf))
+
+
+def margin_violation(m: LoopMargins, min_gm_db: float = MIN_GAIN_MARGIN_DB,
+                     min_pm_deg: float = MIN_PHASE_MARGIN_DEG, stability_margin: float = 1e-5) -> float:
+    """0 if the margins ``m`` of one loop meet the margin rule, else > 0.
+
+    The rule, which the tuner's constraints (:mod:`hydroservo.experiments.tuning.constraints`)
+    and the PID design of :meth:`hydroservo.PID.for_plant` both hold a loop to:
+
+    * the loop is stable (spectral radius ≤ 1 − ``stability_margin``);
+    * the upper gain margin (smallest critical gain factor above 1) is ≥ 10^(min_gm_db/20);
+    * the loop is not conditionally stable within the same margin: a critical gain factor below 1
+      (python-control then reports GM < 1) must be ≤ 10^(−min_gm_db/20), i.e. the gain may also
+      shrink by ``min_gm_db`` before the loop goes unstable;
+    * the phase margin at every gain crossover is ≥ ``min_pm_deg``.
+
+    The violation is the sum of each broken condition's relative shortfall, each at most 1; an
+    unstable loop's is 3 + 100 × its spectral-radius excess.
+    """
+    excess = m.spectral_radius - (1.0 - stability_margin)
+    if excess > 0:
+        return 3.0 + 100.0 * excess
+    v = 0.0
+    if min_gm_db > 0:
+        up_db = m.upper_gain_margin_db
+        v += min(max(min_gm_db - up_db, 0.0) / min_gm_db, 1.0)
+        if m.lower_gain_margin > 0:
+            down_db = -20.0 * math.log10(m.lower_gain_margin)
+            v += min(max(min_gm_db - down_db, 0.0) / min_gm_db, 1.0)
+    if min_pm_deg > 0 and math.isfinite(m.worst_phase_margin):
+        v += min(max(min_pm_deg - m.worst_phase_margin, 0.0) / min_pm_deg, 1.0)
+    return float(v)

@@ -1,0 +1,1 @@
+"""Linear analysis: the plant linearised at rest, the sampled PID-type loop on it, its margins."""
