@@ -234,3 +234,40 @@ def test_every_gain_crossover_of_the_default_pid_is_listed():
     for k, wc in zip(brackets, m.gain_crossovers):
         assert w[k] <= wc <= w[k + 1]
     assert m.gain_crossovers[0] == pytest.approx(4.0, abs=0.01) and m.crossover == pytest.approx(m.gain_crossovers[-1])
+
+
+# --------------------------------------------------------------------------- the controller's side
+class _OwnPI:
+    """A controller of a user's, not a hydroservo PID, whose feedback is a PID loop."""
+
+    def __init__(self, pid):
+        self._pid = pid
+
+    def linear_feedback(self):
+        return self._pid.linear_feedback()
+
+
+def test_the_analysis_reads_a_controller_through_its_linear_feedback():
+    from hydroservo.linear.loop import LinearFeedback
+
+    plant, pid = hs.PlantParams(), hs.PID()
+    fb = LinearFeedback(pid.kp, pid.ki, pid.kd, pid.tau_d)
+    assert pid.linear_feedback() == fb
+    assert hs.loop_margins(plant, fb) == hs.loop_margins(plant, pid) == hs.loop_margins(plant, _OwnPI(pid))
+    ff = hs.PIDFF(kp_L=1e-7)
+    assert ff.linear_feedback().kp_L == 1e-7 and ff.linear_feedback().kp == ff.kp
+
+
+@pytest.mark.parametrize("pid, ok", [(hs.PID(), True), (hs.PID(kp=50.0), False)])
+def test_a_users_pid_is_held_to_the_tuners_margin_rule(pid, ok):
+    from hydroservo.experiments.tuning.constraints import constraint_report
+
+    own, ref = constraint_report(_OwnPI(pid)), constraint_report(pid)
+    assert own == ref and own["ok"] is ok and (own["margin_violation"] == 0.0) is ok
+
+
+def test_a_pressure_feedback_is_refused_where_the_loop_models_none():
+    from hydroservo.linear.loop import pid_controller_ss
+
+    with pytest.raises(hs.ParameterError, match=r"pid = .*kp_L = 0"):
+        pid_controller_ss(hs.PIDFF(kp_L=1e-7), 5e-4)
