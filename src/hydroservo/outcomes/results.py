@@ -60,7 +60,8 @@ class SimulationResult(_RunStatus):
     Attributes
     ----------
     t : (n,) sample times [s]
-    x_ref : (n, 4) reference (x1d, ẋ1d, ẍ1d, x⃛1d)
+    x_ref : (n, 4) reference (x1d, ẋ1d, ẍ1d, x⃛1d), read-only: the runs of a call, and calls
+        on one analytic reference, share one evaluation (``x_ref.copy()`` to change it)
     x : (n, nx) plant state: (y [m], ẏ [m/s], P_L [Pa]) and any further states of the plant
         model (``plant.STATE_NAMES``; the servo valve adds its spool x_v [V])
     x_ob : (n, 4) true states of eq. (8): (y, ẏ, ÿ, d)

@@ -123,8 +123,8 @@ def execute(runs: list[Run], n: int, dt: float, nsub: int, position_limit: float
                                           progress)
     ref_objs, ref_index = distinct_references(runs)
     refs = [evaluate_reference(ref, n=n, dt=dt) for ref in ref_objs]
-    # one reference (a long run's case): a view, not a copy of its n × 4 floats
-    refs_arr = refs[0][np.newaxis] if len(refs) == 1 and refs[0].flags.writeable else stacked(refs)
+    # one reference: a view, not a copy of its n × 4 floats (the loop reads it in place, read-only)
+    refs_arr = refs[0][np.newaxis] if len(refs) == 1 else stacked(refs)
     # the default bound reads the span of x_d: once per distinct reference, where some run needs it
     spans = ([reference_span(obj, ref) for obj, ref in zip(ref_objs, refs)]
              if any(r.tracking_bound is None for r in runs) else None)

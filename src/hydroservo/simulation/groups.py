@@ -58,11 +58,24 @@ class Raw:
         zeros = np.zeros(self.x_ref[i].shape[0])
         force = rate = zeros
         if fscale[i] != 0.0:
-            fine = fscale[i] * ftabs[fidx[i]]
-            force = fine[::stride]
-            rate = np.gradient(fine, self.dt_stage)[::stride] if fine.size > 1 else zeros
+            tab, scale = ftabs[fidx[i]], fscale[i]
+            force = scale * tab[::stride]
+            rate = strided_gradient(tab, scale, stride, self.dt_stage) if tab.size > 1 else zeros
         flow = qscale[i] * qtabs[qidx[i]][::stride] if qscale[i] != 0.0 else zeros
         return force, rate, flow
+
+
+def strided_gradient(tab: np.ndarray, scale: float, stride: int, h: float) -> np.ndarray:
+    """``np.gradient(scale * tab, h)[::stride]`` computed at those points alone, with the same
+    arithmetic (central differences inside, one-sided at the two ends), so the same values bit for
+    bit, without the whole-grid products and gradient (two arrays of 2·nsub values per sample).
+    ``tab``'s last point must be a strided one (the tables' grid ends on the last sample)."""
+    j = np.arange(0, tab.size, stride)
+    out = np.empty(j.size)
+    out[0] = (scale * tab[1] - scale * tab[0]) / h
+    out[1:-1] = (scale * tab[j[1:-1] + 1] - scale * tab[j[1:-1] - 1]) / (2.0 * h)
+    out[-1] = (scale * tab[-1] - scale * tab[-2]) / h
+    return out
 
 
 @contextlib.contextmanager
@@ -158,7 +171,8 @@ class Group:
         widths = {"x": len(pe.state_names), "logged": len(ce.logged)}  # the 2-D series; the others: a value a sample
         logs = log_arrays(runs_kept, rows_kept, widths)
         run_threaded(loop_for(ce, pe), (
-            ce.tag(), cps, pe.tag(), pps, x, refs, ref_index, inputs[0], force_index, force_scale, inputs[3],
+            ce.tag(), cps, pe.tag(), pps, x, readonly(refs), ref_index, readonly(inputs[0]), force_index, force_scale,
+            readonly(inputs[3]),
             flow_index, flow_scale, noise_y, noise_p, seeds, self.dt, self.nsub, delays, self.position_limit, bounds,
             self.steady_from, sat, floors, acc, k0, n_total, carry, log_every if keep_series and runs_kept > 0 else 0,
             *logs, n_valid, status),
@@ -167,6 +181,18 @@ class Group:
             self.x[part], self.carry[part], self.acc[part] = x, carry, acc
             self.n_valid[part], self.status[part] = n_valid, status
         return dict(zip(SERIES, logs)) if keep_series else None
+
+
+def readonly(a: np.ndarray) -> np.ndarray:
+    """A read-only view of ``a``, as the compiled loop takes every reference and input table: the
+    cached evaluations that calls share are read-only, so the loop reads them in place instead of
+    a writeable copy of each (a 20 s run's reference is 1.3 MB), and one type for every table
+    keeps to one compiled loop."""
+    if not a.flags.writeable:
+        return a
+    view = a.view()
+    view.flags.writeable = False
+    return view
 
 
 def log_arrays(runs: int, rows: int, widths: dict) -> tuple:

@@ -137,8 +137,8 @@ def _evaluate_reference(ref, t: np.ndarray) -> np.ndarray:
 
 def _grouped(specs: list, evaluate):
     """One table per distinct key of ``specs`` (``evaluate(key, func, name)`` makes it), with each
-    run's table index and scale (0: no input): (tables, index, scale). A single writeable table is
-    a view, not a copy (a long run's case)."""
+    run's table index and scale (0: no input): (tables, index, scale). A single table is a view,
+    not a copy (the loop reads it in place, read-only)."""
     index = np.zeros(len(specs), dtype=np.int64)
     scale = np.zeros(len(specs))
     if all(spec is None for spec in specs):  # no input at all (e.g. the paper's external force)
@@ -153,7 +153,7 @@ def _grouped(specs: list, evaluate):
             keys[key] = len(rows)
             rows.append(evaluate(key, func, name))
         index[i], scale[i] = keys[key], sc
-    tabs = rows[0][np.newaxis] if len(rows) == 1 and rows[0].flags.writeable else stacked(rows)
+    tabs = rows[0][np.newaxis] if len(rows) == 1 else stacked(rows)
     return tabs, index, scale
 
 

@@ -23,6 +23,7 @@ from .. import status as st
 from .dispatch import plant_check, plant_sample
 from ..signals.disturbances import as_disturbance, evaluate_signal
 from .execute import Run, as_reference, check_seed, execute, initial_state
+from .groups import readonly
 from .inputs import tables
 from ..errors import ParameterError, ParameterTypeError
 from ..plants.cylinder import PlantParams, acceleration, lumped_disturbance
@@ -120,7 +121,7 @@ def build_result(run: Run, raw, i: int, n: int, dt: float, nsub: int, steady_win
     est = ce.has_estimates
     status = Status.from_code(code)
     return SimulationResult(
-        t=t, x_ref=kept(raw.x_ref[i]), x=x, x_ob=x_ob, y_meas=s["y_meas"][:rows], u=s["u"][:rows],
+        t=t, x_ref=readonly(kept(raw.x_ref[i])), x=x, x_ob=x_ob, y_meas=s["y_meas"][:rows], u=s["u"][:rows],
         x_hat=x_hat, theta_hat=theta_hat,
         aux=s["aux"][:rows], valve_root=s["valve_root"][:rows] if est else None,
         status=status, t_stop=raw.t_stop(i, n, dt),
