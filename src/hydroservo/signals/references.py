@@ -201,6 +201,10 @@ class PointToPoint:
         return p2p_kernel(np.asarray(t, dtype=float), self.start, starts, targets, self.move_time)
 
 
+class _RowsNotColumns(Exception):
+    """A callable reference returned samples as rows, (n, 4), instead of the four columns."""
+
+
 @dataclass(frozen=True)
 class CallableReference:
     """Any user function ``f(t) -> (x, ẋ, ẍ, x⃛)``, called on an array of times (or, if
@@ -217,9 +221,21 @@ class CallableReference:
     def evaluate(self, t) -> np.ndarray:
         t = np.asarray(t, dtype=float)
         try:
-            out = np.column_stack([np.broadcast_to(np.asarray(c, dtype=float), t.shape) for c in self.func(t)])
+            res = self.func(t)
+            if isinstance(res, np.ndarray) and res.shape == (t.size, 4) and t.size != 4:
+                raise _RowsNotColumns(res.shape)
+            out = np.column_stack([np.broadcast_to(np.asarray(c, dtype=float), t.shape) for c in res])
+        except _RowsNotColumns as rows:
+            raise ParameterError("reference", f"{self.func!r} returned an array of shape {rows.args[0]}",
+                                 "the four columns (x, ẋ, ẍ, x⃛), each of t's shape: return the array's "
+                                 "transpose, or a tuple") from None
         except Exception:
-            out = np.array([[float(c) for c in self.func(float(ti))] for ti in t])
+            try:
+                out = np.array([[float(c) for c in self.func(float(ti))] for ti in t])
+            except Exception as err:  # neither an array t nor a float t: say what it raised
+                raise ParameterError("reference", f"{self.func!r} (called with an array of times and with one "
+                                     f"time, it raised {type(err).__name__}: {err})",
+                                     "a callable f(t) returning (x, ẋ, ẍ, x⃛)") from err
         if out.shape != (t.size, 4):
             raise ParameterError("reference", f"output of shape {out.shape}", "a callable returning 4 values (x, ẋ, ẍ, x⃛)")
         return out
