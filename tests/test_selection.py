@@ -31,6 +31,16 @@ def test_each_class_default_is_the_stored_result_of_its_tuner_run(name):
     assert d["best_value"] <= d["start_value"]
 
 
+def test_each_search_starts_where_the_stored_one_started():
+    """The start points a rerun searches from (:data:`START_POINTS`) score the stored start values:
+    the study is defined by them, not by the class defaults, which are its results."""
+    starts = [sel.study_space(name).build(sel.study_space(name).start()) for name in sel.CONTROLLERS]
+    scores, _ = evaluate_candidates(starts, sel.design_objective())
+    for name, score in zip(sel.CONTROLLERS, scores):
+        assert score == pytest.approx(DATA["design"][name]["start_value"], rel=1e-9, abs=1e-15), name
+    assert sel.study_space("pid", from_defaults=True).base() == hs.PID()  # a further search starts there
+
+
 def test_every_controller_had_the_same_budget_seed_and_objective():
     assert set(DATA["design"]) == set(sel.CONTROLLERS)
     assert DATA["provenance"]["design_runs"] == len(sel.design_set())
@@ -55,6 +65,33 @@ def test_pid_and_pidff_defaults_meet_the_margins_on_the_nominal_plant():
         for delay in (0, 1):  # and python-control agrees today
             lm = hs.loop_margins(hs.PlantParams(), ctrl, PAPER_DT, delay)
             assert lm.upper_gain_margin_db >= 6.0 and lm.worst_phase_margin >= 30.0 and lm.stable
+
+
+def _flat(obj, path=""):
+    if isinstance(obj, dict):
+        out = {}
+        for k, v in obj.items():
+            out.update(_flat(v, f"{path}/{k}"))
+        return out
+    return {path: obj}
+
+
+@pytest.mark.parametrize("name", sel.CONTROLLERS)
+def test_the_stored_constraints_are_what_the_constraints_say_of_the_default_today(name):
+    """Every figure and verdict of the stored constraint report (margins, stability, Theorem 1) is
+    the one :func:`constraint_report` gives the class default now: a stored study does not keep
+    a verdict that the analysis has since corrected (the PID's "conditionally stable below
+    × 1.8e-10", which loop_margins no longer finds, did)."""
+    from hydroservo.experiments.tuning.constraints import constraint_report
+
+    stored = _flat(DATA["design"][name]["constraints"])
+    now = _flat(constraint_report(registry.controller_entry(name).cls()))
+    assert set(stored) == set(now)
+    for key, value in stored.items():
+        if isinstance(value, float) and not isinstance(value, bool):
+            assert now[key] == pytest.approx(value, rel=1e-5, abs=1e-12), key
+        elif key != "/text":  # the text prints the same figures, rounded
+            assert now[key] == value, key
 
 
 def test_design_and_held_out_sets_share_no_reference_and_no_noise_seed():

@@ -44,8 +44,7 @@ TUNED_LABEL = "L tuned"
 #: Where the selection study's FOFA run started: the gains before it, with the reaching gate at
 #: s_g = 20 m/s³ (docs/interpretation.md, "Sines from rest"); L at the printed 5000. ``tests/test_observer_gain.py`` checks that this
 #: start scores the selection study's stored start value.
-START = {"k1": 60.0, "k2": 300.0, "beta1": 10.0, "gamma_pe": (35.0, 35.0, 35.0), "pe_filter": 150.0,
-         "pe_reach_gate": 20.0}
+START = sel.START_POINTS["fofa"]
 #: The search bounds of L [m/s⁵] (log-scaled): from well below the lag scan's best to its largest.
 L_BOUNDS = (300.0, 1e5)
 #: The values of L run with the tuned point's other gains, on the held-out set.

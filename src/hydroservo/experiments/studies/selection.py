@@ -46,8 +46,8 @@ from .. import envelope as env
 from .family import DURATION, WINDOW, chirp, move, sine_from_rest
 from ..scenario import Scenario, run_scenarios
 
-__all__ = ["CONTROLLERS", "design_references", "design_set", "design_objective", "held_out_scenarios",
-           "run_selection", "load_selection", "ranking", "SELECTION_PATH"]
+__all__ = ["CONTROLLERS", "START_POINTS", "study_space", "design_references", "design_set", "design_objective", "held_out_scenarios",
+           "run_selection", "refresh_constraints", "load_selection", "ranking", "SELECTION_PATH"]
 
 SELECTION_PATH = Path(__file__).with_name("selection.json")
 #: The controllers chosen this way, in the order of the tables.
@@ -209,27 +209,59 @@ def ranking(records: dict) -> list[dict]:
     return sorted(rows, key=lambda r: (-r["completed"], r["p90_error"]))
 
 
-def _tune_one(name: str, objective, budget: int, seed: int, progress: bool):
-    from ..tuning import search_space, tune
+#: Where each stored search started: the class defaults before the study (the tree before it,
+#: 4d33c85~1), FOFA's with the reaching gate at s_g = 20 m/s³ (docs/interpretation.md, "Sines
+#: from rest"); every other field is the class default's, which the study did not search. A rerun
+#: starts here, so that it reproduces the stored study (``tests/test_selection.py`` checks that
+#: each start scores its stored start value). The class defaults are this study's results, so a
+#: search from them (``--from-defaults``) is a further search, not this study: it fits the design
+#: set further (docs/interpretation.md, "The default that was chosen").
+START_POINTS = {
+    "fofa": {"k1": 60.0, "k2": 300.0, "beta1": 10.0, "gamma_pe": (35.0, 35.0, 35.0), "pe_filter": 150.0,
+             "pe_reach_gate": 20.0},
+    "lofc": {"k1": 1832.5857801001885, "k2": 19.98450918214553, "kL": 11.640633371751088,
+             "omega0": 40.957980285253356,
+             "gamma": (3.242026941088507e-09, 6.354372804533474e-06, 3.242026941088507e-07)},
+    "pid": {"kp": 11.349108219029501, "ki": 6649.955932695502, "kd": 9.6084425145801, "tau_d": 8.454769832456956e-06},
+    "pidff": {"kp": 11.349108219029501, "ki": 6649.955932695502, "kd": 9.6084425145801,
+              "tau_d": 8.454769832456956e-06},
+}
+
+
+def study_space(name: str, from_defaults: bool = False):
+    """The search space of ``name``'s run: FOFA's composite-law space or the controller's default
+    space, its base moved to :data:`START_POINTS` (``from_defaults``: left at the class default)."""
+    from ..tuning import search_space
     from ..tuning.space import fofa_composite_space
 
     space = fofa_composite_space() if name == "fofa" else search_space(name)
-    return tune(name, objective, budget=budget, seed=seed, space=space, progress=progress, constraints_on="nominal")
+    if from_defaults:
+        return space
+    return dataclasses.replace(space, base_overrides={**space.base_overrides, **START_POINTS[name]})
+
+
+def _tune_one(name: str, objective, budget: int, seed: int, progress: bool, from_defaults: bool = False):
+    from ..tuning import tune
+
+    return tune(name, objective, budget=budget, seed=seed, space=study_space(name, from_defaults), progress=progress,
+                constraints_on="nominal")
 
 
 def run_selection(budget: int = BUDGET, seed: int = SEED, controllers=CONTROLLERS, path=SELECTION_PATH,
-                  progress: bool = True) -> dict:
-    """Tune every controller on the design set (equal budget and seed), run the held-out set
-    with the results, and write both to ``path``."""
+                  progress: bool = True, from_defaults: bool = False) -> dict:
+    """Tune every controller on the design set (equal budget and seed), from :data:`START_POINTS`
+    (``from_defaults``: from the class defaults), run the held-out set with the results, and write
+    both to ``path``."""
     objective = design_objective()
     t0 = time.perf_counter()
     design, chosen, previous = {}, {}, {}
     for name in controllers:
         if progress:
             print(f"selection: tuning {name} ({budget} evaluations)", file=sys.stderr, flush=True)
-        res = _tune_one(name, objective, budget, seed, progress)
+        res = _tune_one(name, objective, budget, seed, progress, from_defaults)
         rec = res.record()
-        design[name] = {"fields": rec["fields"], "best_value": res.best_value, "start_value": res.start_value,
+        design[name] = {"fields": rec["fields"], "start_fields": None if from_defaults else START_POINTS[name],
+                        "best_value": res.best_value, "start_value": res.start_value,
                         "evaluations": res.evaluations, "constraints": rec["constraints"],
                         "space": rec["space"], "history": rec["history"]}
         chosen[name] = res.best
@@ -249,6 +281,23 @@ def run_selection(budget: int = BUDGET, seed: int = SEED, controllers=CONTROLLER
                        "held_out_references": reference_names(held_out_references())},
         "design": design, "held_out": held, "held_out_previous_defaults": held_previous,
     })
+    Path(path).write_text(json.dumps(data, indent=1) + "\n", encoding="utf-8")
+    return data
+
+
+def refresh_constraints(path=SELECTION_PATH) -> dict:
+    """Recompute the constraint report of each stored chosen point with the current analysis
+    (:func:`~hydroservo.experiments.tuning.constraints.constraint_report`; no search, no runs) and
+    write it back, noting the date in the provenance: a stored verdict stays the one the loop
+    analysis gives today."""
+    from ...outcomes.results import json_safe
+    from ..tuning.constraints import constraint_report
+
+    data = load_selection(path)
+    for name, ctrl in selected_controllers(data).items():
+        data["design"][name]["constraints"] = json_safe(constraint_report(ctrl))
+    data["provenance"]["constraints_recomputed"] = (f"{datetime.now(timezone.utc).strftime('%Y-%m-%d %H:%M UTC')}, "
+                                                    f"hydroservo {__version__}")
     Path(path).write_text(json.dumps(data, indent=1) + "\n", encoding="utf-8")
     return data
 
@@ -276,8 +325,16 @@ def main(argv=None) -> int:
     ap.add_argument("--seed", type=int, default=SEED)
     ap.add_argument("--out", default=str(SELECTION_PATH))
     ap.add_argument("--controllers", nargs="+", default=list(CONTROLLERS))
+    ap.add_argument("--from-defaults", action="store_true",
+                    help="search from the class defaults (this study's results: a further search) instead of "
+                         "the stored study's start points")
+    ap.add_argument("--refresh-constraints", action="store_true",
+                    help="only recompute the stored chosen points' constraint reports (no search, no runs)")
     args = ap.parse_args(argv)
-    data = run_selection(args.budget, args.seed, tuple(args.controllers), args.out)
+    if args.refresh_constraints:
+        refresh_constraints(args.out)
+        return 0
+    data = run_selection(args.budget, args.seed, tuple(args.controllers), args.out, from_defaults=args.from_defaults)
     for model, recs in data["held_out"].items():
         print(f"\nheld-out, {model} model (previous defaults: "
               + ", ".join(f"{r['controller']} {r['completed']}/{r['runs']}"
