@@ -2,9 +2,8 @@
 included: data flows one way (docs/extending.md, "Where things are").
 
 Read statically from the sources with :mod:`ast`, so nothing is imported. ``from P import N``
-resolves to the module ``P.N`` where that is a module of the package, else to ``P`` itself. An
-import of the top-level package ``hydroservo`` is left out: every submodule's import runs it
-first anyway, and a Dask worker's check that it can import the package is not a dependency.
+resolves to the module ``P.N`` where that is a module of the package, else to ``P`` itself (so
+``import hydroservo`` inside the package would tie a module to the package's face, and count).
 """
 
 from __future__ import annotations
@@ -48,7 +47,7 @@ def _imports(name: str, path: Path, modules: dict[str, Path]) -> set[str]:
             targets = [f"{pkg}.{a.name}" if f"{pkg}.{a.name}" in modules else pkg for a in node.names]
         else:
             continue
-        out.update(t for t in targets if t in modules and t != ROOT and t != name)
+        out.update(t for t in targets if t in modules and t != name)
     return out
 
 

@@ -156,10 +156,10 @@ class DaskBackend:
         """Every worker must import the same hydroservo as this process (the same run code)."""
         from .._version import __version__
 
-        def _version():
-            import hydroservo
+        def _version():  # on the worker: imports the package (its parents first) and reads its version
+            from hydroservo._version import __version__ as version
 
-            return hydroservo.__version__
+            return version
 
         try:
             versions = self.client.run(_version)
