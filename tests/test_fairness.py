@@ -63,14 +63,20 @@ def _fair_score(ctrl) -> float:
     return worst
 
 
-@pytest.mark.parametrize("name", ["pid", "lofc"])
+@pytest.mark.parametrize("name", ["pid", "lofc", "fofa"])
 def test_the_stored_tuned_points_score_the_recorded_best_value_of_the_tuning(name):
     """The stored tuned points (the defaults before the selection study): their objective,
     recomputed from their own runs, is the best value the tuner recorded in the committed data
-    (and lower than where it started)."""
+    (and lower than where it started). FOFA was tuned with law (A14) and no pre-filter: its stored
+    fields have the law (until 2026-12-24 they had the composite law, and scored 3.0e-5 against the
+    recorded 2.24e-5) and the ranking's common pre-filter, so it is scored here with reach_time 0."""
     rec = fairness.load_tuned()["controllers"][name]
     assert rec["objective"]["metric"] == "steady_max_abs_error" and rec["objective"]["runs"] == 9
-    score = _fair_score(fairness.tuned_controllers()[name])
+    ctrl = fairness.tuned_controllers()[name]
+    if name == "fofa":
+        assert ctrl.adaptation == "paper" and ctrl.reach_time == 0.3
+        ctrl = ctrl.replace(reach_time=0.0)
+    score = _fair_score(ctrl)
     assert score == pytest.approx(rec["best_value"], rel=1e-9)
     assert score < rec["start_value"]
 

@@ -281,6 +281,8 @@ def study(path=TUNED_PATH, n: int = 12, seed: int = 1, pid_continuous: bool = Tr
             from ..tuning import constraint_report
 
             tv, cons = None, constraint_report(ctrl)["text"]
+        if name == "fofa":  # the two FOFA rows differ in their adaptation law too: say which
+            params["adaptation"] = ctrl.adaptation
         results.append(ControllerResult(label, name, source, params, tv, cons, worst, labels[worst_i],
                                         int(fin.sum()), len(pts), float(np.median(vals)), per_case,
                                         tuple(labels[i] for i in np.flatnonzero(~fin)), _reasons(ev, fin), nominal,
