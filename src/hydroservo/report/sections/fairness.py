@@ -80,9 +80,9 @@ def render_markdown(records, figdir: str = "figures") -> str:
              f"Every controller was tuned by `hs.tune` (CMA-ES, seed {r.seed}, budget {r.budget} evaluations "
              f"each) on the same objective: {r.objective}. Model-based controllers start from θ̂(0) = nominal θ. "
              "The PID is held to a stable linearised sampled loop (nominal plant, Ts = 0.5 ms, with and without "
-             "a one-sample delay). FOFA's current defaults are ranked too, for the record. FOFA was tuned with the "
-             "adaptation law of its default of the time, (A14) (`adaptation = paper`), and without the offset "
-             "pre-filter; every controller is ranked here with the same 0.3 s pre-filter, and the tuning objective "
+             "a one-sample delay). FOFA's current defaults are ranked too, for the record. FOFA was tuned with law "
+             "(A14) (`adaptation = paper`), the only law it had then, and without the offset pre-filter, not yet "
+             "written; every controller is ranked here with the same 0.3 s pre-filter, and the tuning objective "
              "is the value the tuner recorded. The gains are data "
              "(`src/hydroservo/experiments/studies/fairness_tuned.json`, rewritten by "
              "`python3 -m hydroservo.experiments.studies.fairness --tune`); this section re-evaluates them.", "",
