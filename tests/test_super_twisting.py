@@ -112,6 +112,15 @@ def test_the_study_compares_equal_further_effort_from_the_default():
                                                                rel=1e-9)
 
 
+def test_every_variants_design_score_is_reproduced_today():
+    """The stored design scores are recomputed, not only compared with each other: each variant's
+    30 design runs give its stored score (the tuned ones: their tuner's best value)."""
+    ctrls = stw.variants({n: t["fields"] for n, t in DATA["tuned"].items()})
+    now = stw.design_scores(ctrls)
+    for name in ctrls:
+        assert now[name]["score"] == pytest.approx(DATA["design"][name]["score"], rel=1e-9), name
+
+
 def test_a_rerun_of_the_weak_spot_runs_reproduces_the_stored_ones():
     ctrls = stw.variants({n: t["fields"] for n, t in DATA["tuned"].items()})
     pick = [0, 3, len(stw.weak_spot_cases()) - 1]
