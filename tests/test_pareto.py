@@ -256,6 +256,19 @@ def test_the_stored_fronts_hold_every_controller_with_provenance():
     assert len(data["design"]["envelope"]) == len(shared.envelope)
 
 
+@pytest.mark.parametrize("name", study.CONTROLLERS)
+def test_each_stored_knee_scores_its_stored_objectives_today(name):
+    """A front point is stored as its fields over the class defaults (``front_controller``): if a
+    default moved, the stored point would silently be another controller. Each knee, rebuilt that
+    way and run on the shared design set, gives its stored three objectives."""
+    data = study.load_fronts()
+    rec = data["controllers"][name]
+    point = rec["front"][rec["knee"]]
+    ev = evaluate_design([study.front_controller(data, name, rec["knee"])], study.shared_design_set())
+    for key in ("nominal_error", "envelope_p90", "activity"):
+        assert float(getattr(ev, key)[0]) == pytest.approx(point[key], rel=1e-9), key
+
+
 def test_the_knee_table_is_generated_from_the_stored_record():
     data = study.load_fronts()
     rec = study.records_from_data(data)
