@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import hydroservo as hs
-from hydroservo.linear.loop import linearize, pid_loop_matrix
+from hydroservo.linear.loop import LinearFeedback, linearize, pid_loop_matrix
 from hydroservo.errors import HydroservoError, ParameterError, ParameterTypeError
 from hydroservo.analysis.theorem1 import check_gains
 from hydroservo.experiments.scenario import make_controller, run_scenario
@@ -22,6 +22,13 @@ def sim(**kw):
     args = dict(plant=PLANT, controller=PID, reference="sine1", duration=0.01)
     args.update(kw)
     return hs.simulate(**args)
+
+
+class _TupleFeedback:
+    """A controller whose linear_feedback() returns a tuple, not a LinearFeedback."""
+
+    def linear_feedback(self):
+        return (1.0, 0.0, 0.0, 0.0)
 
 
 def nan_after(t0):
@@ -93,6 +100,8 @@ VALUE_ERRORS = {
     "reference NaN": (lambda: sim(reference=nan_after(0.005)), E("reference = 'NaN/inf at t = 0.005 s'")),
     "reference NaN scalar fn": (lambda: sim(reference=nan_scalar), E("reference = 'NaN/inf at t = 0.0055 s'")),
     "reference wrong width": (lambda: sim(reference=lambda t: (t, t)), r"reference = 'output of shape \(21, 2\)'"),
+    "linear feedback nan": (lambda: LinearFeedback(float("nan"), 1.0, 0.1, 0.0), r"^LinearFeedback\.kp = nan "),
+    "linear feedback tau_d": (lambda: LinearFeedback(1.0, 1.0, 0.1, -1e-3), r"^LinearFeedback\.tau_d = -0\.001 "),
     "reference as rows": (lambda: sim(reference=lambda t: np.stack([t, t, t, t], axis=1)),
                           r"reference = '.* returned an array of shape \(21, 4\)' .*transpose"),
     "reference raising": (lambda: sim(reference=lambda t: 1 / 0),
@@ -191,6 +200,8 @@ TYPE_ERRORS = {
     "p2p waypoints": (lambda: hs.PointToPoint(waypoints="ab"), r"PointToPoint\.waypoints = 'ab' "),
     "linearize plant": (lambda: linearize("plant"), r"^plant = 'plant' "),
     "pid loop controller": (lambda: pid_loop_matrix(PLANT, hs.FOFA(), 5e-4), r"^pid = FOFA\("),
+    "linear_feedback() of the wrong type": (lambda: hs.loop_margins(PLANT, _TupleFeedback()),
+                                            r"^_TupleFeedback\.linear_feedback\(\) = \(1\.0, 0\.0, 0\.0, 0\.0\) "),
     "gains controller": (lambda: check_gains(hs.LOFC()), r"^ctrl = LOFC\("),
 }
 

@@ -26,8 +26,8 @@ from .. import _validate as v
 from ..errors import ParameterError, ParameterTypeError
 from ..plants.cylinder import PlantParams, valve_root
 
-__all__ = ["LinearFeedback", "HasLinearFeedback", "FeedbackLike", "feedback_of", "linearize", "discretize_zoh", "pid_loop_matrix", "pid_spectral_radius",
-           "plant_ss", "sampled_plant", "pid_controller_ss", "pid_loop", "LoopAnalysis",
+__all__ = ["LinearFeedback", "HasLinearFeedback", "FeedbackLike", "feedback_of", "linearize", "discretize_zoh",
+           "pid_loop_matrix", "pid_spectral_radius", "plant_ss", "sampled_plant", "pid_controller_ss", "pid_loop", "LoopAnalysis",
            "analyze_pid_loop", "analyze_pid_continuous", "max_stable_dt", "sampled_spectral_radius"]
 
 
@@ -46,6 +46,11 @@ class LinearFeedback:
     kd: float
     tau_d: float
     kp_L: float = 0.0
+
+    def __post_init__(self):
+        for name in ("kp", "ki", "kd", "kp_L"):
+            object.__setattr__(self, name, v.real(f"LinearFeedback.{name}", getattr(self, name)))
+        object.__setattr__(self, "tau_d", v.nonnegative("LinearFeedback.tau_d", self.tau_d))
 
 
 class HasLinearFeedback(Protocol):
@@ -70,6 +75,9 @@ def feedback_of(controller: FeedbackLike, name: str = "controller", *, pressure:
             raise ParameterTypeError(name, controller, "a hydroservo.PID or hydroservo.PIDFF (a controller with a "
                                      "linear_feedback() method)")
         fb = method()
+        if not isinstance(fb, LinearFeedback):
+            raise ParameterTypeError(f"{type(controller).__name__}.linear_feedback()", fb,
+                                     "a hydroservo.linear.loop.LinearFeedback")
     if not pressure and fb.kp_L != 0.0:
         raise ParameterError(name, controller, "a loop without load-pressure feedback (kp_L = 0); "
                              "hs.loop_margins takes a PIDFF's kp_L")
