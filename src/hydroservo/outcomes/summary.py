@@ -5,6 +5,7 @@ same kernel (:func:`hydroservo.metrics`): one definition of every metric.
 
 from __future__ import annotations
 
+import math
 from collections import namedtuple
 
 import numpy as np
@@ -97,7 +98,7 @@ def steady_start(n_samples: int, dt: float, steady_window: float) -> int:
     """First sample k of the final ``steady_window`` seconds of a run of ``n_samples`` samples
     (t_k = k·dt, planned end t = (n_samples − 1)·dt): t_k >= t_end − window + dt/2."""
     t_end = (n_samples - 1) * dt
-    return max(int(np.ceil((t_end - steady_window + 0.5 * dt) / dt - 1e-9)), 0)
+    return max(math.ceil((t_end - steady_window + 0.5 * dt) / dt - 1e-9), 0)
 
 
 def saturation_level(u_max: float) -> float:

@@ -78,13 +78,14 @@ def strided_gradient(tab: np.ndarray, scale: float, stride: int, h: float) -> np
     return out
 
 
-@contextlib.contextmanager
 def thread_count(threads: int | None):
     """Run the batches of this block on ``threads`` threads (None: numba's thread count, all the
     cores by default; :func:`~hydroservo.simulation.kernel.run_threaded` reads it)."""
-    if threads is None:
-        yield
-        return
+    return contextlib.nullcontext() if threads is None else _threads(threads)
+
+
+@contextlib.contextmanager
+def _threads(threads: int):
     old = numba.get_num_threads()
     numba.set_num_threads(threads)
     try:

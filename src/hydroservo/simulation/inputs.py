@@ -135,6 +135,12 @@ def _evaluate_reference(ref, t: np.ndarray) -> np.ndarray:
     return x_ref
 
 
+#: The table of an input that no run has (never read: its scale is 0), shared and read-only as the
+#: loop takes every table.
+NO_TABLE = np.zeros((1, 0))
+NO_TABLE.flags.writeable = False
+
+
 def _grouped(specs: list, evaluate):
     """One table per distinct key of ``specs`` (``evaluate(key, func, name)`` makes it), with each
     run's table index and scale (0: no input): (tables, index, scale). A single table is a view,
@@ -142,7 +148,7 @@ def _grouped(specs: list, evaluate):
     index = np.zeros(len(specs), dtype=np.int64)
     scale = np.zeros(len(specs))
     if all(spec is None for spec in specs):  # no input at all (e.g. the paper's external force)
-        return np.zeros((1, 0)), index, scale
+        return NO_TABLE, index, scale
     keys: dict = {}
     rows: list[np.ndarray] = []
     for i, spec in enumerate(specs):
