@@ -11,8 +11,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import hydroservo as hs
-from hydroservo.simulation.groups import readonly, strided_gradient
-from hydroservo.simulation.inputs import STREAM_SAMPLES, evaluate_reference
+from hydroservo.simulation.groups import strided_gradient
+from hydroservo.simulation.inputs import STREAM_SAMPLES, evaluate_reference, readonly
 from hydroservo.simulation.kernel import run_many
 
 

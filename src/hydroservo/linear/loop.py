@@ -15,6 +15,7 @@ and the PID design of ``PID.for_plant`` can use it.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import warnings
 from dataclasses import dataclass
@@ -51,6 +52,10 @@ class LinearFeedback:
         for name in ("kp", "ki", "kd", "kp_L"):
             object.__setattr__(self, name, v.real(f"LinearFeedback.{name}", getattr(self, name)))
         object.__setattr__(self, "tau_d", v.nonnegative("LinearFeedback.tau_d", self.tau_d))
+
+    def pid_part(self) -> "LinearFeedback":
+        """The PID alone: this feedback without its load-pressure term (kp_L = 0)."""
+        return dataclasses.replace(self, kp_L=0.0)
 
 
 class HasLinearFeedback(Protocol):

@@ -12,7 +12,6 @@ the sampled P_L before the PID's loop is opened at the valve voltage.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -22,7 +21,7 @@ from .. import _validate as v
 from ..errors import ParameterError, ParameterTypeError
 from ..plants.cylinder import PlantParams
 from ..registry import PAPER_PLANT, entry_for_plant
-from .loop import LinearFeedback, feedback_of, linearize, pid_controller_ss, pid_loop
+from .loop import feedback_of, linearize, pid_controller_ss, pid_loop
 
 __all__ = ["LoopMargins", "loop_margins", "open_loop", "margin_violation", "MIN_GAIN_MARGIN_DB",
            "MIN_PHASE_MARGIN_DEG"]
@@ -99,12 +98,6 @@ class LoopMargins:
                 f"{'stable' if self.stable else 'UNSTABLE'})")
 
 
-def _feedback_part(controller) -> tuple[LinearFeedback, float]:
-    """The PID part of ``controller``'s linear feedback (kp_L set to 0) and its kp_L."""
-    fb = feedback_of(controller, "controller")
-    return dataclasses.replace(fb, kp_L=0.0), fb.kp_L
-
-
 def open_loop(plant: PlantParams, controller, dt: float = 5e-4, delay_samples: int = 0):
     """The sampled open loop L(z) from the error to y (python-control), opened at the valve voltage."""
     import control
@@ -112,7 +105,8 @@ def open_loop(plant: PlantParams, controller, dt: float = 5e-4, delay_samples: i
     if not isinstance(plant, PlantParams) or entry_for_plant(plant).name != PAPER_PLANT:
         raise ParameterTypeError("plant", plant, "a hydroservo.PlantParams (the paper's model, eqs. 1, 2, 5: "
                                  "the linearisation is that model's)")
-    pid, kp_l = _feedback_part(controller)
+    fb = feedback_of(controller, "controller")
+    pid, kp_l = fb.pid_part(), fb.kp_L
     dt = v.positive("dt", dt)
     delay = v.integer("delay_samples", delay_samples, 0)
     if delay > 1:

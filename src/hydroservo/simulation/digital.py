@@ -34,6 +34,7 @@ from ..errors import HydroservoError, ParameterError
 from ..registry import entry_for_controller
 from ..status import Status
 from .dispatch import controller_init, controller_step
+from .inputs import readonly
 
 __all__ = [
     "C_INIT_PROTOTYPE",
@@ -265,12 +266,12 @@ class DigitalController:
     @property
     def state(self) -> np.ndarray:
         """The controller's state array (a read-only view of the one :meth:`step` advances)."""
-        return _readonly(self._state)
+        return readonly(self._state)
 
     @property
     def params(self) -> np.ndarray:
         """The packed parameters (a read-only view of ``ctrl.to_array()`` as held)."""
-        return _readonly(self._cp)
+        return readonly(self._cp)
 
     # ------------------------------------------------------------------ the C entry points
     c_signature = C_STEP_SIGNATURE
@@ -315,9 +316,3 @@ def _slots(names: tuple, wanted: tuple):
     if not all(w in names for w in wanted):
         return None
     return np.array([names.index(w) for w in wanted], dtype=np.intp)
-
-
-def _readonly(arr: np.ndarray) -> np.ndarray:
-    view = arr.view()
-    view.flags.writeable = False
-    return view

@@ -16,7 +16,7 @@ from ..errors import ParameterTypeError
 from ..outcomes.summary import N_ACC, saturation_level
 from ..registry import entry_for_controller
 from ..status import Status
-from .inputs import PURE_REFERENCES, stacked
+from .inputs import PURE_REFERENCES, readonly, stacked
 from .kernel import loop_for, run_threaded
 from .noise import kernel_seed
 from .stack import params_size
@@ -182,18 +182,6 @@ class Group:
             self.x[part], self.carry[part], self.acc[part] = x, carry, acc
             self.n_valid[part], self.status[part] = n_valid, status
         return dict(zip(SERIES, logs)) if keep_series else None
-
-
-def readonly(a: np.ndarray) -> np.ndarray:
-    """A read-only view of ``a``, as the compiled loop takes every reference and input table: the
-    cached evaluations that calls share are read-only, so the loop reads them in place instead of
-    a writeable copy of each (a 20 s run's reference is 1.3 MB), and one type for every table
-    keeps to one compiled loop."""
-    if not a.flags.writeable:
-        return a
-    view = a.view()
-    view.flags.writeable = False
-    return view
 
 
 def log_arrays(runs: int, rows: int, widths: dict) -> tuple:

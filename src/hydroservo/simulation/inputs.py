@@ -17,7 +17,7 @@ from ..signals.references import MultiSine, PointToPoint, Sine
 from .settings import position_span
 
 __all__ = ["EVAL_CHUNK", "STREAM_SAMPLES", "PURE_REFERENCES", "sample_times", "evaluate_reference", "reference_span", "tables",
-           "reference_rows", "table_rows", "stacked"]
+           "reference_rows", "table_rows", "stacked", "readonly"]
 
 
 _reference_cache: dict = {}
@@ -133,6 +133,18 @@ def _evaluate_reference(ref, t: np.ndarray) -> np.ndarray:
         bad = t[np.argmax(~np.all(np.isfinite(x_ref), axis=1))]
         raise ParameterError("reference", f"NaN/inf at t = {bad} s", "finite values (x, ẋ, ẍ, x⃛) at every sample")
     return x_ref
+
+
+def readonly(a: np.ndarray) -> np.ndarray:
+    """``a`` itself if it is read-only, else a read-only view of it. The compiled loop takes every
+    reference and input table so: the cached evaluations that calls share are read-only, so the
+    loop reads them in place instead of a writeable copy of each (a 20 s run's reference is
+    1.3 MB), and one type for every table keeps to one compiled loop."""
+    if not a.flags.writeable:
+        return a
+    view = a.view()
+    view.flags.writeable = False
+    return view
 
 
 #: The table of an input that no run has (never read: its scale is 0), shared and read-only as the

@@ -23,8 +23,7 @@ from .. import status as st
 from .dispatch import plant_check, plant_sample
 from ..signals.disturbances import as_disturbance, evaluate_signal
 from .execute import Run, as_reference, check_seed, execute, initial_state
-from .groups import readonly
-from .inputs import tables
+from .inputs import readonly, tables
 from ..errors import ParameterError, ParameterTypeError
 from ..plants.cylinder import PlantParams, acceleration, lumped_disturbance
 from ..registry import entry_for_controller, entry_for_plant

@@ -216,15 +216,15 @@ def ranking(records: dict) -> list[dict]:
 #: each start scores its stored start value). The class defaults are this study's results, so a
 #: search from them (``--from-defaults``) is a further search, not this study: it fits the design
 #: set further (docs/interpretation.md, "The default that was chosen").
+_PID_START = {"kp": 11.349108219029501, "ki": 6649.955932695502, "kd": 9.6084425145801, "tau_d": 8.454769832456956e-06}
 START_POINTS = {
     "fofa": {"k1": 60.0, "k2": 300.0, "beta1": 10.0, "gamma_pe": (35.0, 35.0, 35.0), "pe_filter": 150.0,
              "pe_reach_gate": 20.0},
     "lofc": {"k1": 1832.5857801001885, "k2": 19.98450918214553, "kL": 11.640633371751088,
              "omega0": 40.957980285253356,
              "gamma": (3.242026941088507e-09, 6.354372804533474e-06, 3.242026941088507e-07)},
-    "pid": {"kp": 11.349108219029501, "ki": 6649.955932695502, "kd": 9.6084425145801, "tau_d": 8.454769832456956e-06},
-    "pidff": {"kp": 11.349108219029501, "ki": 6649.955932695502, "kd": 9.6084425145801,
-              "tau_d": 8.454769832456956e-06},
+    "pid": _PID_START,
+    "pidff": _PID_START,  # PIDFF's feedback started from PID's gains (its feed-forward: the class default's)
 }
 
 

@@ -11,8 +11,6 @@ through :func:`hydroservo.loop_margins`. A candidate breaking it is not simulate
 
 from __future__ import annotations
 
-import dataclasses
-
 from ...linear.loop import feedback_of
 from ...linear.margins import MIN_GAIN_MARGIN_DB, MIN_PHASE_MARGIN_DEG, margin_violation
 from ...plants.cylinder import PlantParams
@@ -46,11 +44,6 @@ def _is_loop_controller(ctrl) -> bool:
     """Whether ``ctrl``'s feedback is a sampled PID loop the linear analysis reads (PID, PIDFF, or
     any controller with a ``linear_feedback()`` method)."""
     return callable(getattr(ctrl, "linear_feedback", None))
-
-
-def _pid_part(ctrl):
-    """The PID part of ``ctrl``'s linear feedback, its load-pressure feedback set to 0."""
-    return dataclasses.replace(feedback_of(ctrl), kp_L=0.0)
 
 
 def _pid_radius(plant, pid, dt, delay) -> float:
@@ -122,7 +115,7 @@ def constraint_report(ctrl, objective: Objective | None = None, stability_margin
         radii = [(_pid_radius(pl, ctrl, dt, d), dt, d) for pl, dt, d in _loops(objective, stability_loops)]
         worst = max(radii)
         base = getattr(objective, "plant", None) or PlantParams()
-        pid = _pid_part(ctrl)  # python-control's own margins of its PID part
+        pid = feedback_of(ctrl).pid_part()  # python-control's own margins of its PID part
         nominal = analyze_pid_loop(base, pid, PAPER_DT)
         nominal_delay = analyze_pid_loop(base, pid, PAPER_DT, 1)
         rep = {"kind": "sampled-loop stability", "ok": worst[0] <= 1.0 - stability_margin,
