@@ -118,7 +118,8 @@ def test_the_gains_follow_the_rule_on_another_plant():
     f, lo, p = hs.FOFA.for_plant(HEAVY), hs.LOFC.for_plant(HEAVY), hs.PID.for_plant(HEAVY)
     for k in ("k1", "k2"):  # × r_ω, up to the rate limit
         assert getattr(f, k) == pytest.approx(min(getattr(hs.FOFA(), k) * r_omega, interface.DESIGN_RATE_LIMIT))
-    assert f.beta1 == hs.FOFA().beta1 and f.L == hs.FOFA().L
+    assert f.beta1 == hs.FOFA().beta1  # acts on s, sized by the reference
+    assert f.L == pytest.approx(hs.FOFA().L * r_omega ** 2, rel=1e-14)  # x4 grows as θ2 = ω_h²
     for k in ("k1", "k2", "kL", "omega0"):
         assert getattr(lo, k) == pytest.approx(interface.scaled_rate(getattr(hs.LOFC(), k), r_omega))
     d = pid_design.loop_design(HEAVY, hs.PID())  # C'(s) = a·C(s/b), a = g·b/r_q

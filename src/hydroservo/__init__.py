@@ -39,6 +39,7 @@ from .outcomes.verdict import RunWarning, assess
 from .analysis.identification import IdentificationResult, identify
 from .experiments.excitation import excitation
 from .analysis.feasibility import Feasibility, feasibility
+from .experiments.generated_cylinders import generated_cylinders
 from .linear.margins import LoopMargins, loop_margins
 from .analysis.pid_limits import PidCompletions, PidLimit, pid_completions, pid_tracking_limits
 from .controllers.pid_design import DesignWarning
@@ -46,7 +47,8 @@ from .controllers.pid_design import DesignWarning
 from ._version import __version__
 
 __all__ = [
-    "FOFA", "LOFC", "PID", "PIDFF", "PlantParams", "ServoValvePlantParams", "TwoChamberPlantParams", "Disturbance", "SineDisturbance",
+    "FOFA", "LOFC", "PID", "PIDFF", "PlantParams", "ServoValvePlantParams", "TwoChamberPlantParams", "generated_cylinders",
+    "Disturbance", "SineDisturbance",
     "paper_disturbance", "Status", "registry", "register_controller", "register_plant",
     "ControllerState", "check_controller", "ContractReport", "ControllerContractError",
     "reference", "Sine", "PointToPoint", "CallableReference", "SampledReference", "ReferenceWarning",

@@ -37,7 +37,7 @@ from .prefilter import BLEND_STATE, offset_blend
 from .projection import projected_euler_kernel
 from .interface import (PAPER_THETA0, PAPER_THETA_MAX, PAPER_THETA_MIN, S_TH, S_UN, S_WORK, S_XH, ModelBasedParams,
                         backstepping_errors, controller_root, init_estimates, model_based_design, model_based_state,
-                        plant_time_scales, scaled_rate)
+                        plant_time_scales, scaled_bound, scaled_rate)
 
 PAPER_GAMMA = (8.0, 1e8, 1e7)
 PAPER_K1, PAPER_K2 = 120.0, 700.0
@@ -187,13 +187,14 @@ class FOFA(ModelBasedParams):
         for_plant"): θ0 = ``plant.theta``; Ω_θ = the extremes of θ over ±``tolerance`` (relative,
         in (0, 1); None: :data:`~hydroservo.controllers.interface.DEFAULT_DESIGN_TOLERANCE`) on m,
         kt, βe, B, Ct, Ps; the plant's Ps and u_max; k1, k2 = the class defaults × r_ω (the plant's
-        ω_h over the paper plant's) up to 1000 1/s. The other gains act on the error variables,
-        whose size the reference and d(t) set, and stay at the class defaults. ``changes``
-        override fields."""
+        ω_h over the paper plant's) up to 1000 1/s; the observer bound L = the class default ×
+        r_ω² (:func:`~hydroservo.controllers.interface.scaled_bound`). The other gains act on the
+        error variables, whose size the reference and d(t) set, and stay at the class defaults.
+        ``changes`` override fields."""
         design = model_based_design(cls, plant, tolerance)
         ratio = plant_time_scales(plant)[0]
         base = cls()
-        design.update(k1=scaled_rate(base.k1, ratio), k2=scaled_rate(base.k2, ratio))
+        design.update(k1=scaled_rate(base.k1, ratio), k2=scaled_rate(base.k2, ratio), L=scaled_bound(base.L, ratio))
         return cls(**{**design, **changes})
 
     @classmethod

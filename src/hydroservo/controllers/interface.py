@@ -248,6 +248,25 @@ def scaled_rate(gain: float, ratio: float) -> float:
     return min(gain * ratio, max(gain, DESIGN_RATE_LIMIT))
 
 
+#: The power of r_ω by which FOFA's observer bound L moves to another plant (:func:`scaled_bound`):
+#: the choice of the observer-scaling study (:mod:`hydroservo.experiments.studies.observer_scaling`,
+#: chosen on generated cylinders, judged on others and on the published ones).
+OBSERVER_BOUND_EXPONENT = 2.0
+
+
+def scaled_bound(bound: float, ratio: float, exponent: float = OBSERVER_BOUND_EXPONENT) -> float:
+    """The Levant observer's bound L (eq. 16: |ẋ4| ≤ L) of the paper's plant moved to a plant
+    ``ratio`` = r_ω times faster: ``bound·ratio**exponent``.
+
+    x4 is what the model term θ̂ᵀφ of eq. (16), line 3, leaves out of the third derivative. With a
+    relative error in θ̂ (θ̂1(0) = 2θ1, or a plant off its nominal) that remainder grows as the
+    model term itself, θ2·ẏ + θ3·ÿ with θ2 = 4βeA²/(Vt·m) = ω_h² (eq. 10), so for the same
+    reference its rate grows as r_ω² (docs/interpretation.md, "Designing for a plant"). A bound
+    that stays at the paper plant's leaves the observer slower than the plant it watches: on
+    the published cylinders FOFA then ends 2 Hz sines from rest 0.4-78 mm off."""
+    return bound * ratio ** exponent
+
+
 def valve_speed(plant) -> float:
     """kt·u_max·√Ps/A [m/s]: the no-load speed of the cylinder at the valve fully open (eq. 5)."""
     return plant.kt * plant.u_max * math.sqrt(plant.Ps) / plant.A

@@ -27,6 +27,7 @@ from .experiments import (plot_fairness_envelope, plot_robustness_factors, plot_
                           plot_tuning_convergence)
 from .pareto import plot_pareto_fronts
 from .runs import plot_observer, plot_parameters, plot_tracking
+from .across_cylinders import plot_observer_scaling
 from .studies import plot_discretisation, plot_gamma_scan, plot_noise_study, plot_pid_stability, plot_valve_study
 from .style import CONTROLLER_COLORS
 
@@ -42,6 +43,7 @@ __all__ = [
     "plot_valve_study",
     "plot_pid_stability",
     "plot_discretisation",
+    "plot_observer_scaling",
     "plot_robustness_factors",
     "plot_robustness_status",
     "plot_fairness_envelope",

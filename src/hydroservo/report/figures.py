@@ -25,6 +25,7 @@ from .. import plotting, registry
 from .drawing import DRAW_COST, Drawing, default_workers, draw_order, render
 from .layout import CONFIG_TITLES, FAIRNESS_FIGURES, OWN_FIGURE, PARETO_FIGURES, PID_ZOOM, ROBUST_FIGURES
 from .paper import PAPER_FIGURES, paper_quotes
+from .sections.observer_scaling import OBSERVER_SCALING_FIGURE, observer_scaling_figure_data
 
 __all__ = ["write_figures", "figure_jobs", "render", "draw_order", "DRAW_COST", "default_workers", "Drawing",
            "paper_lines", "robustness_figure_data", "write_robustness_figures",
@@ -146,6 +147,10 @@ def figure_jobs(st: Studies) -> list:
     if st.valve:
         save("valve_study.png", "plot_valve_study", _valve_rows(st),
              title=r"servo-valve study: default gains against the spool time constant $\tau_v$")
+    if st.observer_scaling is not None:
+        save(OBSERVER_SCALING_FIGURE, "plot_observer_scaling", observer_scaling_figure_data(st.observer_scaling),
+             bar=st.observer_scaling["setup"]["bar"],
+             title="FOFA on held-out cylinders: the observer bound of the paper's plant against the scaled one")
     if st.own is not None:
         save(OWN_FIGURE, "plot_error_comparison", st.own.series,
              title=f"{st.own.source}: the file's controllers on sine2 sized to its cylinder, tracking errors")

@@ -26,6 +26,7 @@ from .sections.family import family_section
 from .sections.own import own_section
 from .sections.selection import selection_section
 from .sections.observer_gain import observer_gain_section
+from .sections.observer_scaling import observer_scaling_section
 from .sections.super_twisting import super_twisting_section
 from .sections.pareto import render_markdown as pareto_markdown
 from .sections.main_results import _SIDE, agreement_text, convergence_text, format_table, stops_text, warnings_text
@@ -148,6 +149,10 @@ def render(st: Studies, f: Findings, *, version: str, date: str) -> str:
     if st.cylinders is not None:
         add("### Other cylinders\n")
         add(cylinders_section(st.cylinders))
+
+    if st.observer_scaling is not None:
+        add("### FOFA's observer bound on other cylinders\n")
+        add(observer_scaling_section(st.observer_scaling))
 
     if st.own is not None:
         add(f"### Your cylinder: {st.own.source}\n")

@@ -295,6 +295,8 @@ class Studies:
     super_twisting: dict | None = field(default=None, repr=False, compare=False)
     #: the stored observer-gain study (:mod:`hydroservo.experiments.studies.observer_gain`)
     observer_gain: dict | None = field(default=None, repr=False, compare=False)
+    #: the stored observer-bound study across cylinders (:mod:`hydroservo.experiments.studies.observer_scaling`)
+    observer_scaling: dict | None = field(default=None, repr=False, compare=False)
 
     @property
     def valve_taus(self) -> tuple:

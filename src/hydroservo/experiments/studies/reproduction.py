@@ -270,8 +270,9 @@ def compute(outcomes: list[Outcome], calls=(), duration_scale: float = 1.0, robu
 def _stored_studies() -> dict:
     """The studies the package stores as data, read and not re-run, each None where the package
     holds none: the selection (:mod:`.selection`), super-twisting (:mod:`.super_twisting`) and
-    observer-gain (:mod:`.observer_gain`) studies and the published cylinders' runs (:mod:`.cylinders`)."""
-    from . import cylinders, observer_gain, selection, super_twisting
+    observer-gain (:mod:`.observer_gain`) studies, the published cylinders' runs (:mod:`.cylinders`)
+    and the observer bound across cylinders (:mod:`.observer_scaling`)."""
+    from . import cylinders, observer_gain, observer_scaling, selection, super_twisting
 
     def read(path, load):
         return load() if path.exists() else None
@@ -279,7 +280,8 @@ def _stored_studies() -> dict:
     return {"selection": read(selection.SELECTION_PATH, selection.load_selection),
             "super_twisting": read(super_twisting.STUDY_PATH, super_twisting.load_study),
             "observer_gain": read(observer_gain.STUDY_PATH, observer_gain.load_study),
-            "cylinders": read(cylinders.CYLINDERS_PATH, cylinders.load_cylinders)}
+            "cylinders": read(cylinders.CYLINDERS_PATH, cylinders.load_cylinders),
+            "observer_scaling": read(observer_scaling.STUDY_PATH, observer_scaling.load_study)}
 
 
 def run_studies(*, duration_scale: float = 1.0, progress: bool = False, threads: int | None = None,

@@ -1,0 +1,189 @@
+"""FOFA's observer bound across cylinders (issue 12, items 2, 5 and 6): the generated cylinders are
+seeded and in their ranges, the design rule ``for_plant`` uses is the stored study's choice, the
+choice follows from the stored design summaries by the documented rule, a rerun of part of the
+study reproduces what it stores, and the fault it fixes is real (a published cylinder's 2 Hz sine
+from rest, 0.9 mm off before, within 1e-5 m now)."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import hydroservo as hs
+from hydroservo.config import load_config
+from hydroservo.controllers import interface
+from hydroservo.experiments.generated_cylinders import F_H_RANGE, RANGES, generated_cylinders
+from hydroservo.experiments.studies import observer_scaling as osc
+from hydroservo.experiments.studies.family import sine_from_rest
+from hydroservo.report.sections.observer_scaling import observer_scaling_section
+
+DATA = osc.load_study()
+ROOT = Path(__file__).resolve().parent.parent
+PUBLISHED = sorted((ROOT / "examples" / "cylinders").glob("*.toml"))
+
+
+def _summaries(block) -> dict:
+    return {float(e): s for e, s in block["summaries"].items()}
+
+
+# --------------------------------------------------------------------------- generated cylinders
+def test_generated_cylinders_are_seeded_and_within_their_ranges():
+    a, b = generated_cylinders(3, 12), generated_cylinders(3, 12)
+    assert a == b and a != generated_cylinders(4, 12) and len(a) == 12
+    for p in a:
+        f_h = p.hydraulic_natural_frequency / (2 * math.pi)
+        assert F_H_RANGE[0] <= f_h <= F_H_RANGE[1]
+        for name in ("m", "A", "stroke", "beta_e", "Ps", "Ct", "B"):
+            lo, hi = RANGES[name]
+            assert lo <= getattr(p, name) <= hi, name
+        assert RANGES["Vt_per_swept"][0] <= p.Vt / (p.A * p.stroke) <= RANGES["Vt_per_swept"][1]
+        speed = interface.valve_speed(p)
+        assert RANGES["valve_speed"][0] * (1 - 1e-12) <= speed <= RANGES["valve_speed"][1] * (1 + 1e-12)
+
+
+def test_the_generated_set_spans_more_than_the_published_one():
+    f_h = [p.hydraulic_natural_frequency / (2 * math.pi) for p in generated_cylinders(osc.DESIGN_SEED)]
+    m = [p.m for p in generated_cylinders(osc.DESIGN_SEED)]
+    assert min(f_h) < 5 and max(f_h) > 50 and min(m) < 40 and max(m) > 500
+
+
+@pytest.mark.parametrize("seed, n, field", [(-1, 3, "seed"), (1, 0, "n"), (1, "3", "n"), (1.5, 3, "seed")])
+def test_generated_cylinders_refuse_bad_input(seed, n, field):
+    with pytest.raises((hs.ParameterError, hs.ParameterTypeError), match=f"generated_cylinders.{field}"):
+        generated_cylinders(seed, n)
+
+
+# --------------------------------------------------------------------------- the rule and its choice
+def test_for_plant_uses_the_studys_choice():
+    assert DATA["chosen"] == interface.OBSERVER_BOUND_EXPONENT
+    assert osc.choose(_summaries(DATA["design"])) == DATA["chosen"]
+    heavy = generated_cylinders(osc.DESIGN_SEED)[0]
+    r = interface.plant_time_scales(heavy)[0]
+    assert hs.FOFA.for_plant(heavy).L == pytest.approx(hs.FOFA().L * r ** DATA["chosen"], rel=1e-14)
+    assert hs.FOFA.for_plant(heavy) == osc.designed(heavy, DATA["chosen"])
+    assert hs.FOFA.for_plant(hs.PlantParams()).L == hs.FOFA().L  # r_ω = 1: the paper's studies unchanged
+
+
+def _summary(misses=0, off=10, noisy=4, p90=1e-5, runs=20):
+    return {"nominal": {"runs": runs, "completed": runs, "within_bar": runs - misses},
+            "off-nominal": {"runs": 20, "completed": off}, "noisy": {"runs": 4, "completed": noisy, "p90_error": p90}}
+
+
+def test_the_choice_rule_ranks_nominal_misses_then_off_nominal_then_noise():
+    assert osc.choose({0.0: _summary(misses=2, off=20), 1.0: _summary(misses=1, off=0)}) == 1.0
+    assert osc.choose({0.0: _summary(off=12), 1.0: _summary(off=13, noisy=0)}) == 1.0
+    assert osc.choose({0.0: _summary(noisy=3, p90=1e-9), 1.0: _summary(noisy=4, p90=1.0)}) == 1.0
+    assert osc.choose({0.0: _summary(p90=2e-5), 1.0: _summary(p90=1e-5)}) == 1.0
+    assert osc.choose({2.0: _summary(), 1.0: _summary()}) == 1.0  # equals: the smaller power
+
+
+def test_the_design_set_is_what_the_docstring_says():
+    cases = osc.study_cases(osc.DESIGN_SEED)
+    assert {c.kind for c in cases} == set(osc.KINDS)
+    assert len(cases) == DATA["design"]["runs"]
+    off = [c for c in cases if c.kind == "off-nominal"]
+    for c in off[:5]:
+        for field, k in osc.OFF_NOMINAL:
+            assert getattr(c.plant, field) == pytest.approx(getattr(c.nominal, field) * k, rel=1e-15)
+    noisy = [c for c in cases if c.kind == "noisy"]
+    assert {c.noise_std for c in noisy} == {osc.NOISE} and {c.reference.name for c in noisy} == {"sine2", "p2p"}
+    held = osc.study_cases(osc.HELD_OUT_SEED)
+    assert not {c.cylinder for c in held} & {c.cylinder for c in cases}
+    assert {c.seed for c in held if c.kind == "noisy"}.isdisjoint({c.seed for c in noisy})
+
+
+@pytest.fixture(scope="module")
+def design_cases():
+    return osc.study_cases(osc.DESIGN_SEED)
+
+
+def _same_summary(got, stored):
+    for kind, s in stored.items():
+        for k, v in s.items():
+            if isinstance(v, float):
+                assert got[kind][k] == pytest.approx(v, rel=1e-9), (kind, k)
+            else:
+                assert got[kind][k] == v, (kind, k)
+
+
+@pytest.mark.parametrize("exponent", [0.0, 2.0, 2.25])
+def test_a_rerun_of_the_design_set_scores_what_is_stored(design_cases, exponent):
+    got = osc.summary(design_cases, osc.run_cases(design_cases, exponent))
+    _same_summary(got, DATA["design"]["summaries"][str(exponent)])
+
+
+def test_a_rerun_of_the_published_held_out_family_is_what_is_stored():
+    cases = osc.published_cases(PUBLISHED)
+    block = DATA["held_out"]["published"]
+    assert [c.reference.name for c in cases] == block["cases"]["reference"]
+    for e, stored in block["runs"].items():
+        runs = osc.run_cases(cases, float(e))
+        assert [r["status"] for r in runs] == stored["status"]
+        for got, want in zip(runs, stored["error"]):
+            assert (got["error"] is None and want is None) or got["error"] == pytest.approx(want, rel=1e-9)
+
+
+def test_the_held_out_sets_are_better_with_the_choice():
+    for name, block in DATA["held_out"].items():
+        before, after = block["summaries"]["0.0"]["nominal"], block["summaries"][str(DATA["chosen"])]["nominal"]
+        assert after["within_bar"] > before["within_bar"] and after["completed"] >= before["completed"], name
+
+
+def test_the_fault_it_fixes():
+    """hopsan_pressure_feedback (35.6 Hz), a 1 cm sine from rest at 2 Hz: the bound of the paper's
+    plant leaves FOFA 0.9 mm off; the scaled one within the issue's 1e-5 m."""
+    plant = load_config(ROOT / "examples" / "cylinders" / "hopsan_pressure_feedback.toml").plant
+    ref = sine_from_rest(0.01, 2.0)
+    before = hs.simulate(plant, osc.designed(plant, 0.0), ref, 8.0, steady_window=3.0)
+    after = hs.simulate(plant, hs.FOFA.for_plant(plant), ref, 8.0, steady_window=3.0)
+    assert before.ok and hs.metrics(before)["steady_max_abs_error"] > 1e-4
+    assert after.ok and hs.metrics(after)["steady_max_abs_error"] <= osc.BAR
+
+
+# --------------------------------------------------------------------------- the report
+def test_the_report_section_is_worded_from_the_stored_study():
+    text = observer_scaling_section(DATA)
+    s = _summaries(DATA["design"])[DATA["chosen"]]["nominal"]
+    assert f"{s['within_bar']} of {s['runs']}" in text
+    pub = DATA["held_out"]["published"]["summaries"]
+    assert f"{pub['0.0']['nominal']['within_bar']} of {pub['0.0']['nominal']['runs']}" in text
+    assert f"r_ω^{DATA['chosen']:g} **(chosen)**" in text
+    for e in DATA["exponents"][1:]:
+        assert f"| L = L_default·r_ω^{e:g}" in text
+
+
+def test_the_docs_quote_the_stored_study():
+    text = " ".join((ROOT / "docs" / "interpretation.md").read_text(encoding="utf-8").split())
+    part = text[text.index("FOFA's observer bound L (eq. 16"):]
+    part = part[:part.index("The other FOFA/LOFC fields")]
+    block = DATA["held_out"]["published"]
+    for key, words in (("0.0", "ended {bad} of the reference family's {n} feasible references above 1e-5 m, the worst "
+                                "({ref}) {mm:.0f} mm off"),
+                       (str(DATA["chosen"]), "with r_ω², {bad} (the worst {mm:.0f} mm off, the same sine)")):
+        s = block["summaries"][key]["nominal"]
+        err, ref = max((e, r) for e, r in zip(block["runs"][key]["error"], block["cases"]["reference"]) if e is not None)
+        ref = ref.replace("sine from rest ", "a ").replace(" m ", " m sine from rest at ")
+        assert words.format(bad=s["runs"] - s["within_bar"], n=s["runs"], ref=ref, mm=1e3 * err) in part
+    gen = DATA["held_out"]["generated"]["summaries"]
+    ratio = gen[str(DATA["chosen"])]["noisy"]["p90_error"] / gen["0.0"]["noisy"]["p90_error"]
+    assert "noise passes about four times more" in part and 3.5 < ratio < 4.5
+
+
+def test_the_figure_draws_each_set_and_refuses_none():
+    from hydroservo.plotting import plot_observer_scaling
+    from hydroservo.report.sections.observer_scaling import observer_scaling_figure_data
+
+    data = observer_scaling_figure_data(DATA)
+    assert set(data) == {"generated cylinders (held-out seed)", "published cylinders, reference family"}
+    fig = plot_observer_scaling(data, bar=osc.BAR)
+    assert len(fig.axes) == 2
+    n = len(DATA["held_out"]["published"]["cases"]["kind"])
+    drawn = sum(np.isfinite(line.get_ydata()).sum() for line in fig.axes[1].lines if line.get_marker() in ("o", "x"))
+    stored = sum(e is not None for key in ("0.0", str(DATA["chosen"]))
+                 for e in DATA["held_out"]["published"]["runs"][key]["error"])
+    assert drawn == stored and n > 0
+    with pytest.raises(ValueError, match="sets is empty"):
+        plot_observer_scaling({}, bar=osc.BAR)
