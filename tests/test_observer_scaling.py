@@ -16,6 +16,7 @@ import hydroservo as hs
 from hydroservo.config import load_config
 from hydroservo.controllers import interface
 from hydroservo.experiments.generated_cylinders import F_H_RANGE, RANGES, generated_cylinders
+from hydroservo.experiments.studies import generated_set as gs
 from hydroservo.experiments.studies import observer_scaling as osc
 from hydroservo.experiments.studies.family import sine_from_rest
 from hydroservo.report.sections.observer_scaling import observer_scaling_section
@@ -45,8 +46,8 @@ def test_generated_cylinders_are_seeded_and_within_their_ranges():
 
 
 def test_the_generated_set_spans_more_than_the_published_one():
-    f_h = [p.hydraulic_natural_frequency / (2 * math.pi) for p in generated_cylinders(osc.DESIGN_SEED)]
-    m = [p.m for p in generated_cylinders(osc.DESIGN_SEED)]
+    f_h = [p.hydraulic_natural_frequency / (2 * math.pi) for p in generated_cylinders(gs.DESIGN_SEED)]
+    m = [p.m for p in generated_cylinders(gs.DESIGN_SEED)]
     assert min(f_h) < 5 and max(f_h) > 50 and min(m) < 40 and max(m) > 500
 
 
@@ -60,7 +61,7 @@ def test_generated_cylinders_refuse_bad_input(seed, n, field):
 def test_for_plant_uses_the_studys_choice():
     assert DATA["chosen"] == interface.OBSERVER_BOUND_EXPONENT
     assert osc.choose(_summaries(DATA["design"])) == DATA["chosen"]
-    heavy = generated_cylinders(osc.DESIGN_SEED)[0]
+    heavy = generated_cylinders(gs.DESIGN_SEED)[0]
     r = interface.plant_time_scales(heavy)[0]
     assert hs.FOFA.for_plant(heavy).L == pytest.approx(hs.FOFA().L * r ** DATA["chosen"], rel=1e-14)
     assert hs.FOFA.for_plant(heavy) == osc.designed(heavy, DATA["chosen"])
@@ -81,23 +82,23 @@ def test_the_choice_rule_ranks_nominal_misses_then_off_nominal_then_noise():
 
 
 def test_the_design_set_is_what_the_docstring_says():
-    cases = osc.study_cases(osc.DESIGN_SEED)
-    assert {c.kind for c in cases} == set(osc.KINDS)
+    cases = gs.study_cases(gs.DESIGN_SEED)
+    assert {c.kind for c in cases} == set(gs.KINDS)
     assert len(cases) == DATA["design"]["runs"]
     off = [c for c in cases if c.kind == "off-nominal"]
     for c in off[:5]:
-        for field, k in osc.OFF_NOMINAL:
+        for field, k in gs.OFF_NOMINAL:
             assert getattr(c.plant, field) == pytest.approx(getattr(c.nominal, field) * k, rel=1e-15)
     noisy = [c for c in cases if c.kind == "noisy"]
-    assert {c.noise_std for c in noisy} == {osc.NOISE} and {c.reference.name for c in noisy} == {"sine2", "p2p"}
-    held = osc.study_cases(osc.HELD_OUT_SEED)
+    assert {c.noise_std for c in noisy} == {gs.NOISE} and {c.reference.name for c in noisy} == {"sine2", "p2p"}
+    held = gs.study_cases(gs.HELD_OUT_SEED)
     assert not {c.cylinder for c in held} & {c.cylinder for c in cases}
     assert {c.seed for c in held if c.kind == "noisy"}.isdisjoint({c.seed for c in noisy})
 
 
 @pytest.fixture(scope="module")
 def design_cases():
-    return osc.study_cases(osc.DESIGN_SEED)
+    return gs.study_cases(gs.DESIGN_SEED)
 
 
 def _same_summary(got, stored):
@@ -111,16 +112,16 @@ def _same_summary(got, stored):
 
 @pytest.mark.parametrize("exponent", [0.0, 2.0, 2.25])
 def test_a_rerun_of_the_design_set_scores_what_is_stored(design_cases, exponent):
-    got = osc.summary(design_cases, osc.run_cases(design_cases, exponent))
+    got = gs.summary(design_cases, osc.run_exponent(design_cases, exponent))
     _same_summary(got, DATA["design"]["summaries"][str(exponent)])
 
 
 def test_a_rerun_of_the_published_held_out_family_is_what_is_stored():
-    cases = osc.published_cases(PUBLISHED)
+    cases = gs.published_cases(PUBLISHED)
     block = DATA["held_out"]["published"]
     assert [c.reference.name for c in cases] == block["cases"]["reference"]
     for e, stored in block["runs"].items():
-        runs = osc.run_cases(cases, float(e))
+        runs = osc.run_exponent(cases, float(e))
         assert [r["status"] for r in runs] == stored["status"]
         for got, want in zip(runs, stored["error"]):
             assert (got["error"] is None and want is None) or got["error"] == pytest.approx(want, rel=1e-9)
@@ -140,7 +141,7 @@ def test_the_fault_it_fixes():
     before = hs.simulate(plant, osc.designed(plant, 0.0), ref, 8.0, steady_window=3.0)
     after = hs.simulate(plant, hs.FOFA.for_plant(plant), ref, 8.0, steady_window=3.0)
     assert before.ok and hs.metrics(before)["steady_max_abs_error"] > 1e-4
-    assert after.ok and hs.metrics(after)["steady_max_abs_error"] <= osc.BAR
+    assert after.ok and hs.metrics(after)["steady_max_abs_error"] <= gs.BAR
 
 
 # --------------------------------------------------------------------------- the report
@@ -178,7 +179,7 @@ def test_the_figure_draws_each_set_and_refuses_none():
 
     data = observer_scaling_figure_data(DATA)
     assert set(data) == {"generated cylinders (held-out seed)", "published cylinders, reference family"}
-    fig = plot_observer_scaling(data, bar=osc.BAR)
+    fig = plot_observer_scaling(data, bar=gs.BAR)
     assert len(fig.axes) == 2
     n = len(DATA["held_out"]["published"]["cases"]["kind"])
     drawn = sum(np.isfinite(line.get_ydata()).sum() for line in fig.axes[1].lines if line.get_marker() in ("o", "x"))
@@ -186,4 +187,4 @@ def test_the_figure_draws_each_set_and_refuses_none():
                  for e in DATA["held_out"]["published"]["runs"][key]["error"])
     assert drawn == stored and n > 0
     with pytest.raises(ValueError, match="sets is empty"):
-        plot_observer_scaling({}, bar=osc.BAR)
+        plot_observer_scaling({}, bar=gs.BAR)

@@ -27,6 +27,7 @@ from .sections.own import own_section
 from .sections.selection import selection_section
 from .sections.observer_gain import observer_gain_section
 from .sections.observer_scaling import observer_scaling_section
+from .sections.on_generated import on_generated_section
 from .sections.super_twisting import super_twisting_section
 from .sections.pareto import render_markdown as pareto_markdown
 from .sections.main_results import _SIDE, agreement_text, convergence_text, format_table, stops_text, warnings_text
@@ -153,6 +154,10 @@ def render(st: Studies, f: Findings, *, version: str, date: str) -> str:
     if st.observer_scaling is not None:
         add("### FOFA's observer bound on other cylinders\n")
         add(observer_scaling_section(st.observer_scaling))
+
+    if st.on_generated is not None:
+        add("### Every controller on generated cylinders\n")
+        add(on_generated_section(st.on_generated))
 
     if st.own is not None:
         add(f"### Your cylinder: {st.own.source}\n")

@@ -297,6 +297,8 @@ class Studies:
     observer_gain: dict | None = field(default=None, repr=False, compare=False)
     #: the stored observer-bound study across cylinders (:mod:`hydroservo.experiments.studies.observer_scaling`)
     observer_scaling: dict | None = field(default=None, repr=False, compare=False)
+    #: the stored runs of every controller on the generated cylinders (:mod:`hydroservo.experiments.studies.on_generated`)
+    on_generated: dict | None = field(default=None, repr=False, compare=False)
 
     @property
     def valve_taus(self) -> tuple:

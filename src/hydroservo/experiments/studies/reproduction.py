@@ -271,8 +271,9 @@ def _stored_studies() -> dict:
     """The studies the package stores as data, read and not re-run, each None where the package
     holds none: the selection (:mod:`.selection`), super-twisting (:mod:`.super_twisting`) and
     observer-gain (:mod:`.observer_gain`) studies, the published cylinders' runs (:mod:`.cylinders`)
-    and the observer bound across cylinders (:mod:`.observer_scaling`)."""
-    from . import cylinders, observer_gain, observer_scaling, selection, super_twisting
+    the observer bound across cylinders (:mod:`.observer_scaling`) and every controller on the
+    generated cylinders (:mod:`.on_generated`)."""
+    from . import cylinders, observer_gain, observer_scaling, on_generated, selection, super_twisting
 
     def read(path, load):
         return load() if path.exists() else None
@@ -281,7 +282,8 @@ def _stored_studies() -> dict:
             "super_twisting": read(super_twisting.STUDY_PATH, super_twisting.load_study),
             "observer_gain": read(observer_gain.STUDY_PATH, observer_gain.load_study),
             "cylinders": read(cylinders.CYLINDERS_PATH, cylinders.load_cylinders),
-            "observer_scaling": read(observer_scaling.STUDY_PATH, observer_scaling.load_study)}
+            "observer_scaling": read(observer_scaling.STUDY_PATH, observer_scaling.load_study),
+            "on_generated": read(on_generated.STUDY_PATH, on_generated.load_study)}
 
 
 def run_studies(*, duration_scale: float = 1.0, progress: bool = False, threads: int | None = None,
