@@ -56,9 +56,9 @@ class LOFC(ModelBasedParams):
     @classmethod
     def for_plant(cls, plant, tolerance: float | None = None, **changes) -> "LOFC":
         """LOFC designed for the nominal ``plant`` (docs/interpretation.md, "Designing for a plant:
-        for_plant"): θ0, Ω_θ, Ps and u_max as :meth:`hydroservo.FOFA.for_plant`; k2, kL and ω0 =
-        the class defaults × r_ω up to 1000 1/s (k1, already past it, and Γ, adaptation off in
-        effect, stay at the class defaults). ``changes`` override fields."""
+        for_plant"): θ0, Ω_θ, Ps and u_max as :meth:`hydroservo.FOFA.for_plant`; k1, k2, kL and
+        ω0 = the class defaults × r_ω up to 1000 1/s (Γ, adaptation off in effect, stays at the
+        class default). ``changes`` override fields."""
         design = model_based_design(cls, plant, tolerance)
         ratio = plant_time_scales(plant)[0]
         base = cls()
