@@ -120,8 +120,9 @@ def test_the_gains_follow_the_rule_on_another_plant():
         assert getattr(f, k) == pytest.approx(min(getattr(hs.FOFA(), k) * r_omega, interface.DESIGN_RATE_LIMIT))
     assert f.beta1 == hs.FOFA().beta1  # acts on s, sized by the reference
     assert f.L == pytest.approx(hs.FOFA().L * r_omega ** 2, rel=1e-14)  # x4 grows as θ2 = ω_h²
-    for k in ("k1", "k2", "kL", "omega0"):
+    for k in ("k1", "k2", "kL"):
         assert getattr(lo, k) == pytest.approx(interface.scaled_rate(getattr(hs.LOFC(), k), r_omega))
+    assert lo.omega0 == pytest.approx(hs.LOFC().omega0 * r_omega ** 0.5, rel=1e-14)  # the ESO's power of r_ω
     d = pid_design.loop_design(HEAVY, hs.PID())  # C'(s) = a·C(s/b), a = g·b/r_q
     assert d.a == pytest.approx(d.g * d.b / pid_design.flow_gain_ratio(HEAVY), rel=1e-14)
     assert p == hs.PID(**pid_design.shape_scaled(hs.PID(), d.a, d.b), u_max=HEAVY.u_max)

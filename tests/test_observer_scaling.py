@@ -1,8 +1,8 @@
-"""FOFA's observer bound across cylinders (issue 12, items 2, 5 and 6): the generated cylinders are
-seeded and in their ranges, the design rule ``for_plant`` uses is the stored study's choice, the
-choice follows from the stored design summaries by the documented rule, a rerun of part of the
-study reproduces what it stores, and the fault it fixes is real (a published cylinder's 2 Hz sine
-from rest, 0.9 mm off before, within 1e-5 m now)."""
+"""The observers on other cylinders (issue 12, items 2, 5 and 6): the generated cylinders are seeded
+and in their ranges, the rules ``for_plant`` uses for FOFA's bound L and LOFC's ESO bandwidth ω0
+are the stored study's choices, each choice follows from the stored design summaries by the one
+documented rule, a rerun of part of the study reproduces what it stores, and the fault it fixes
+is real (a published cylinder's 2 Hz sine from rest, 0.9 mm off before, within 1e-5 m now)."""
 
 from __future__ import annotations
 
@@ -24,6 +24,9 @@ from hydroservo.report.sections.observer_scaling import observer_scaling_section
 DATA = osc.load_study()
 ROOT = Path(__file__).resolve().parent.parent
 PUBLISHED = sorted((ROOT / "examples" / "cylinders").glob("*.toml"))
+
+
+FOFA_REC, LOFC_REC = DATA["controllers"]["fofa"], DATA["controllers"]["lofc"]
 
 
 def _summaries(block) -> dict:
@@ -57,15 +60,28 @@ def test_generated_cylinders_refuse_bad_input(seed, n, field):
         generated_cylinders(seed, n)
 
 
-# --------------------------------------------------------------------------- the rule and its choice
-def test_for_plant_uses_the_studys_choice():
-    assert DATA["chosen"] == interface.OBSERVER_BOUND_EXPONENT
-    assert osc.choose(_summaries(DATA["design"])) == DATA["chosen"]
+# --------------------------------------------------------------------------- the rules and their choices
+def test_for_plant_uses_the_studys_choices():
+    assert FOFA_REC["chosen"] == interface.OBSERVER_BOUND_EXPONENT
+    assert LOFC_REC["chosen"] == interface.ESO_BANDWIDTH_EXPONENT
+    for name, rec in DATA["controllers"].items():
+        assert osc.choose(_summaries(rec["design"])) == rec["chosen"], name
+        assert tuple(rec["exponents"]) == osc.RULES[name].exponents and rec["field"] == osc.RULES[name].field
     heavy = generated_cylinders(gs.DESIGN_SEED)[0]
     r = interface.plant_time_scales(heavy)[0]
-    assert hs.FOFA.for_plant(heavy).L == pytest.approx(hs.FOFA().L * r ** DATA["chosen"], rel=1e-14)
-    assert hs.FOFA.for_plant(heavy) == osc.designed(heavy, DATA["chosen"])
-    assert hs.FOFA.for_plant(hs.PlantParams()).L == hs.FOFA().L  # r_ω = 1: the paper's studies unchanged
+    assert hs.FOFA.for_plant(heavy).L == pytest.approx(hs.FOFA().L * r ** FOFA_REC["chosen"], rel=1e-14)
+    assert hs.FOFA.for_plant(heavy) == osc.designed("fofa", heavy, FOFA_REC["chosen"])
+    assert hs.LOFC.for_plant(heavy) == osc.designed("lofc", heavy, LOFC_REC["chosen"])
+    assert hs.LOFC.for_plant(heavy).omega0 == pytest.approx(hs.LOFC().omega0 * r ** LOFC_REC["chosen"], rel=1e-14)
+    for name in osc.RULES:  # r_ω = 1: the paper's studies unchanged
+        assert osc.designed(name, hs.PlantParams(), 3.0) == osc.RULES[name].cls()
+
+
+def test_the_rule_before_is_the_previous_for_plant():
+    plant = generated_cylinders(gs.DESIGN_SEED)[5]
+    r = interface.plant_time_scales(plant)[0]
+    assert osc.designed("fofa", plant, FOFA_REC["before"]).L == hs.FOFA().L
+    assert osc.designed("lofc", plant, LOFC_REC["before"]).omega0 == interface.scaled_rate(hs.LOFC().omega0, r)
 
 
 def _summary(misses=0, off=10, noisy=4, p90=1e-5, runs=20):
@@ -84,7 +100,7 @@ def test_the_choice_rule_ranks_nominal_misses_then_off_nominal_then_noise():
 def test_the_design_set_is_what_the_docstring_says():
     cases = gs.study_cases(gs.DESIGN_SEED)
     assert {c.kind for c in cases} == set(gs.KINDS)
-    assert len(cases) == DATA["design"]["runs"]
+    assert len(cases) == FOFA_REC["design"]["runs"] == LOFC_REC["design"]["runs"]
     off = [c for c in cases if c.kind == "off-nominal"]
     for c in off[:5]:
         for field, k in gs.OFF_NOMINAL:
@@ -110,26 +126,27 @@ def _same_summary(got, stored):
                 assert got[kind][k] == v, (kind, k)
 
 
-@pytest.mark.parametrize("exponent", [0.0, 2.0, 2.25])
-def test_a_rerun_of_the_design_set_scores_what_is_stored(design_cases, exponent):
-    got = gs.summary(design_cases, osc.run_exponent(design_cases, exponent))
-    _same_summary(got, DATA["design"]["summaries"][str(exponent)])
+@pytest.mark.parametrize("name, exponent", [("fofa", 0.0), ("fofa", 2.0), ("fofa", 2.25), ("lofc", 0.5),
+                                            ("lofc", 0.75)])
+def test_a_rerun_of_the_design_set_scores_what_is_stored(design_cases, name, exponent):
+    got = gs.summary(design_cases, osc.run_exponent(name, design_cases, exponent))
+    _same_summary(got, DATA["controllers"][name]["design"]["summaries"][str(exponent)])
 
 
-def test_a_rerun_of_the_published_held_out_family_is_what_is_stored():
+@pytest.mark.parametrize("name", ["fofa", "lofc"])
+def test_a_rerun_of_the_published_held_out_family_is_what_is_stored(name):
     cases = gs.published_cases(PUBLISHED)
-    block = DATA["held_out"]["published"]
-    assert [c.reference.name for c in cases] == block["cases"]["reference"]
-    for e, stored in block["runs"].items():
-        runs = osc.run_exponent(cases, float(e))
+    assert [c.reference.name for c in cases] == DATA["held_out_cases"]["published"]["reference"]
+    for e, stored in DATA["controllers"][name]["held_out"]["published"]["runs"].items():
+        runs = osc.run_exponent(name, cases, float(e))
         assert [r["status"] for r in runs] == stored["status"]
         for got, want in zip(runs, stored["error"]):
             assert (got["error"] is None and want is None) or got["error"] == pytest.approx(want, rel=1e-9)
 
 
-def test_the_held_out_sets_are_better_with_the_choice():
-    for name, block in DATA["held_out"].items():
-        before, after = block["summaries"]["0.0"]["nominal"], block["summaries"][str(DATA["chosen"])]["nominal"]
+def test_fofa_is_better_on_both_held_out_sets_with_the_choice():
+    for name, block in FOFA_REC["held_out"].items():
+        before, after = (block["summaries"][str(float(k))]["nominal"] for k in (FOFA_REC["before"], FOFA_REC["chosen"]))
         assert after["within_bar"] > before["within_bar"] and after["completed"] >= before["completed"], name
 
 
@@ -138,39 +155,46 @@ def test_the_fault_it_fixes():
     plant leaves FOFA 0.9 mm off; the scaled one within the issue's 1e-5 m."""
     plant = load_config(ROOT / "examples" / "cylinders" / "hopsan_pressure_feedback.toml").plant
     ref = sine_from_rest(0.01, 2.0)
-    before = hs.simulate(plant, osc.designed(plant, 0.0), ref, 8.0, steady_window=3.0)
+    before = hs.simulate(plant, osc.designed("fofa", plant, 0.0), ref, 8.0, steady_window=3.0)
     after = hs.simulate(plant, hs.FOFA.for_plant(plant), ref, 8.0, steady_window=3.0)
     assert before.ok and hs.metrics(before)["steady_max_abs_error"] > 1e-4
     assert after.ok and hs.metrics(after)["steady_max_abs_error"] <= gs.BAR
 
 
-# --------------------------------------------------------------------------- the report
+# --------------------------------------------------------------------------- the report and the docs
 def test_the_report_section_is_worded_from_the_stored_study():
     text = observer_scaling_section(DATA)
-    s = _summaries(DATA["design"])[DATA["chosen"]]["nominal"]
+    s = _summaries(FOFA_REC["design"])[FOFA_REC["chosen"]]["nominal"]
     assert f"{s['within_bar']} of {s['runs']}" in text
-    pub = DATA["held_out"]["published"]["summaries"]
+    pub = FOFA_REC["held_out"]["published"]["summaries"]
     assert f"{pub['0.0']['nominal']['within_bar']} of {pub['0.0']['nominal']['runs']}" in text
-    assert f"r_ω^{DATA['chosen']:g} **(chosen)**" in text
-    for e in DATA["exponents"][1:]:
+    assert f"L = L_default·r_ω^{FOFA_REC['chosen']:g} **(chosen)**" in text
+    assert f"ω0 = ω0_default·r_ω^{LOFC_REC['chosen']:g} **(chosen)**" in text
+    for e in FOFA_REC["exponents"][1:]:
         assert f"| L = L_default·r_ω^{e:g}" in text
+    gen = LOFC_REC["held_out"]["generated"]["summaries"]
+    before, after = gen[str(float(LOFC_REC["before"]))]["noisy"], gen[str(float(LOFC_REC["chosen"]))]["noisy"]
+    assert f"the noisy runs' p90 {before['p90_error']:.2g} → {after['p90_error']:.2g} m" in text
 
 
 def test_the_docs_quote_the_stored_study():
     text = " ".join((ROOT / "docs" / "interpretation.md").read_text(encoding="utf-8").split())
     part = text[text.index("FOFA's observer bound L (eq. 16"):]
     part = part[:part.index("The other FOFA/LOFC fields")]
-    block = DATA["held_out"]["published"]
+    block, cases = FOFA_REC["held_out"]["published"], DATA["held_out_cases"]["published"]
     for key, words in (("0.0", "ended {bad} of the reference family's {n} feasible references above 1e-5 m, the worst "
                                 "({ref}) {mm:.0f} mm off"),
-                       (str(DATA["chosen"]), "with r_ω², {bad} (the worst {mm:.0f} mm off, the same sine)")):
+                       (str(FOFA_REC["chosen"]), "with r_ω², {bad} (the worst {mm:.0f} mm off, the same sine)")):
         s = block["summaries"][key]["nominal"]
-        err, ref = max((e, r) for e, r in zip(block["runs"][key]["error"], block["cases"]["reference"]) if e is not None)
+        err, ref = max((e, r) for e, r in zip(block["runs"][key]["error"], cases["reference"]) if e is not None)
         ref = ref.replace("sine from rest ", "a ").replace(" m ", " m sine from rest at ")
         assert words.format(bad=s["runs"] - s["within_bar"], n=s["runs"], ref=ref, mm=1e3 * err) in part
-    gen = DATA["held_out"]["generated"]["summaries"]
-    ratio = gen[str(DATA["chosen"])]["noisy"]["p90_error"] / gen["0.0"]["noisy"]["p90_error"]
+    gen = FOFA_REC["held_out"]["generated"]["summaries"]
+    ratio = gen[str(FOFA_REC["chosen"])]["noisy"]["p90_error"] / gen["0.0"]["noisy"]["p90_error"]
     assert "noise passes about four times more" in part and 3.5 < ratio < 4.5
+    gen = LOFC_REC["held_out"]["generated"]["summaries"]
+    ratio = gen[str(float(LOFC_REC["before"]))]["noisy"]["p90_error"] / gen[str(LOFC_REC["chosen"])]["noisy"]["p90_error"]
+    assert f"its noisy runs' p90 {ratio:.0f} times lower" in part
 
 
 def test_the_figure_draws_each_set_and_refuses_none():
@@ -178,13 +202,13 @@ def test_the_figure_draws_each_set_and_refuses_none():
     from hydroservo.report.sections.observer_scaling import observer_scaling_figure_data
 
     data = observer_scaling_figure_data(DATA)
-    assert set(data) == {"generated cylinders (held-out seed)", "published cylinders, reference family"}
+    assert list(data) == ["FOFA: generated cylinders (held-out seed)", "FOFA: published cylinders, reference family",
+                          "LOFC: generated cylinders (held-out seed)", "LOFC: published cylinders, reference family"]
     fig = plot_observer_scaling(data, bar=gs.BAR)
-    assert len(fig.axes) == 2
-    n = len(DATA["held_out"]["published"]["cases"]["kind"])
+    assert len(fig.axes) == 4
     drawn = sum(np.isfinite(line.get_ydata()).sum() for line in fig.axes[1].lines if line.get_marker() in ("o", "x"))
-    stored = sum(e is not None for key in ("0.0", str(DATA["chosen"]))
-                 for e in DATA["held_out"]["published"]["runs"][key]["error"])
-    assert drawn == stored and n > 0
+    stored = sum(e is not None for key in ("0.0", str(FOFA_REC["chosen"]))
+                 for e in FOFA_REC["held_out"]["published"]["runs"][key]["error"])
+    assert drawn == stored > 0
     with pytest.raises(ValueError, match="sets is empty"):
         plot_observer_scaling({}, bar=gs.BAR)

@@ -248,10 +248,12 @@ def scaled_rate(gain: float, ratio: float) -> float:
     return min(gain * ratio, max(gain, DESIGN_RATE_LIMIT))
 
 
-#: The power of r_ω by which FOFA's observer bound L moves to another plant (:func:`scaled_bound`):
-#: the choice of the observer-scaling study (:mod:`hydroservo.experiments.studies.observer_scaling`,
-#: chosen on generated cylinders, judged on others and on the published ones).
+#: The power of r_ω by which FOFA's observer bound L moves to another plant (:func:`scaled_bound`),
+#: and that of LOFC's ESO bandwidth ω0 (a rate: :func:`scaled_rate` of r_ω to this power): the
+#: choices of the observer-scaling study (:mod:`hydroservo.experiments.studies.observer_scaling`,
+#: chosen on generated cylinders by one rule, judged on others and on the published ones).
 OBSERVER_BOUND_EXPONENT = 2.0
+ESO_BANDWIDTH_EXPONENT = 0.5
 
 
 def scaled_bound(bound: float, ratio: float, exponent: float = OBSERVER_BOUND_EXPONENT) -> float:

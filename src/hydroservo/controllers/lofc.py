@@ -20,9 +20,9 @@ from ..registry import register_controller
 from .observers import eso_lower, eso_upper, observer_update
 from ..plants.cylinder import regressor, saturate
 from .projection import projected_euler_kernel
-from .interface import (PAPER_THETA0, PAPER_THETA_MIN, S_TH, S_WORK, S_XH, ModelBasedParams, backstepping_errors,
-                        controller_root, init_estimates, model_based_design, model_based_state, plant_time_scales,
-                        scaled_rate)
+from .interface import (ESO_BANDWIDTH_EXPONENT, PAPER_THETA0, PAPER_THETA_MIN, S_TH, S_WORK, S_XH, ModelBasedParams,
+                        backstepping_errors, controller_root, init_estimates, model_based_design, model_based_state,
+                        plant_time_scales, scaled_rate)
 from .prefilter import BLEND_STATE, offset_blend
 
 PAPER_LOFC_GAMMA = (2.0, 3920.0, 200.0)
@@ -56,13 +56,15 @@ class LOFC(ModelBasedParams):
     @classmethod
     def for_plant(cls, plant, tolerance: float | None = None, **changes) -> "LOFC":
         """LOFC designed for the nominal ``plant`` (docs/interpretation.md, "Designing for a plant:
-        for_plant"): θ0, Ω_θ, Ps and u_max as :meth:`hydroservo.FOFA.for_plant`; k1, k2, kL and
-        ω0 = the class defaults × r_ω up to 1000 1/s (Γ, adaptation off in effect, stays at the
-        class default). ``changes`` override fields."""
+        for_plant"): θ0, Ω_θ, Ps and u_max as :meth:`hydroservo.FOFA.for_plant`; k1, k2 and kL =
+        the class defaults × r_ω, and the ESO bandwidth ω0 × r_ω^½
+        (:data:`~hydroservo.controllers.interface.ESO_BANDWIDTH_EXPONENT`), each up to 1000 1/s
+        (Γ, adaptation off in effect, stays at the class default). ``changes`` override fields."""
         design = model_based_design(cls, plant, tolerance)
         ratio = plant_time_scales(plant)[0]
         base = cls()
-        design.update({k: scaled_rate(getattr(base, k), ratio) for k in ("k1", "k2", "kL", "omega0")})
+        design.update({k: scaled_rate(getattr(base, k), ratio) for k in ("k1", "k2", "kL")})
+        design.update(omega0=scaled_rate(base.omega0, ratio ** ESO_BANDWIDTH_EXPONENT))
         return cls(**{**design, **changes})
 
     @classmethod

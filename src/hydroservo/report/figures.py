@@ -150,7 +150,7 @@ def figure_jobs(st: Studies) -> list:
     if st.observer_scaling is not None:
         save(OBSERVER_SCALING_FIGURE, "plot_observer_scaling", observer_scaling_figure_data(st.observer_scaling),
              bar=st.observer_scaling["setup"]["bar"],
-             title="FOFA on held-out cylinders: the observer bound of the paper's plant against the scaled one")
+             title="held-out cylinders: each observer's rule for another cylinder, before and chosen")
     if st.own is not None:
         save(OWN_FIGURE, "plot_error_comparison", st.own.series,
              title=f"{st.own.source}: the file's controllers on sine2 sized to its cylinder, tracking errors")

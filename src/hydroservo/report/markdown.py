@@ -152,7 +152,7 @@ def render(st: Studies, f: Findings, *, version: str, date: str) -> str:
         add(cylinders_section(st.cylinders))
 
     if st.observer_scaling is not None:
-        add("### FOFA's observer bound on other cylinders\n")
+        add("### The observers on other cylinders\n")
         add(observer_scaling_section(st.observer_scaling))
 
     if st.on_generated is not None:
