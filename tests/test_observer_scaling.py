@@ -102,9 +102,10 @@ def test_the_design_set_is_what_the_docstring_says():
     assert {c.kind for c in cases} == set(gs.KINDS)
     assert len(cases) == FOFA_REC["design"]["runs"] == LOFC_REC["design"]["runs"]
     off = [c for c in cases if c.kind == "off-nominal"]
-    for c in off[:5]:
+    assert {c.variant for c in off} == {1, -1}
+    for c in off[:6]:
         for field, k in gs.OFF_NOMINAL:
-            assert getattr(c.plant, field) == pytest.approx(getattr(c.nominal, field) * k, rel=1e-15)
+            assert getattr(c.plant, field) == pytest.approx(getattr(c.nominal, field) * k ** c.variant, rel=1e-15)
     noisy = [c for c in cases if c.kind == "noisy"]
     assert {c.noise_std for c in noisy} == {gs.NOISE} and {c.reference.name for c in noisy} == {"sine2", "p2p"}
     held = gs.study_cases(gs.HELD_OUT_SEED)
@@ -195,6 +196,14 @@ def test_the_docs_quote_the_stored_study():
     gen = LOFC_REC["held_out"]["generated"]["summaries"]
     ratio = gen[str(float(LOFC_REC["before"]))]["noisy"]["p90_error"] / gen[str(LOFC_REC["chosen"])]["noisy"]["p90_error"]
     assert f"its noisy runs' p90 {ratio:.0f} times lower" in part
+    b, a = (gen[str(float(k))] for k in (LOFC_REC["before"], LOFC_REC["chosen"]))
+    assert (f"Held out it completes {b['nominal']['completed'] - a['nominal']['completed']} nominal and "
+            f"{b['off-nominal']['completed'] - a['off-nominal']['completed']} off-nominal runs fewer, but ends "
+            f"{a['off-nominal']['within_bar']} instead of {b['off-nominal']['within_bar']} of the "
+            f"{a['off-nominal']['runs']} off-nominal runs within the bar") in part
+    d = _summaries(LOFC_REC["design"])
+    gaps = [d[LOFC_REC["chosen"]]["off-nominal"]["completed"] - d[x]["off-nominal"]["completed"] for x in (0.75, 1.0)]
+    assert f"{gaps[0]} and {gaps[1]} off-nominal runs more completed" in part
 
 
 def test_the_figure_draws_each_set_and_refuses_none():

@@ -6,8 +6,8 @@ off it and with position noise; the published cylinders under the reference fami
   (``hs.reference(name, plant=...)``), sines from rest of 1 %, 20 % and 100 % of a quarter stroke at
   0.05, 0.5 and 2 Hz, and moves of 30 % and 100 % of it;
 * **kinds** (:data:`KINDS`): ``nominal`` (the controller designed for the true plant),
-  ``off-nominal`` (the true plant with :data:`OFF_NOMINAL`, the controller designed for the
-  nominal one) and ``noisy`` (sine2 and p2p with :data:`NOISE` of position noise);
+  ``off-nominal`` (two true plants, with the factors of :data:`OFF_NOMINAL` and with their
+  inverses: θ1 lower and higher than the nominal; the controller designed for the nominal one) and ``noisy`` (sine2 and p2p with :data:`NOISE` of position noise);
 * references the true plant cannot follow (:meth:`hydroservo.Scenario.feasibility`) are left out;
 * every run is 8 s, Ts = 0.5 ms, the paper's d(t), the final 3 s judged (the family's).
 
@@ -37,7 +37,8 @@ __all__ = ["DESIGN_SEED", "HELD_OUT_SEED", "N_CYLINDERS", "OFF_NOMINAL", "NOISE"
 
 DESIGN_SEED, HELD_OUT_SEED = 1, 2
 N_CYLINDERS = 20
-#: The off-nominal plant of each cylinder: these fields × these factors (θ1 × 0.576, θ2 × about 0.64).
+#: The off-nominal plants of each cylinder: these fields × these factors (θ1 × 0.576, θ2 × about
+#: 0.64), and × their inverses (θ1 × 1.74).
 OFF_NOMINAL = (("m", 1.25), ("beta_e", 0.8), ("kt", 0.9), ("B", 1.5))
 #: Position noise of the noisy runs [m], and their seeds (design and held-out differ).
 NOISE = 1e-6
@@ -56,6 +57,7 @@ class Case:
     reference: object
     noise_std: float = 0.0
     seed: int = 0
+    variant: int = 0  # off-nominal: the power of the factors (1: θ1 lower than the nominal, −1: higher)
 
     def scenario(self, controller) -> Scenario:
         settings = RunSettings(duration=DURATION, steady_window=WINDOW, noise_std=self.noise_std)
@@ -78,9 +80,9 @@ def sized_references(plant: PlantParams) -> list:
     return refs + [move(k * q) for k in MOVE_SHARES]
 
 
-def off_nominal(plant: PlantParams) -> PlantParams:
-    """``plant`` with the fields of :data:`OFF_NOMINAL` scaled."""
-    return plant.replace(**{f: getattr(plant, f) * k for f, k in OFF_NOMINAL})
+def off_nominal(plant: PlantParams, power: int = 1) -> PlantParams:
+    """``plant`` with the fields of :data:`OFF_NOMINAL` scaled by their factors to ``power`` (1 or −1)."""
+    return plant.replace(**{f: getattr(plant, f) * k ** power for f, k in OFF_NOMINAL})
 
 
 def _feasible(cases: list[Case]) -> list[Case]:
@@ -97,7 +99,7 @@ def study_cases(seed: int, n: int = N_CYLINDERS) -> list[Case]:
         name = f"generated {seed}/{i}"
         for ref in sized_references(p):
             cases.append(Case(name, "nominal", p, p, ref))
-            cases.append(Case(name, "off-nominal", off_nominal(p), p, ref))
+            cases += [Case(name, "off-nominal", off_nominal(p, power), p, ref, variant=power) for power in (1, -1)]
         for case in ("sine2", "p2p"):
             cases.append(Case(name, "noisy", p, p, reference(case, plant=p), NOISE, NOISE_SEEDS.get(seed, seed)))
     return _feasible(cases)
@@ -148,7 +150,7 @@ def case_columns(cases: list[Case]) -> dict:
     return {"cylinder": [c.cylinder for c in cases], "kind": [c.kind for c in cases],
             "reference": [c.reference.name for c in cases],
             "f_h": [round(float(c.nominal.hydraulic_natural_frequency / (2 * math.pi)), 4) for c in cases],
-            "m": [round(float(c.nominal.m), 2) for c in cases],
+            "m": [round(float(c.nominal.m), 2) for c in cases], "variant": [c.variant for c in cases],
             "peak": [peak(c.reference) for c in cases]}
 
 

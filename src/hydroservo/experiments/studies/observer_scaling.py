@@ -141,7 +141,8 @@ def run_study(published=(), progress: bool = True) -> dict:
                        "seconds": round(time.perf_counter() - t0, 1), "published": sorted(Path(p).name for p in published)},
         "setup": {"design_seed": DESIGN_SEED, "held_out_seed": HELD_OUT_SEED, "cylinders": N_CYLINDERS,
                   "m": list(RANGES["m"]), "f_h": list(F_H_RANGE), "off_nominal": dict(OFF_NOMINAL),
-                  "theta1_off_nominal": paper_ratio(0),
+                  "theta1_off_nominal": [paper_ratio(0, 1), paper_ratio(0, -1)],
+                  "theta1_start": round(FOFA().theta0[0] / PlantParams().theta[0], 3),
                   "noise": NOISE, "duration": DURATION, "window": WINDOW, "bar": BAR,
                   "sine_shares": list(SINE_SHARES), "sine_hz": list(SINE_HZ), "move_shares": list(MOVE_SHARES)},
         "paper_noisy": {"references": ["sine2", "p2p"], "error": paper_noisy},
@@ -150,11 +151,11 @@ def run_study(published=(), progress: bool = True) -> dict:
     }
 
 
-def paper_ratio(i: int) -> float:
-    """θ_i of the off-nominal plant over θ_i of its nominal, on the paper's plant (for θ1 =
-    4βe·A·kt/(Vt·m), eq. 10, the same on every cylinder)."""
+def paper_ratio(i: int, power: int = 1) -> float:
+    """θ_i of an off-nominal plant (:func:`.generated_set.off_nominal` to ``power``) over θ_i of its
+    nominal, on the paper's plant (for θ1 = 4βe·A·kt/(Vt·m), eq. 10, the same on every cylinder)."""
     p = PlantParams()
-    return round(float(off_nominal(p).theta[i] / p.theta[i]), 3)
+    return round(float(off_nominal(p, power).theta[i] / p.theta[i]), 3)
 
 
 def load_study(path=STUDY_PATH) -> dict:

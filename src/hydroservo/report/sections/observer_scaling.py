@@ -103,10 +103,11 @@ def _worst(data: dict, rec: dict, set_name: str, key: str) -> tuple:
 
 
 def _stops(data: dict, rec: dict, key: str, kind: str) -> tuple:
-    """(statuses, masses [kg]) of the generated held-out runs of ``kind`` that did not complete."""
+    """(statuses, masses [kg], variants) of the generated held-out runs of ``kind`` that did not complete."""
     runs, cases = rec["held_out"]["generated"]["runs"][key], data["held_out_cases"]["generated"]
-    bad = [(s, m) for s, m, k in zip(runs["status"], cases["m"], cases["kind"]) if k == kind and s != "ok"]
-    return sorted({s for s, _ in bad}), [m for _, m in bad]
+    bad = [(s, m, v) for s, m, k, v in zip(runs["status"], cases["m"], cases["kind"], cases["variant"])
+           if k == kind and s != "ok"]
+    return sorted({s for s, _, _ in bad}), [m for _, m, _ in bad], [v for _, _, v in bad]
 
 
 def _fofa_text(data: dict, rec: dict, bar: str) -> list[str]:
@@ -120,7 +121,9 @@ def _fofa_text(data: dict, rec: dict, bar: str) -> list[str]:
     larger = [x for x in d if x > e]
     trade = (all(d[x]["off-nominal"]["completed"] >= d[e]["off-nominal"]["completed"] for x in larger)
              and all(d[x]["nominal"]["within_bar"] < after["within_bar"] for x in larger))
-    statuses, masses = _stops(data, rec, after_key, "off-nominal")
+    statuses, masses, variants = _stops(data, rec, after_key, "off-nominal")
+    low = sum(v == 1 for v in variants)
+    start = setup["theta1_start"] / setup["theta1_off_nominal"][0]
     return [
         f"**FOFA.** `FOFA.for_plant` sets the Levant observer's bound L (eq. 16) to the class default × r_ω^{e:g}, "
         "r_ω the plant's ω_h over the paper plant's (`controllers/interface.py::scaled_bound`). Before, L stayed at "
@@ -148,8 +151,9 @@ def _fofa_text(data: dict, rec: dict, bar: str) -> list[str]:
         f"{gen_b['off-nominal']['completed']} → {gen_a['off-nominal']['completed']} of {gen_a['off-nominal']['runs']} "
         "runs complete"
         + (f"; the other {len(masses)} stop ({', '.join(map(status_short, statuses))}) on cylinders of "
-           f"{min(masses):.0f}-{max(masses):.0f} kg, where θ̂1 starts at twice the nominal θ1 and the true one is "
-           f"{setup['theta1_off_nominal']:g} of it: not solved here." if masses else "."),
+           f"{min(masses):.0f}-{max(masses):.0f} kg, {low} of them where θ1 is lower than its nominal. θ̂1 starts at "
+           f"{setup['theta1_start']:g} × the nominal θ1 (\"Initial estimate\" in docs/interpretation.md), there "
+           f"{start:.2g} × the true one: not solved here." if masses else "."),
     ]
 
 
@@ -205,7 +209,8 @@ def observer_scaling_section(data: dict) -> str:
         f"{setup['m'][0]:g}-{setup['m'][1]:g} kg, f_h {setup['f_h'][0]:g}-{setup['f_h'][1]:g} Hz), each with sine2 and "
         f"p2p sized to it, sines from rest of {_shares(setup['sine_shares'])} of a quarter stroke at "
         f"{_and(setup['sine_hz'])} Hz and moves of {_shares(setup['move_shares'])} of it, on the nominal plant, on a "
-        f"plant off it ({off}: θ1 × {setup['theta1_off_nominal']:g}; the controller designed for the nominal one) and "
+        f"plant off it each way ({off}, and the inverse factors: θ1 × {setup['theta1_off_nominal'][0]:g} and × "
+        f"{setup['theta1_off_nominal'][1]:g}; the controller designed for the nominal one) and "
         f"with {setup['noise'] * 1e6:g} µm of position noise; {setup['duration']:g} s runs, the final "
         f"{setup['window']:g} s judged. The rule, the same for both: fewest nominal runs that miss {bar} (or do not "
         "complete), then most off-nominal runs completed, then the noisy runs. Held out: the same construction on "
