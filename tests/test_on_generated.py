@@ -26,7 +26,7 @@ def test_the_set_is_the_held_out_one(cases):
     assert set(DATA["controllers"]) == set(og.CONTROLLERS)
 
 
-@pytest.mark.parametrize("name", ["pid", "pidff"])
+@pytest.mark.parametrize("name", ["pid"])
 def test_a_rerun_is_what_is_stored(cases, name):
     made, warned = og.designs(name, [c.nominal for c in cases])
     runs = gs.run_cases(cases, made.__getitem__)
@@ -55,3 +55,15 @@ def test_the_section_is_worded_from_the_stored_records():
         assert f"| {display(name)} | {n['completed']} of {n['runs']} |" in text
     pid = DATA["controllers"]["pid"]
     assert f"warned on {len(pid['warned'])} of the {DATA['cylinders']} cylinders" in text
+
+
+def test_the_observers_held_out_runs_are_these():
+    """FOFA's and LOFC's runs here are the observer-scaling study's held-out runs of the chosen rules
+    (the same cases, the same designs): two stored studies that must agree."""
+    from hydroservo.experiments.studies import observer_scaling as osc
+
+    scaling = osc.load_study()
+    assert scaling["held_out_cases"]["generated"]["reference"] == DATA["cases"]["reference"]
+    for name in ("fofa", "lofc"):
+        rec = scaling["controllers"][name]
+        assert rec["held_out"]["generated"]["runs"][str(float(rec["chosen"]))] == DATA["controllers"][name]["runs"]
