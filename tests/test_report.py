@@ -509,6 +509,7 @@ def test_the_own_cylinder_study_runs_the_file_s_controllers_on_its_plant(tmp_pat
     from hydroservo.config import load_config
     from hydroservo.experiments.scenario import Scenario
     from hydroservo.experiments.studies import family as fam
+    from hydroservo.experiments.studies.generated_set import sized_references
     from hydroservo.experiments.studies.own import own_cylinder_study
 
     cfg = load_config(_esposito_with_design(tmp_path))
@@ -528,6 +529,15 @@ def test_the_own_cylinder_study_runs_the_file_s_controllers_on_its_plant(tmp_pat
         if r.status == "ok":
             assert r.steady_max_abs_error == hs.metrics(o)["steady_max_abs_error"]
     assert any(not r.feasible for r in rec.family) and all(r.feasible for r in rec.family if r.reference == "p2p 0.02 m")
+    sized = {r.name: r for r in sized_references(cfg.plant)}
+    assert {r.reference for r in rec.sized} == set(list(sized)[2:])  # sine2 and p2p are in the table above
+    assert rec.stroke == cfg.plant.stroke
+    for r in rec.sized[::7]:
+        o = Scenario(cfg.plant, cfg.controller(r.controller), sized[r.reference], settings, 0,
+                     nominal=cfg.nominal).simulate()
+        assert r.status == o.status
+        if r.status == "ok":
+            assert r.steady_max_abs_error == hs.metrics(o)["steady_max_abs_error"]
     sine2 = {r["controller"]: r for r in rec.cylinder if r["case"] == "sine2"}  # the figure's runs are those runs
     assert {k: hs.metrics(v)["steady_max_abs_error"] for k, v in rec.series.items()} == \
            {k.upper(): v["steady_max_abs_error"] for k, v in sine2.items()}
@@ -550,6 +560,7 @@ def test_reproduce_with_a_config_adds_your_cylinder(tmp_path):
     assert "(figures/own_sine2_error_comparison.png)" in sec and (out / "figures" / "own_sine2_error_comparison.png").is_file()
     data = json.loads((out / "metrics.json").read_text(encoding="utf-8"))["own_cylinder"]
     assert data["source"] == "esposito.toml" and len(data["runs"]) == 8 and len(data["family"]) == 4 * 22
+    assert len(data["sized"]) == 4 * 11 and "of a quarter stroke (0.0625 m)" in sec
     bad = tmp_path / "bad.toml"
     bad.write_text("[plant]\nmass = 3\n", encoding="utf-8")
     assert main(["reproduce", "--config", str(bad), "--out", str(tmp_path / "never"), "--quiet"]) == 2

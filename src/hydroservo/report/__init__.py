@@ -215,9 +215,9 @@ def reproduce(out_dir="results", progress: bool = True, *, duration_scale: float
         "own_cylinder": None if st.own is None else {
             "source": st.own.source, "designed": st.own.designed, "tolerance": st.own.tolerance,
             "runs": list(st.own.cylinder),
-            "family": [dict(reference=r.reference, controller=r.controller, feasible=r.feasible, limit=r.limit,
-                            status=r.status, t_stop=r.t_stop, steady_max_abs_error=r.steady_max_abs_error)
-                       for r in st.own.family]},
+            **{key: [dict(reference=r.reference, controller=r.controller, feasible=r.feasible, limit=r.limit,
+                          status=r.status, t_stop=r.t_stop, steady_max_abs_error=r.steady_max_abs_error)
+                     for r in runs] for key, runs in (("family", st.own.family), ("sized", st.own.sized))}},
         "figures": figs,
         "runs": _run_entries(st),
     }

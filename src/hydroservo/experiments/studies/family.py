@@ -87,14 +87,15 @@ class FamilyRun:
 
 
 def run_family(plant: PlantParams | None = None, controllers=CONTROLLERS, made: dict | None = None,
-               nominal: PlantParams | None = None) -> list[FamilyRun]:
+               nominal: PlantParams | None = None, refs: dict | None = None) -> list[FamilyRun]:
     """Every reference of :func:`family` with every default controller on ``plant`` (default:
     the paper's), noise-free, :data:`DURATION` s, the final :data:`WINDOW` s judged.
 
     ``made``: {controller name: controller} to run instead of the class defaults (a
-    configuration file's); ``nominal``: the plant they were designed for (default: ``plant``)."""
+    configuration file's); ``nominal``: the plant they were designed for (default: ``plant``);
+    ``refs``: {name: reference} to run instead of :func:`family`."""
     plant = PlantParams() if plant is None else plant
-    refs = family()
+    refs = family() if refs is None else refs
     settings = RunSettings(duration=DURATION, steady_window=WINDOW)
     make = (lambda c: made[c]) if made is not None else (lambda c: registry.controller_entry(c).cls())
     scen = [Scenario(plant, make(c), ref, settings, 0, nominal=nominal, label=name, tags={"controller": c})

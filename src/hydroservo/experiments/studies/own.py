@@ -1,7 +1,8 @@
 """The report's studies of a cylinder of one's own (``hydroservo reproduce --config FILE.toml``;
 issue 12, item 3): the file's controllers on its true plant, in the two studies of the report that
 are not about the paper's plant. These are the published-cylinders runs (sine2 and p2p sized to the
-cylinder) and the reference family (sines from rest, moves, a chirp, a multisine, samples).
+cylinder), the reference family (sines from rest, moves, a chirp, a multisine, samples), and the
+references the generated cylinders run, sized to this one (:func:`.generated_set.sized_references`).
 
 The controllers are the file's: its ``[nominal]``/``[design]`` designs (``for_plant``) or, without
 those tables, its base gain set with its controller tables applied. The studies that reproduce the
@@ -17,6 +18,7 @@ from pathlib import Path
 from ..scenario import run_scenarios
 from .cylinders import CONTROLLERS, cylinder_records, cylinder_scenarios
 from .family import run_family
+from .generated_set import sized_references
 from .plan import display
 
 __all__ = ["OwnCylinderRecord", "own_cylinder_study"]
@@ -32,6 +34,8 @@ class OwnCylinderRecord:
     cylinder: tuple  # of dict: :func:`.cylinders.cylinder_runs`'s records, cylinder = the file's stem
     family: tuple  # of family.FamilyRun: the reference family on the file's plant
     series: dict  # display name -> SimulationResult: each controller on sine2 sized to the cylinder (the figure)
+    sized: tuple = ()  # of family.FamilyRun: the generated cylinders' references sized to the file's plant
+    stroke: float = 0.0  # the file's plant's stroke [m]
 
     @property
     def cylinder_data(self) -> dict:
@@ -49,5 +53,8 @@ def own_cylinder_study(cfg) -> OwnCylinderRecord:
                              on_error="record")  # sine2's series for the figure
     series = {display(o.scenario.tags["controller"]): o.result for o in outcomes if o.result is not None}
     fam = run_family(cfg.plant, CONTROLLERS, made=made, nominal=nominal)
+    sized = {r.name: r for r in sized_references(cfg.plant)[2:]}  # sine2 and p2p are the table's above
+    fam_sized = run_family(cfg.plant, CONTROLLERS, made=made, nominal=nominal, refs=sized)
     return OwnCylinderRecord(Path(cfg.source).name, bool(cfg.design.for_plant), cfg.design.tolerance,
-                             tuple(cylinder_records(outcomes)), tuple(fam), series)
+                             tuple(cylinder_records(outcomes)), tuple(fam), series, tuple(fam_sized),
+                             float(cfg.plant.stroke))

@@ -133,6 +133,11 @@ def and_list(items: list[str]) -> str:
     return items[0] if len(items) == 1 else ", ".join(items[:-1]) + " and " + items[-1] if items else "none"
 
 
+def shares(fractions) -> str:
+    """Fractions as percentages joined by :func:`and_list`."""
+    return and_list([f"{100 * x:g} %" for x in fractions])
+
+
 def span(lo_hi, fmt: str = ".3g", unit: str = "") -> str:
     """``lo to hi`` (one number if they print the same), then ``unit``; "n/a" alone if either is missing."""
     lo, hi = lo_hi

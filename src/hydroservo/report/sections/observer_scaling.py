@@ -6,7 +6,7 @@ and the data of its figure."""
 from __future__ import annotations
 
 from ...experiments.studies.plan import display
-from .cells import fig, row, rule, status_short
+from .cells import and_list, fig, row, rule, shares, status_short
 
 __all__ = ["OBSERVER_SCALING_FIGURE", "observer_scaling_section", "observer_scaling_figure_data"]
 
@@ -25,15 +25,6 @@ def _rule(rec: dict, e: float) -> str:
 def _keys(rec: dict) -> tuple[str, str]:
     """The held-out keys of the rule before and of the choice."""
     return str(float(rec["before"])), str(float(rec["chosen"]))
-
-
-def _and(xs) -> str:
-    xs = [f"{x:g}" for x in xs]
-    return ", ".join(xs[:-1]) + " and " + xs[-1] if len(xs) > 1 else xs[0]
-
-
-def _shares(xs) -> str:
-    return _and([100 * x for x in xs]).replace(" and", " % and").replace(",", " %,") + " %"
 
 
 def _g(x) -> str:
@@ -207,8 +198,9 @@ def observer_scaling_section(data: dict) -> str:
         f"Each observer's speed moves to another cylinder by a power of r_ω, chosen among candidates on a design set "
         f"of {setup['cylinders']} generated cylinders (`hs.generated_cylinders`, seed {setup['design_seed']}: "
         f"{setup['m'][0]:g}-{setup['m'][1]:g} kg, f_h {setup['f_h'][0]:g}-{setup['f_h'][1]:g} Hz), each with sine2 and "
-        f"p2p sized to it, sines from rest of {_shares(setup['sine_shares'])} of a quarter stroke at "
-        f"{_and(setup['sine_hz'])} Hz and moves of {_shares(setup['move_shares'])} of it, on the nominal plant, on a "
+        f"p2p sized to it, sines from rest of {shares(setup['sine_shares'])} of a quarter stroke at "
+        f"{and_list([f'{x:g}' for x in setup['sine_hz']])} Hz and moves of {shares(setup['move_shares'])} of it, "
+        "on the nominal plant, on a "
         f"plant off it each way ({off}, and the inverse factors: θ1 × {setup['theta1_off_nominal'][0]:g} and × "
         f"{setup['theta1_off_nominal'][1]:g}; the controller designed for the nominal one) and "
         f"with {setup['noise'] * 1e6:g} µm of position noise; {setup['duration']:g} s runs, the final "

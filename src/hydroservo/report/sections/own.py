@@ -7,9 +7,10 @@ from __future__ import annotations
 
 from ...experiments.studies.family import DURATION, WINDOW
 from ..layout import OWN_FIGURE
-from .cells import fig
+from .cells import and_list, fig, shares
 from .cylinders import cylinders_sentence, cylinders_table
 from .family import family_sentence, family_table
+from ...experiments.studies.generated_set import MOVE_SHARES, SINE_HZ, SINE_SHARES
 
 __all__ = ["own_section"]
 
@@ -26,4 +27,10 @@ def own_section(rec) -> str:
             + fig(OWN_FIGURE, f"{rec.source}: each controller's tracking error on sine2 sized to the cylinder.") + "\n"
             f"The reference family on this cylinder, noise-free, {DURATION:g} s, final-{WINDOW:g} s max |e| [m]; a "
             f"reference beyond the cylinder (`hs.feasibility`) is marked and blames no controller.\n\n"
-            + family_table(rec.family) + "\n\n" + family_sentence(rec.family) + "\n")
+            + family_table(rec.family) + "\n\n" + family_sentence(rec.family) + "\n"
+            + (f"\nThe references the generated cylinders run (REPORT.md, \"The observers on other cylinders\"), sized to "
+               f"this one: sines from rest of {shares(SINE_SHARES)} of a quarter stroke ({rec.stroke / 4:.3g} m) at "
+               f"{and_list([f'{x:g}' for x in SINE_HZ])} Hz and moves of {shares(MOVE_SHARES)} of it; the same runs "
+               "and judgement as the table above.\n\n" + family_table(rec.sized) + "\n\n" + family_sentence(rec.sized) + "\n"
+               if rec.sized else ""))
+
