@@ -12,12 +12,13 @@ each cylinder of examples/cylinders/ (and the paper's plant, for comparison) get
 * PID: the default gains divided by the cylinder's no-load velocity gain k_t·√Ps/A relative to
   the paper's (the same loop gain kp·k_t·√Ps/A), and the cylinder's ``u_max``; then multiplied by
   the largest factor of 1, 0.3, 0.1, 0.03, 0.01 whose linearised sampled loop is stable
-  (:func:`scaled_pid`; the default PID is a high-integral tuning for the paper's plant, which the
-  same loop gain makes unstable on the stiffer cylinders). The factor is in the table.
+  (:func:`scaled_pid`; the same loop gain can be unstable on a stiffer cylinder). The factor is
+  in the table.
 
 References: stroke-sized sine2, ``hs.Sine(amplitude=stroke/4, omega=0.5π)`` over 20 s, and
-point-to-point ``hs.PointToPoint(waypoints=((1, stroke/4), (8, 0)), move_time=2)`` over 15 s; the
-paper's plant, which has no stroke, runs the paper's sine2 and p2p. The paper's disturbance
+point-to-point ``hs.PointToPoint(waypoints=((1, stroke/4), (8, 0)), move_time=2)`` over 15 s, on
+the paper's plant too (stroke 1.2 m; a plant without a stroke runs the paper's sine2 and p2p). The
+paper's disturbance
 d = 2 sin t is on (the simulator's default), noise off. Each row reports the final-5 s max |e|
 (``hs.metrics(res)["steady_max_abs_error"]``), its ratio to the reference's amplitude, and the
 run's status; the feasibility of each reference on its cylinder is printed first.
