@@ -137,6 +137,24 @@ def test_the_docs_table_is_the_rendered_one():
     assert "| `paper` |" in rendered and f"{f_h(hs.PlantParams()):.3g}" in rendered
 
 
+def test_the_docs_run_table_is_what_run_all_measures_today():
+    """docs/cylinders.md's measurement table is examples/cylinders/run_all.py's output with today's
+    defaults: a change of a default that leaves the page behind fails here (it did, unnoticed, when
+    the selection study chose the defaults again)."""
+    import sys
+
+    sys.path.insert(0, str(HERE))  # run_all imports its sibling table.py
+    try:
+        spec = importlib.util.spec_from_file_location("cylinders_run_all", HERE / "run_all.py")
+        mod = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(mod)
+    finally:
+        sys.path.remove(str(HERE))
+    text = (ROOT / "docs" / "cylinders.md").read_text(encoding="utf-8")
+    block = text.split("<!-- cylinders-runs:start -->\n", 1)[1].split("<!-- cylinders-runs:end -->", 1)[0]
+    assert mod.run_table(verbose=False) == block
+
+
 def test_docs_page_is_in_the_nav():
     assert "cylinders.md" in (ROOT / "mkdocs.yml").read_text(encoding="utf-8")
 

@@ -92,14 +92,15 @@ def amplitude(ref) -> float:
     return ref.amplitude if isinstance(ref, hs.Sine) else max(abs(w[1]) for w in ref.waypoints)
 
 
-def main() -> None:
+def run_table(verbose: bool = True) -> str:
+    """Run every cylinder under every controller; the Markdown table of the runs."""
     rows = []
-    t0 = time.perf_counter()
     for name, plant, stroke, _ in cylinders():
         refs = references(stroke)
         for rname, ref in refs.items():
             f = hs.feasibility(plant, ref, stroke=stroke, disturbance="paper")
-            print(f"# {name} / {rname}: {f.message}")
+            if verbose:
+                print(f"# {name} / {rname}: {f.message}")
         for cname, ctrl in controllers(plant).items():
             for rname, ref in refs.items():
                 res = hs.simulate(plant, ctrl, ref)
@@ -109,12 +110,18 @@ def main() -> None:
                 status = str(res.status) if m["completed"] else f"{res.status} at t = {m['t_stop']:.3g} s"
                 rows.append((name, f"{plant.hydraulic_natural_frequency / (2 * math.pi):.3g}", cname, rname,
                              f"{amplitude(ref):.3g}", err, rel, status, f"{m['u_saturated_fraction']:.2g}"))
-    table = ("| cylinder | ω_h [Hz] | controller | reference | amplitude [m] | final-5 s max abs(e) [m] "
-             "| / amplitude | status | u saturated (fraction of samples) |\n" + "|" + "---|" * 9 + "\n"
-             + "".join("| " + " | ".join(r) + " |\n" for r in rows))
+    return ("| cylinder | ω_h [Hz] | controller | reference | amplitude [m] | final-5 s max abs(e) [m] "
+            "| / amplitude | status | u saturated (fraction of samples) |\n" + "|" + "---|" * 9 + "\n"
+            + "".join("| " + " | ".join(r) + " |\n" for r in rows))
+
+
+def main() -> None:
+    t0 = time.perf_counter()
+    table = run_table()
+    rows = table.count("\n") - 2
     print()
     print(table, end="")
-    print(f"\n{len(rows)} runs in {time.perf_counter() - t0:.0f} s")
+    print(f"\n{rows} runs in {time.perf_counter() - t0:.0f} s")
     if "--docs" in sys.argv[1:]:
         write_docs(table)
 
