@@ -6,6 +6,7 @@ test_sweep_dask.py.
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import sqlite3
@@ -20,6 +21,7 @@ import pytest
 import hydroservo as hs
 from hydroservo.experiments.sweep import Choice, Scale, Sweep, Uniform, parse_sweep
 from hydroservo.experiments.sweep.run import ERROR, run_chunk
+from hydroservo.outcomes.results import json_safe
 
 SRC = str(Path(hs.__file__).resolve().parents[1])
 
@@ -227,6 +229,11 @@ def test_store_rejects_duplicates_and_keeps_provenance(tmp_path, small, referenc
         assert list(db.missing_ids()[:3]) == [5, 6, 7]
         meta = db.meta()
     assert meta["sweep_text"] == SMALL and meta["hydroservo_version"] == hs.__version__
+    base = json.loads(meta["base"])  # the configuration the factors were applied to
+    assert set(base) == {"plant", *small.controllers}
+    for name in small.controllers:
+        assert base[name] == json.loads(json.dumps(json_safe(small.base_fields()[name])))
+        assert base[name]["reach_time"] == small.base_controller(name).reach_time
     with pytest.raises(hs.ConfigError, match="exists already"):
         SweepStore.create(path, small, hs.__version__)
     other = parse_sweep(SMALL.replace("n = 3", "n = 4"), "other.toml")
@@ -604,3 +611,26 @@ def dataclasses_replace(obj, **changes):
     import dataclasses
 
     return dataclasses.replace(obj, **changes)
+
+
+def test_the_fingerprint_tells_configurations_apart(small):
+    from hydroservo.experiments.sweep.report import fingerprint
+
+    base = small.base_fields()
+    assert fingerprint(base) == fingerprint(json.loads(json.dumps(json_safe(base))))  # what a store keeps
+    changed = {**base, small.controllers[0]: {**base[small.controllers[0]], "k1": 1.0}}
+    assert fingerprint(changed) != fingerprint(base)
+
+
+def test_the_docs_robustness_block_was_run_with_todays_defaults():
+    """docs/robustness.md's sweep block names the fingerprint of the configuration its store ran;
+    it must be today's, or the block describes other defaults (rerun the sweep, then
+    scripts/update_readme_sweep.py)."""
+    from hydroservo.experiments.sweep import load_sweep_file
+    from hydroservo.experiments.sweep.report import fingerprint
+
+    root = Path(__file__).resolve().parent.parent
+    text = (root / "docs" / "robustness.md").read_text(encoding="utf-8")
+    block = text.split("<!-- sweep-summary:start -->", 1)[1].split("<!-- sweep-summary:end -->", 1)[0]
+    today = fingerprint(load_sweep_file(root / "examples" / "robustness.toml").base_fields())
+    assert f"fingerprint `{today}`" in block

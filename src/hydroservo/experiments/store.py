@@ -4,7 +4,8 @@ Tables
 ------
 ``meta``
     Provenance, stored once: the sweep file's text, its source, the package version, the
-    number of runs, the factor keys, when it was created.
+    number of runs, the factor keys, the base plant's and controllers' fields (``base``: what the
+    factors were applied to, so that a store says which defaults it ran), when it was created.
 ``runs``
     One row per run: ``id`` (PRIMARY KEY), ``point``, ``case``, ``controller``, ``seed_index``,
     ``noise_seed``, one column per factor (named by its dotted key, e.g. ``"plant.m"``),
@@ -33,6 +34,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..outcomes.results import json_safe
 from ..simulation.batch import SCALAR_METRICS
 from ..errors import ConfigError
 
@@ -103,6 +105,7 @@ class SweepStore:
         meta = {"schema_version": SCHEMA_VERSION, "name": sweep.name, "sweep_text": sweep.text,
                 "source": sweep.source, "hydroservo_version": version, "n_runs": str(sweep.n_runs),
                 "factor_keys": json.dumps(list(sweep.factor_keys)),
+                "base": json.dumps(json_safe(sweep.base_fields()), sort_keys=True),
                 "created": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")}
         with _transaction(conn):
             conn.execute("CREATE TABLE meta (key TEXT PRIMARY KEY, value TEXT NOT NULL)")

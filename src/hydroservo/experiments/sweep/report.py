@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from ... import registry
+from ...outcomes.results import json_safe
 from .figures import log_factors, plot_error_distribution, plot_error_vs_factors, plot_failure_map, plot_win_map
 from .tables import (STEADY, _display, _failed, _numeric_factors, choose_factors, infeasible, judged, summary_table,
                      winners)
@@ -179,6 +180,15 @@ def write_report(store, out, failure_factors=None) -> Path:
     return path
 
 
+def fingerprint(base: dict) -> str:
+    """A short hash of a sweep's base fields (``Sweep.base_fields``, as a store's meta ``base``
+    records them): equal fingerprints, the same plant and controllers."""
+    import hashlib
+
+    text = json.dumps(json_safe(base), sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()[:12]
+
+
 def readme_block(store, figure: str | None = None) -> str:
     """The README's sweep section body: table, computed conclusion and a figure link."""
     from ..store import load_sweep
@@ -186,7 +196,11 @@ def readme_block(store, figure: str | None = None) -> str:
     df = load_sweep(store)
     summary = summary_table(df)
     pair = choose_factors(df, json.loads(df.attrs["factor_keys"]))
-    text = [f"Sweep `{df.attrs.get('name')}` ({len(df)} runs, hydroservo {df.attrs.get('hydroservo_version')}):", "",
+    base = df.attrs.get("base")
+    ran = ("" if base is None else
+           f"; controllers and plant fingerprint `{fingerprint(json.loads(base))}` (`Sweep.base_fields`)")
+    text = [f"Sweep `{df.attrs.get('name')}` ({len(df)} runs, hydroservo {df.attrs.get('hydroservo_version')}"
+            f"{ran}):", "",
             markdown_table(summary), "", feasibility_sentence(df), "", conclusion(df, summary), "",
             claim_sentence(df, summary, pair)]
     if figure:

@@ -228,6 +228,16 @@ class Sweep:
             return registry.controller_entry(name).make(self.configuration)
         return self.config.controller(name)
 
+    def base_fields(self) -> dict:
+        """{controller name: its base controller's fields} and ``"plant"``: the base plant's: what
+        a store records of the configuration it ran (``SweepStore.create``, meta ``base``)."""
+        import dataclasses
+
+        def fields(obj) -> dict:
+            return {f.name: getattr(obj, f.name) for f in dataclasses.fields(obj)}
+
+        return {"plant": fields(self.base_plant), **{c: fields(self.base_controller(c)) for c in self.controllers}}
+
     def point_factors(self, point: int) -> dict:
         """The factor values of a point (see the module docstring for where they come from)."""
         g, r = divmod(int(point), self.n)
