@@ -40,6 +40,7 @@ import json
 import math
 import sys
 import time
+from dataclasses import dataclass
 from datetime import datetime, timezone
 from pathlib import Path
 
@@ -61,12 +62,16 @@ __all__ = ["STUDY_PATH", "RULES", "Rule", "designed", "run_exponent", "choose", 
 STUDY_PATH = Path(__file__).with_name("observer_scaling.json")
 
 
+@dataclass(frozen=True)
 class Rule:
     """One controller's observer field, how for_plant moves it with a power e of r_ω, the
     candidate powers and the power of the rule before the study."""
 
-    def __init__(self, cls, field: str, exponents: tuple, before: float, capped: bool):
-        self.cls, self.field, self.exponents, self.before, self.capped = cls, field, exponents, before, capped
+    cls: type
+    field: str
+    exponents: tuple
+    before: float
+    capped: bool  # a rate gain: capped at the rate limit (interface.scaled_rate)
 
     def value(self, plant: PlantParams, exponent: float) -> float:
         """The field for ``plant``: the class default × r_ω^e (capped like a rate gain where ``capped``)."""
