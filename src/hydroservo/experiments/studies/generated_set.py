@@ -7,7 +7,8 @@ off it and with position noise; the published cylinders under the reference fami
   0.05, 0.5 and 2 Hz, and moves of 30 % and 100 % of it;
 * **kinds** (:data:`KINDS`): ``nominal`` (the controller designed for the true plant),
   ``off-nominal`` (two true plants, with the factors of :data:`OFF_NOMINAL` and with their
-  inverses: θ1 lower and higher than the nominal; the controller designed for the nominal one) and ``noisy`` (sine2 and p2p with :data:`NOISE` of position noise);
+  inverses: θ1 lower and higher than the nominal; the controller designed for the nominal one)
+  and ``noisy`` (sine2 and p2p with :data:`NOISE` of position noise);
 * references the true plant cannot follow (:meth:`hydroservo.Scenario.feasibility`) are left out;
 * every run is 8 s, Ts = 0.5 ms, the paper's d(t), the final 3 s judged (the family's).
 
@@ -33,7 +34,7 @@ from .family import BAR, DURATION, WINDOW, family, move, sine_from_rest
 
 __all__ = ["DESIGN_SEED", "HELD_OUT_SEED", "N_CYLINDERS", "OFF_NOMINAL", "NOISE", "NOISE_SEEDS", "KINDS", "BAR",
            "SINE_SHARES", "SINE_HZ", "MOVE_SHARES", "Case", "sized_references", "off_nominal", "study_cases",
-           "published_cases", "run_cases", "summary", "case_columns", "run_columns", "rows", "peak"]
+           "published_cases", "run_cases", "summary", "case_columns", "run_columns", "peak"]
 
 DESIGN_SEED, HELD_OUT_SEED = 1, 2
 N_CYLINDERS = 20
@@ -117,15 +118,12 @@ def published_cases(paths) -> list[Case]:
     return _feasible(cases)
 
 
-
-
 def run_cases(cases: list[Case], make) -> list[dict]:
     """Each case with the controller ``make(nominal plant)``: {status, t_stop, error} (error None
     when the run did not complete)."""
     outs = run_scenarios([c.scenario(make(c.nominal)) for c in cases], on_error="record")
     return [{"status": str(o.status), "t_stop": float(o.t_stop),
              "error": float(o.metrics["steady_max_abs_error"]) if o.ok else None} for o in outs]
-
 
 
 def summary(cases: list[Case], runs: list[dict]) -> dict:
@@ -163,8 +161,3 @@ def run_columns(runs: list[dict]) -> dict:
     """The runs as columns (the stored form)."""
     return {k: [r[k] for r in runs] for k in ("status", "t_stop", "error")}
 
-
-def rows(columns: dict) -> list[dict]:
-    """The stored columns (of cases or of runs) back as one dict per run."""
-    keys = list(columns)
-    return [dict(zip(keys, values)) for values in zip(*(columns[k] for k in keys))]

@@ -56,8 +56,8 @@ from .generated_set import (BAR, DESIGN_SEED, HELD_OUT_SEED, MOVE_SHARES, N_CYLI
                             SINE_HZ, SINE_SHARES, Case, case_columns, off_nominal, published_cases, run_cases,
                             run_columns, study_cases, summary)
 
-__all__ = ["STUDY_PATH", "RULES", "Rule", "designed", "run_exponent", "choose", "paper_ratio", "run_study",
-           "load_study", "main"]
+__all__ = ["STUDY_PATH", "RULES", "Rule", "designed", "run_exponent", "rank_key", "choose", "paper_ratio",
+           "run_study", "load_study", "main"]
 
 STUDY_PATH = Path(__file__).with_name("observer_scaling.json")
 
@@ -75,9 +75,9 @@ class Rule:
 
     def value(self, plant: PlantParams, exponent: float) -> float:
         """The field for ``plant``: the class default × r_ω^e (capped like a rate gain where ``capped``)."""
-        ratio = plant_time_scales(plant)[0] ** exponent
+        r = plant_time_scales(plant)[0]
         base = getattr(self.cls(), self.field)
-        return scaled_rate(base, ratio) if self.capped else scaled_bound(base, ratio, 1.0)
+        return scaled_rate(base, r ** exponent) if self.capped else scaled_bound(base, r, exponent)
 
 
 #: The observer fields, their candidate powers and the power before the study: FOFA's bound L (not a
@@ -97,7 +97,8 @@ def run_exponent(name: str, cases: list[Case], exponent: float) -> list[dict]:
     return run_cases(cases, lambda plant: designed(name, plant, exponent))
 
 
-def _key(s: dict) -> tuple:
+def rank_key(s: dict) -> tuple:
+    """The rule of the module docstring as a sort key of one summary (smaller ranks first)."""
     nominal, off, noisy = s["nominal"], s.get("off-nominal"), s.get("noisy")
     return (nominal["runs"] - nominal["within_bar"], -(off["completed"] if off else 0),
             -(noisy["completed"] if noisy else 0), noisy["p90_error"] if noisy and noisy["p90_error"] is not None
@@ -107,7 +108,7 @@ def _key(s: dict) -> tuple:
 def choose(summaries: dict) -> float:
     """The exponent whose summary (:func:`.generated_set.summary`) ranks first by the rule of the
     module docstring (``summaries``: {exponent: summary}); among equals the smallest exponent."""
-    return min(summaries, key=lambda e: (_key(summaries[e]), e))
+    return min(summaries, key=lambda e: (rank_key(summaries[e]), e))
 
 
 def _study_one(name: str, design: list, held: dict, say) -> dict:

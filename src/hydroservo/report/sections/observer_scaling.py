@@ -5,6 +5,7 @@ and the data of its figure."""
 
 from __future__ import annotations
 
+from ...experiments.studies.observer_scaling import rank_key
 from ...experiments.studies.plan import display
 from .cells import and_list, fig, row, rule, shares, status_short
 
@@ -172,14 +173,14 @@ def _lofc_text(data: dict, rec: dict, bar: str) -> list[str]:
 
 
 def _margin(rec: dict) -> str:
-    """How narrowly the rule chose, on the design set: the first criterion the runner-up loses on."""
+    """How narrowly the rule chose, on the design set: what the runner-up (the rule's second,
+    :func:`~hydroservo.experiments.studies.observer_scaling.rank_key`) loses on."""
     d = {float(k): v for k, v in rec["design"]["summaries"].items()}
     e = rec["chosen"]
-    others = sorted((x for x in d if x != e), key=lambda x: abs(x - e))
+    others = [x for x in d if x != e]
     if not others:
         return ""
-    x = min(others, key=lambda y: (d[y]["nominal"]["runs"] - d[y]["nominal"]["within_bar"],
-                                   -d[y]["off-nominal"]["completed"]))
+    x = min(others, key=lambda y: (rank_key(d[y]), y))
     a, b = d[e], d[x]
     if a["nominal"]["within_bar"] != b["nominal"]["within_bar"]:
         return ""
