@@ -62,7 +62,7 @@ seed = 7
     assert changed_fields(cfg.simulation, SimulationSettings()) == {"dt", "duration", "noise_std", "seed"}
     assert cfg.simulation.simulate_kwargs() == {
         "duration": 3.0, "dt": 1e-3, "noise_std": 1e-6, "pressure_noise_std": 0.0, "seed": 7, "delay_samples": 0,
-        "substeps": None, "disturbance": "paper", "position_limit": 10.0, "steady_window": 5.0,
+        "substeps": None, "disturbance": "paper", "position_limit": 10.0, "steady_window": 5.0, "arithmetic": "exact",
     }
     assert cfg.source == str(path)
 

@@ -60,7 +60,7 @@ __all__ = ["Config", "SimulationSettings", "load_config", "TABLES", "DISTURBANCE
 class SimulationSettings(RunSettings):
     """The ``[simulation]`` table: the run settings of :class:`~hydroservo.RunSettings` (one
     declaration: dt, duration, substeps, delay_samples, noise_std, pressure_noise_std,
-    x0_offset, position_limit, steady_window, disturbance), plus which gain set the
+    x0_offset, position_limit, steady_window, disturbance, arithmetic), plus which gain set the
     controllers start from, the noise seed and the plant model the ``[plant]`` table builds."""
 
     configuration: str = param(DEFAULT_CONFIGURATION, "choice", choices=CONFIGURATIONS, packed=False,
@@ -92,6 +92,7 @@ class SimulationSettings(RunSettings):
             "position_limit": self.position_limit,
             "steady_window": self.steady_window,
             "disturbance": self.disturbance_arg,
+            "arithmetic": self.arithmetic,
         }
 
     def run_settings(self) -> RunSettings:

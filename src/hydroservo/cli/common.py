@@ -33,6 +33,7 @@ _FLAG_OF_KEY = {
     "simulation.configuration": "--configuration",
     "simulation.delay_samples": "--delay",
     "simulation.plant_model": "--plant-model",
+    "simulation.arithmetic": "--arithmetic",
 }
 
 
@@ -68,7 +69,7 @@ def load(args):
     changes = {}
     if args.configuration is not None:
         changes["configuration"] = args.configuration
-    for key in ("duration", "dt", "noise_std", "seed", "delay_samples"):
+    for key in ("duration", "dt", "noise_std", "seed", "delay_samples", "arithmetic"):
         value = getattr(args, key, None)
         if value is not None:
             changes[key] = value

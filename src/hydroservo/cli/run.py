@@ -12,6 +12,7 @@ from .. import registry
 from .._version import __version__
 from ..errors import HydroservoWarning, UsageError
 from ..simulation.memory import SAFE_SHARE, MemoryBudgetError, check_memory, estimate_bytes, gigabytes
+from ..simulation.settings import ARITHMETIC
 from ..signals.references import EXTRA_REFERENCE_NAMES, REFERENCE_NAMES
 from ..signals.sampled import CSV_MAX_DURATION, CSV_MAX_SAMPLE_SPACING, CSV_TIME_UNITS
 from .common import (EXIT_FAILED, EXIT_OK, PROG, Formatter, add_config_options, add_default_out_options,
@@ -307,6 +308,10 @@ def add_parsers(sub) -> None:
                         "value, else 0)")
     p.add_argument("--seed", type=int, metavar="N", default=None,
                    help="seed of the measurement noise (default: the file's value, else 0)")
+    p.add_argument("--arithmetic", choices=ARITHMETIC, default=None,
+                   help="'exact': the kernels' floating-point arithmetic as written, the same bits every "
+                        "time; 'fast': compiled with fast-math flags, about 15-20 %% faster, results not "
+                        "bit-identical (default: the file's value, else exact)")
     p.add_argument("--reference-csv", metavar="FILE", default=None,
                    help="track a reference read from a CSV with a header and columns t, x [m] (format "
                         "below), smoothed by a quintic spline; its times are shifted to start at 0; "

@@ -36,7 +36,7 @@ def simulation_changes(sim) -> list[tuple[str, object]]:
 _NAME_PARTS = (("plant_model", "{}"), ("delay_samples", "delay{}"), ("disturbance", "dist-{}"),
                ("substeps", "sub{}"), ("dt", "dt{}"), ("duration", "T{}"), ("noise_std", "noise{}"),
                ("pressure_noise_std", "pnoise{}"), ("x0_offset", "x0{}"), ("position_limit", "lim{}"),
-               ("steady_window", "win{}"))
+               ("steady_window", "win{}"), ("arithmetic", "{}"))
 
 
 def default_out(case: str, controller: str, cfg, config_file, reference_csv=None, smoothing=None,
@@ -48,7 +48,7 @@ def default_out(case: str, controller: str, cfg, config_file, reference_csv=None
     for a named case sized to the plant (``--size-to-plant``); SETTINGS
     are the [simulation] values that differ from the defaults, from the file or the flags, in
     the order plant model, ``delayN``, ``dist-NAME``, ``subN``, ``dtS``, ``TS`` (duration),
-    ``noiseS``, ``pnoiseS`` and, with any noise, ``seedN``; ``everyN`` for ``--decimate N`` and
+    ``noiseS``, ``pnoiseS``, ``fast`` (the arithmetic) and, with any noise, ``seedN``; ``everyN`` for ``--decimate N`` and
     ``metrics`` for ``--metrics-only``: e.g.
     ``results/run-sine2-fofa-paper-noise1e-06-seed3``, ``results/run-csv-log-pid-default-my``.
     """

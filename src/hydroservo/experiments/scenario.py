@@ -120,7 +120,8 @@ class Scenario:
                         disturbance=s.disturbance_arg, noise_std=s.noise_std,
                         pressure_noise_std=s.pressure_noise_std, substeps=s.substeps, x0=self.x0(),
                         position_limit=s.position_limit, delay_samples=s.delay_samples,
-                        steady_window=s.steady_window, tracking_bound=s.tracking_bound, decimate=decimate)
+                        steady_window=s.steady_window, tracking_bound=s.tracking_bound, decimate=decimate,
+                        arithmetic=s.arithmetic)
 
     def simulate_metrics(self, *, progress: bool = False):
         """This scenario as a metrics-only run: a :class:`~hydroservo.BatchResult` of one run
@@ -154,7 +155,7 @@ def _group_key(sc: Scenario) -> tuple:
     s = sc.settings
     derive = getattr(sc.plant, "substeps_for", None)  # a registered plant model may not declare it
     substeps = s.substeps if s.substeps is not None or derive is None else derive(s.dt)
-    return (s.dt, sc.duration, substeps, s.position_limit, s.steady_window, s.tracking_bound)
+    return (s.dt, sc.duration, substeps, s.position_limit, s.steady_window, s.tracking_bound, s.arithmetic)
 
 
 def _batch(scenarios: list[Scenario], keep: str, threads: int | None, progress: bool = False):
@@ -167,7 +168,8 @@ def _batch(scenarios: list[Scenario], keep: str, threads: int | None, progress: 
         delay_samples=[sc.settings.delay_samples for sc in scenarios], x0=[sc.x0() for sc in scenarios],
         disturbance=[sc.settings.disturbance_arg for sc in scenarios], substeps=_group_key(scenarios[0])[2],
         position_limit=first.position_limit, steady_window=first.steady_window,
-        tracking_bound=first.tracking_bound, keep=keep, threads=threads, progress=progress)
+        tracking_bound=first.tracking_bound, keep=keep, threads=threads, progress=progress,
+        arithmetic=first.arithmetic)
 
 
 def _outcomes_of(scenarios: list[Scenario], batch, keep: str) -> list[ScenarioOutcome]:

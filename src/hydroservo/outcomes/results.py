@@ -117,6 +117,7 @@ class SimulationResult(_RunStatus):
     steady_window: float = 5.0
     log_every: int = 1
     logged: np.ndarray | None = field(repr=False, default=None)
+    arithmetic: str = "exact"
 
     @property
     def error(self) -> np.ndarray:
@@ -181,7 +182,8 @@ class SimulationResult(_RunStatus):
         return run_info(self.controller, self.plant, self.reference, dt=self.dt, duration=self.duration,
                         substeps=self.substeps, seed=self.seed, noise_std=self.noise_std,
                         pressure_noise_std=self.pressure_noise_std, delay_samples=self.delay_samples,
-                        status=self.status, t_stop=self.t_stop, message=self.message, log_every=self.log_every)
+                        status=self.status, t_stop=self.t_stop, message=self.message, log_every=self.log_every,
+                        arithmetic=self.arithmetic)
 
     def to_csv(self, path) -> Path:
         """Write the time series as CSV with a header row; returns the path."""
@@ -238,9 +240,9 @@ class OpenLoopResult(_RunStatus):
 
 def run_info(controller, plant, reference, *, dt: float, duration: float, substeps: int, seed, noise_std: float,
              pressure_noise_std: float, delay_samples: int, status, t_stop: float, message: str,
-             log_every: int | None) -> dict:
+             log_every: int | None, arithmetic: str = "exact") -> dict:
     """A run's provenance, JSON-friendly: what was run (the controller's and the plant's fields,
-    the reference), how (dt, duration, substeps, seed, noise, delay) and how it ended;
+    the reference), how (dt, duration, substeps, seed, noise, delay, arithmetic) and how it ended;
     ``log_every`` the decimation of its series (None: a metrics-only run kept none). What
     :meth:`SimulationResult.info` and :meth:`hydroservo.BatchResult.info_of` return."""
     from dataclasses import asdict, is_dataclass
@@ -263,5 +265,5 @@ def run_info(controller, plant, reference, *, dt: float, duration: float, subste
         "dt": dt, "duration": duration, "substeps": substeps, "seed": seed,
         "noise_std": noise_std, "pressure_noise_std": pressure_noise_std,
         "status": str(status), "t_stop": t_stop, "message": message,
-        "log_every": log_every,
+        "log_every": log_every, "arithmetic": arithmetic,
     }

@@ -86,6 +86,7 @@ class BatchResult:
     steady_window: float
     _raw: object
     _keep: str
+    arithmetic: str = "exact"
 
     def __len__(self) -> int:
         return len(self.runs)
@@ -116,7 +117,8 @@ class BatchResult:
         if i >= len(self):
             raise IndexError(f"run {i} of a batch of {len(self)}")
         n = int(round(self.duration / self.dt)) + 1
-        return build_result(self.runs[i], self._raw, i, n, self.dt, self.substeps, self.steady_window)
+        return build_result(self.runs[i], self._raw, i, n, self.dt, self.substeps, self.steady_window,
+                            self.arithmetic)
 
     def metrics_of(self, i: int) -> dict:
         """All metrics of run ``i`` (the dict :func:`hydroservo.metrics` gives), from its summary."""
@@ -133,7 +135,8 @@ class BatchResult:
                         substeps=self.substeps, seed=run.seed, noise_std=run.noise_std,
                         pressure_noise_std=run.pressure_noise_std, delay_samples=run.delay_samples,
                         status=self.status[i], t_stop=float(self.t_stop[i]), message=self.messages[i],
-                        log_every=self._raw.log_every if self._keep == "series" else None)
+                        log_every=self._raw.log_every if self._keep == "series" else None,
+                        arithmetic=self.arithmetic)
 
     def to_dataframe(self):
         """One row per run: what was run (controller, plant model, reference, seed, noise, delay,
@@ -192,6 +195,7 @@ def simulate_batch(
     threads: int | None = None,
     chunk: int | None = None,
     progress: bool = False,
+    arithmetic: str = RunSettings.arithmetic,
 ) -> BatchResult:
     """Run many closed loops in one call, in parallel over runs.
 
@@ -230,6 +234,10 @@ def simulate_batch(
         finer progress bar.
     progress : bool
         Show a progress bar (tqdm) on a terminal.
+    arithmetic : {"exact", "fast"}
+        How the loop's floating-point arithmetic is compiled, as in :func:`hydroservo.simulate`:
+        "fast" is about 15-20 % faster and not bit-identical to "exact" (docs/performance.md,
+        "Fast arithmetic").
 
     Returns
     -------
@@ -273,6 +281,7 @@ def simulate_batch(
                                                          position_limit=position_limit, steady_window=steady_window,
                                                          plants=plants_l)
     tracking_bound = check_run_value("tracking_bound", tracking_bound)
+    arithmetic = check_run_value("arithmetic", arithmetic)
     dist_cache: dict[int, object] = {}
     runs = []
     for i in range(n_runs):
@@ -292,7 +301,7 @@ def simulate_batch(
     try:
         raw = execute(runs, n + 1, dt, nsub, position_limit, steady_window, keep_series=keep == "series",
                       log_every=decimate, threads=threads, chunk=chunk or (max(64, n_runs // 50) if bar else None),
-                      progress=None if bar is None else bar.update)
+                      progress=None if bar is None else bar.update, arithmetic=arithmetic)
     finally:
         if bar is not None:
             bar.close()
@@ -302,7 +311,7 @@ def simulate_batch(
     metrics = {name: np.array([np.nan if d.get(name) is None else d[name] for d in dicts], dtype=float)
                for name in SCALAR_METRICS}
     return BatchResult(tuple(runs), metrics, status, t_stop.astype(float), raw.acc, float(dt), float(n * dt), nsub,
-                       steady_window, raw, keep)
+                       steady_window, raw, keep, arithmetic)
 
 
 def _as_int(value):

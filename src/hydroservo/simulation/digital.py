@@ -68,7 +68,7 @@ def step_kernel(tag, state, cp, y, p_load, xd, xd1, xd2, xd3, dt):
 
 
 # Controllers registered from outside the package: compiled per process, not cached on disk
-# (for the reason given at hydroservo.simulation.kernel.run_one_uncached).
+# (for the reason given at hydroservo.simulation.kernel.LOOPS).
 _init_uncached = njit(init_kernel.py_func)
 _step_uncached = njit(step_kernel.py_func)
 

@@ -18,14 +18,16 @@ inlined into the loop: that is what lets the loop keep the kernels' arrays in re
 from __future__ import annotations
 
 import types
+from typing import NamedTuple
 
 from numba import njit
 from numba.core.registry import CPUDispatcher
 from numba.extending import overload
 
 from .. import registry
+from .settings import ARITHMETIC
 
-_INLINED: dict = {}
+_INLINED: dict = {False: {}, True: {}}  # the clones, by arithmetic (fast or not)
 #: How a clone is compiled: inlined into its caller, and without the CPython and cfunc wrappers
 #: that numba would otherwise generate and compile for a function callable from Python (a clone
 #: is called from compiled code only). The wrappers were a quarter of the compile time of a
@@ -34,27 +36,43 @@ _INLINED: dict = {}
 _INLINE = {"forceinline": True, "no_cpython_wrapper": True, "no_cfunc_wrapper": True}
 
 
-def inlined(kernel):
+#: LLVM's fast-math flags of ``arithmetic="fast"`` (:data:`~.settings.ARITHMETIC`): all of them but ``nnan``
+#: and ``ninf``, so that a NaN or an infinity is still one, and the loop's checks of them still stop
+#: a run that diverges (with those two, LLVM folds ``isfinite`` to true).
+FAST_MATH = frozenset(("contract", "arcp", "nsz", "reassoc", "afn"))
+
+
+def inlined(kernel, fast: bool = False):
     """``kernel`` compiled to be inlined into its caller (numba's ``forceinline``: LLVM's
     ``alwaysinline``), and so, recursively, every numba kernel it calls by a global name: the
     same source and code object, with its globals pointing at the inlined versions of its
     callees. Inlined, the arrays a kernel reads and writes are the loop's own, which LLVM keeps
     in registers (:mod:`hydroservo.simulation.stack`); an out-of-line call would make it keep
     them in memory. (numba's own ``inline="always"`` does the same on numba's IR, at many times
-    the compile time.) One clone per kernel, made on first use and compiled, not cached, with
-    the loop that uses it (the loop itself is cached)."""
+    the compile time.) One clone per kernel and arithmetic (``fast``: compiled with
+    :data:`FAST_MATH`), made on first use and compiled, not cached, with the loop that uses it
+    (the loop itself is cached)."""
     if not isinstance(kernel, CPUDispatcher):
         return kernel
-    hit = _INLINED.get(kernel)
+    clones = _INLINED[fast]
+    hit = clones.get(kernel)
     if hit is None:
-        _INLINED[kernel] = kernel  # while its callees are cloned: a recursive kernel calls itself out of line
+        clones[kernel] = kernel  # while its callees are cloned: a recursive kernel calls itself out of line
         func = kernel.py_func
-        names = {name: inlined(value) for name, value in func.__globals__.items()
-                 if isinstance(value, CPUDispatcher) and name in func.__code__.co_names}
-        clone = types.FunctionType(func.__code__, {**func.__globals__, **names}, func.__name__,
+        clone = types.FunctionType(func.__code__, {**func.__globals__, **inlined_callees(func, fast)}, func.__name__,
                                    func.__defaults__, func.__closure__)
-        hit = _INLINED[kernel] = njit(**_INLINE)(clone)
+        hit = clones[kernel] = njit(**_INLINE, **({"fastmath": set(FAST_MATH)} if fast else {}))(clone)
     return hit
+
+
+def inlined_callees(func, fast: bool = False) -> dict:
+    """The numba kernels ``func`` calls by a global name, each as :func:`inlined` (``fast`` or not): the
+    globals to rebind it with. For the fast loop every kernel it reaches must be a fast clone: numba
+    compiles a callee with the flags of the caller that first compiles it (its fastmath is inherited
+    where the callee sets none), and that compilation would then serve, and be cached for, every
+    exact caller too (the noise generator's stream changed so, before this rule)."""
+    return {name: inlined(value, fast) for name, value in func.__globals__.items()
+            if isinstance(value, CPUDispatcher) and name in func.__code__.co_names}
 
 
 def _entry(tag_type, what: str):
@@ -71,14 +89,92 @@ def _plant_kernel(tag_type, name: str):
     return kernel if kernel is not None else getattr(registry.plant_entry(registry.PAPER_PLANT), name)
 
 
-def controller_init(tag, st, cp, y0):
-    """Initialise the controller's state from the first measurement (compiled code only)."""
-    raise NotImplementedError("called from compiled code only")
+class Calls(NamedTuple):
+    """The dispatch functions of one arithmetic, for the compiled loop to call by tag: each calls
+    the registered kernel of the tag's controller or plant model, inlined (:func:`inlined`)."""
+
+    controller_init: object
+    controller_step: object
+    plant_sample: object
+    plant_outputs: object
+    plant_check: object
 
 
-def controller_step(tag, st, cp, y, p_meas, xd, xd1, xd2, xd3, dt):
-    """One controller sample; returns (u, aux, R, status) (compiled code only)."""
-    raise NotImplementedError("called from compiled code only")
+def _calls(fast: bool) -> Calls:
+    """The dispatch functions whose kernels are compiled with ``fast`` arithmetic (or not), each
+    a Python stub that numba replaces by an overload at compile time."""
+
+    def controller_init(tag, st, cp, y0):
+        """Initialise the controller's state from the first measurement (compiled code only)."""
+        raise NotImplementedError("called from compiled code only")
+
+    def controller_step(tag, st, cp, y, p_meas, xd, xd1, xd2, xd3, dt):
+        """One controller sample; returns (u, aux, R, status) (compiled code only)."""
+        raise NotImplementedError("called from compiled code only")
+
+    def plant_sample(tag, x, u, k, nsub, dt, force_tab, force_scale, flow_tab, flow_scale, pp):
+        """One held-input sample of the plant; returns a status code (compiled code only)."""
+        raise NotImplementedError("called from compiled code only")
+
+    def plant_outputs(tag, x):
+        """What the sensors see, (y, P_L) (compiled code only)."""
+        raise NotImplementedError("called from compiled code only")
+
+    def plant_check(tag, x, position_limit):
+        """The plant model's divergence check after a sample; a status code (compiled code only)."""
+        raise NotImplementedError("called from compiled code only")
+
+    @overload(plant_outputs, jit_options=_INLINE)
+    def _plant_outputs(tag, x):
+        outputs = inlined(_plant_kernel(tag, "outputs"), fast)
+
+        def impl(tag, x):
+            return outputs(x)
+
+        return impl
+
+    @overload(plant_check, jit_options=_INLINE)
+    def _plant_check(tag, x, position_limit):
+        check = inlined(_plant_kernel(tag, "check"), fast)
+
+        def impl(tag, x, position_limit):
+            return check(x, position_limit)
+
+        return impl
+
+    @overload(controller_init, jit_options=_INLINE)
+    def _controller_init(tag, st, cp, y0):
+        init = inlined(_entry(tag, "controller").init, fast)
+
+        def impl(tag, st, cp, y0):
+            init(st, cp, y0)
+
+        return impl
+
+    @overload(controller_step, jit_options=_INLINE)
+    def _controller_step(tag, st, cp, y, p_meas, xd, xd1, xd2, xd3, dt):
+        step = inlined(_entry(tag, "controller").step, fast)
+
+        def impl(tag, st, cp, y, p_meas, xd, xd1, xd2, xd3, dt):
+            return step(st, cp, y, p_meas, xd, xd1, xd2, xd3, dt)
+
+        return impl
+
+    @overload(plant_sample, jit_options=_INLINE)
+    def _plant_sample(tag, x, u, k, nsub, dt, force_tab, force_scale, flow_tab, flow_scale, pp):
+        sample = inlined(_entry(tag, "plant model").sample_step, fast)
+
+        def impl(tag, x, u, k, nsub, dt, force_tab, force_scale, flow_tab, flow_scale, pp):
+            return sample(x, u, k, nsub, dt, force_tab, force_scale, flow_tab, flow_scale, pp)
+
+        return impl
+
+    return Calls(controller_init, controller_step, plant_sample, plant_outputs, plant_check)
+
+
+#: The dispatch functions by arithmetic (:data:`ARITHMETIC`): the kernels as written, or compiled fast.
+CALLS = {name: _calls(name == "fast") for name in ARITHMETIC}
+controller_init, controller_step, plant_sample, plant_outputs, plant_check = CALLS["exact"]
 
 
 def controller_theta_slots(tag):
@@ -91,61 +187,6 @@ def controller_n_logged(tag):
     """The number of logged slots the controller declares: a constant of the compiled loop
     (compiled code only)."""
     raise NotImplementedError("called from compiled code only")
-
-
-def plant_sample(tag, x, u, k, nsub, dt, force_tab, force_scale, flow_tab, flow_scale, pp):
-    """One held-input sample of the plant; returns a status code (compiled code only)."""
-    raise NotImplementedError("called from compiled code only")
-
-
-def plant_outputs(tag, x):
-    """What the sensors see, (y, P_L) (compiled code only)."""
-    raise NotImplementedError("called from compiled code only")
-
-
-def plant_check(tag, x, position_limit):
-    """The plant model's divergence check after a sample; a status code (compiled code only)."""
-    raise NotImplementedError("called from compiled code only")
-
-
-@overload(plant_outputs, jit_options=_INLINE)
-def _plant_outputs(tag, x):
-    outputs = inlined(_plant_kernel(tag, "outputs"))
-
-    def impl(tag, x):
-        return outputs(x)
-
-    return impl
-
-
-@overload(plant_check, jit_options=_INLINE)
-def _plant_check(tag, x, position_limit):
-    check = inlined(_plant_kernel(tag, "check"))
-
-    def impl(tag, x, position_limit):
-        return check(x, position_limit)
-
-    return impl
-
-
-@overload(controller_init, jit_options=_INLINE)
-def _controller_init(tag, st, cp, y0):
-    init = inlined(_entry(tag, "controller").init)
-
-    def impl(tag, st, cp, y0):
-        init(st, cp, y0)
-
-    return impl
-
-
-@overload(controller_step, jit_options=_INLINE)
-def _controller_step(tag, st, cp, y, p_meas, xd, xd1, xd2, xd3, dt):
-    step = inlined(_entry(tag, "controller").step)
-
-    def impl(tag, st, cp, y, p_meas, xd, xd1, xd2, xd3, dt):
-        return step(st, cp, y, p_meas, xd, xd1, xd2, xd3, dt)
-
-    return impl
 
 
 @overload(controller_theta_slots)
@@ -164,15 +205,5 @@ def _controller_n_logged(tag):
 
     def impl(tag):
         return n
-
-    return impl
-
-
-@overload(plant_sample, jit_options=_INLINE)
-def _plant_sample(tag, x, u, k, nsub, dt, force_tab, force_scale, flow_tab, flow_scale, pp):
-    sample = inlined(_entry(tag, "plant model").sample_step)
-
-    def impl(tag, x, u, k, nsub, dt, force_tab, force_scale, flow_tab, flow_scale, pp):
-        return sample(x, u, k, nsub, dt, force_tab, force_scale, flow_tab, flow_scale, pp)
 
     return impl

@@ -101,12 +101,13 @@ class Run:
 
 def execute(runs: list[Run], n: int, dt: float, nsub: int, position_limit: float, steady_window: float, *,
             keep_series: bool, log_every: int = 1, threads: int | None = None, chunk: int | None = None,
-            progress=None) -> Raw:
+            progress=None, arithmetic: str = "exact") -> Raw:
     """Run every run (samples 0 … n−1, t_k = k·dt) through the compiled loop.
 
     Runs are grouped by (controller, plant model) and each group is one parallel call per
     ``chunk`` runs; ``progress(k)`` is called with the number of runs finished by each call (a
-    streamed call: with each segment's share of its runs, a fraction).
+    streamed call: with each segment's share of its runs, a fraction). ``arithmetic``: which
+    compilation of the loop runs them (:data:`~.settings.ARITHMETIC`).
     """
     m = len(runs)
     n_refs = len({id(r.reference) for r in runs})
@@ -120,7 +121,7 @@ def execute(runs: list[Run], n: int, dt: float, nsub: int, position_limit: float
                                 rows=rows, width=width), n=n, dt=dt, keep_series=keep_series)
     if streamed:
         return streaming.execute_streamed(runs, specs, n, dt, nsub, position_limit, steady_window, threads,
-                                          progress)
+                                          progress, arithmetic)
     ref_objs, ref_index = distinct_references(runs)
     refs = [evaluate_reference(ref, n=n, dt=dt) for ref in ref_objs]
     # one reference: a view, not a copy of its n × 4 floats (the loop reads it in place, read-only)
@@ -152,7 +153,7 @@ def execute(runs: list[Run], n: int, dt: float, nsub: int, position_limit: float
                 g_acc, g_nv, g_st, logs = run_group(runs if len(part) == m else [runs[i] for i in part], refs_arr,
                                                      ref_index[sel], [a[sel] if a.ndim == 1 else a for a in inputs],
                                                      dt, nsub, position_limit, bounds[sel], steady_from, keep_series,
-                                                     log_every, rows)
+                                                     log_every, rows, arithmetic)
                 if len(part) == m:  # one call of every run: its outputs are the call's
                     acc, n_valid, status = g_acc, g_nv, g_st
                 else:

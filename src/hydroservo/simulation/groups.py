@@ -118,9 +118,9 @@ SERIES = ("x", "y_meas", "logged", "u", "aux", "valve_root")
 
 
 def run_group(runs, refs, ref_index, inputs, dt, nsub, position_limit, bounds, steady_from, keep_series, log_every,
-               rows):
+               rows, arithmetic="exact"):
     """One parallel call for runs of one (controller, plant model); returns its outputs."""
-    group = Group(runs, dt, nsub, position_limit, bounds, steady_from)
+    group = Group(runs, dt, nsub, position_limit, bounds, steady_from, arithmetic)
     logs = group.call(refs, ref_index, inputs, 0, refs.shape[1], keep_series, log_every, rows)
     return group.acc, group.n_valid, group.status, logs
 
@@ -131,7 +131,7 @@ class Group:
     of a streamed run (the plant state, the controller's carry and the accumulator stay here
     between segments)."""
 
-    def __init__(self, runs, dt, nsub, position_limit, bounds, steady_from):
+    def __init__(self, runs, dt, nsub, position_limit, bounds, steady_from, arithmetic="exact"):
         ce, pe = runs[0].controller_entry, runs[0].plant_entry
         self.runs, self.ce, self.pe = runs, ce, pe
         g = len(runs)
@@ -155,6 +155,7 @@ class Group:
         self.status = np.zeros(g, dtype=np.int64)
         self.dt, self.nsub, self.position_limit = dt, nsub, position_limit
         self.bounds, self.steady_from = bounds, steady_from
+        self.loop = loop_for(ce, pe, arithmetic)  # the compiled loop of this pair and arithmetic
 
     def call(self, refs, ref_index, inputs, k0, n_total, keep_series=False, log_every=1, rows=0, part=None):
         """Samples ``k0 …`` (as many as ``refs`` has rows) of the runs ``part`` (indices into the
@@ -171,7 +172,7 @@ class Group:
         runs_kept, rows_kept = (cps.shape[0], rows) if keep_series else (0, 0)
         widths = {"x": len(pe.state_names), "logged": len(ce.logged)}  # the 2-D series; the others: a value a sample
         logs = log_arrays(runs_kept, rows_kept, widths)
-        run_threaded(loop_for(ce, pe), (
+        run_threaded(self.loop, (
             ce.tag(), cps, pe.tag(), pps, x, readonly(refs), ref_index, readonly(inputs[0]), force_index, force_scale,
             readonly(inputs[3]),
             flow_index, flow_scale, noise_y, noise_p, seeds, self.dt, self.nsub, delays, self.position_limit, bounds,

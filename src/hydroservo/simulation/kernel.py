@@ -63,8 +63,8 @@ import numpy as np
 from numba import njit
 
 from .. import status as st
-from .dispatch import (controller_init, controller_n_logged, controller_step, controller_theta_slots, plant_check,
-                       plant_outputs, plant_sample)
+from .dispatch import (CALLS, FAST_MATH, inlined_callees, controller_init, controller_n_logged, controller_step, controller_theta_slots,
+                       plant_check, plant_outputs, plant_sample)
 from ..outcomes.summary import N_ACC, accumulate, reset
 from .noise import seeded, standard_normal
 from .stack import borrowed, local_params, local_state, local_zeros
@@ -223,20 +223,31 @@ def _rebind(func, name=None, **names):
     return out
 
 
-#: The loop compiled without the on-disk cache, for controllers and plant models registered from
-#: outside the package (see :func:`hydroservo.register_controller`): numba's cache index of a
+def _loops(arithmetic: str, cached: bool) -> object:
+    """:func:`run_many` for one arithmetic (:data:`~.settings.ARITHMETIC`), cached on disk or not:
+    the same code, calling the dispatch functions of that arithmetic (:data:`~.dispatch.CALLS`),
+    and for "fast" compiled with :data:`~.dispatch.FAST_MATH` itself. Named apart, because
+    numba's on-disk cache names a function's files by its qualified name."""
+    if arithmetic == "exact" and cached:
+        return run_many
+    suffix = ("_fast" if arithmetic == "fast" else "") + ("" if cached else "_uncached")
+    options = {"fastmath": set(FAST_MATH)} if arithmetic == "fast" else {}
+    names = {**inlined_callees(run_one.py_func, True), **CALLS[arithmetic]._asdict()} if options else {}
+    one = njit(cache=cached, **options)(_rebind(run_one.py_func, "run_one" + suffix, **names))
+    return njit(cache=cached, nogil=True, **options)(_rebind(run_many.py_func, "run_many" + suffix, run_one=one))
+
+
+#: The batch loops by (arithmetic, cached). Uncached: for controllers and plant models registered
+#: from outside the package (see :func:`hydroservo.register_controller`): numba's cache index of a
 #: loop pickles the dispatch tags of every compiled version, and a tag from a user's module could
 #: not be unpickled by a process that does not import that module.
-run_one_uncached = njit(_rebind(run_one.py_func))
-run_many_uncached = njit(nogil=True)(_rebind(run_many.py_func, "run_many_uncached", run_one=run_one_uncached))
+LOOPS = {(arithmetic, cached): _loops(arithmetic, cached) for arithmetic in CALLS for cached in (True, False)}
 
 
-def loop_for(controller_entry, plant_entry):
-    """The batch loop to call for a (controller, plant model) pair: :func:`run_many`, or its
-    uncached compilation for a pair registered from outside the package."""
-    if controller_entry.builtin and plant_entry.builtin:
-        return run_many
-    return run_many_uncached
+def loop_for(controller_entry, plant_entry, arithmetic: str = "exact"):
+    """The batch loop to call for a (controller, plant model) pair and an arithmetic: :func:`run_many`,
+    its fast compilation, or the uncached compilation of either for a pair registered from outside the package."""
+    return LOOPS[arithmetic, controller_entry.builtin and plant_entry.builtin]
 
 
 #: The arguments of :func:`run_many` with one leading row per run: what :func:`run_threaded`

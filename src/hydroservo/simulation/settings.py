@@ -15,7 +15,7 @@ from .. import _validate as v
 from ..errors import ParameterError
 from ..fields import ParamSet, field_specs, param, paramset
 
-__all__ = ["RunSettings", "PAPER_DT", "DISTURBANCES", "check_run_value", "resolve_substeps", "default_tracking_bound",
+__all__ = ["RunSettings", "PAPER_DT", "DISTURBANCES", "ARITHMETIC", "check_run_value", "resolve_substeps", "default_tracking_bound",
            "tracking_bound_cap"]
 
 #: The paper's sampling period Ts [s] (Section 4: "simulation step 0.5 ms").
@@ -23,6 +23,12 @@ PAPER_DT = 5e-4
 
 #: Values of ``disturbance``: the paper's d(t) = 2 sin t of Section 4, or none.
 DISTURBANCES = ("paper", "none")
+
+#: Values of ``arithmetic`` (docs/performance.md, "Fast arithmetic"): "exact", the kernels'
+#: floating-point arithmetic in the order written (IEEE, no contraction into multiply-adds: the same
+#: bits on every machine whose libm gives the same pow, sqrt and exp); "fast", the same kernels
+#: compiled with LLVM's fast-math flags (:data:`hydroservo.simulation.dispatch.FAST_MATH`).
+ARITHMETIC = ("exact", "fast")
 
 
 @paramset
@@ -55,6 +61,11 @@ class RunSettings(ParamSet):
                                  packed=False)
     disturbance: str = param("paper", "choice", choices=DISTURBANCES,
                              doc="'paper': d(t) = 2 sin t of Section 4 (eq. 6); 'none'.", packed=False)
+    arithmetic: str = param("exact", "choice", choices=ARITHMETIC,
+                            doc="'exact': the kernels' floating-point arithmetic as written (reproducible "
+                                "bit for bit); 'fast': compiled with LLVM's fast-math flags (but NaN and inf "
+                                "still checked): about 15-20 % faster, results not bit-identical "
+                                "(docs/performance.md, 'Fast arithmetic').", packed=False)
 
     def _check(self) -> None:
         owner = type(self).__name__

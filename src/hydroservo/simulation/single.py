@@ -98,7 +98,8 @@ def check_delay(field_name: str, delay) -> int:
     return check_run_value("delay_samples", delay, field_name)
 
 
-def build_result(run: Run, raw, i: int, n: int, dt: float, nsub: int, steady_window: float) -> SimulationResult:
+def build_result(run: Run, raw, i: int, n: int, dt: float, nsub: int, steady_window: float,
+                 arithmetic: str = "exact") -> SimulationResult:
     """The :class:`SimulationResult` of run ``i`` of an :func:`~hydroservo.simulation.execute.execute` call."""
     every = raw.log_every
     m_valid = int(raw.n_valid[i])
@@ -128,7 +129,7 @@ def build_result(run: Run, raw, i: int, n: int, dt: float, nsub: int, steady_win
         duration=float(t_all[-1]), seed=run.seed, noise_std=run.noise_std,
         pressure_noise_std=run.pressure_noise_std, substeps=nsub, disturbance=run.disturbance,
         delay_samples=run.delay_samples, summary=raw.acc[i].copy(), steady_window=float(steady_window),
-        log_every=every, logged=logged if len(ce.logged) else None,
+        log_every=every, logged=logged if len(ce.logged) else None, arithmetic=arithmetic,
     )
 
 
@@ -150,6 +151,7 @@ def simulate(
     steady_window: float = RunSettings.steady_window,
     tracking_bound: float | None = RunSettings.tracking_bound,
     decimate: int = 1,
+    arithmetic: str = RunSettings.arithmetic,
 ) -> SimulationResult:
     """Simulate one closed loop: a sampled controller on the continuous plant.
 
@@ -200,6 +202,13 @@ def simulate(
         run's own window) still see every sample; a long run's logs take 1/``decimate`` of the
         memory (the reference and input tables are still whole: a run longer than those allow
         is refused, naming the figures).
+    arithmetic : {"exact", "fast"}
+        "exact" (default): the kernels' arithmetic as written, the same bits on every call;
+        "fast": the loop compiled with LLVM's fast-math flags (NaN and inf still checked), about
+        15-20 % faster, with results that differ from the exact ones in the last bits, which a
+        sliding mode carries to the per-cent level of its error metrics, and that may differ
+        between a fresh compilation and a cached one (docs/performance.md, "Fast arithmetic").
+        Compiled on first use.
 
     Returns
     -------
@@ -217,9 +226,10 @@ def simulate(
     run = Run(plant, controller, ref, check_seed("seed", seed), check_run_value("noise_std", noise_std),
               check_run_value("pressure_noise_std", pressure_noise_std), check_delay("delay_samples", delay_samples),
               initial_state(plant, x0), as_disturbance(disturbance), check_run_value("tracking_bound", tracking_bound))
+    arithmetic = check_run_value("arithmetic", arithmetic)
     raw = execute([run], n + 1, dt, nsub, position_limit, steady_window, keep_series=True,
-                  log_every=v.integer("decimate", decimate, 1))
-    return build_result(run, raw, 0, n + 1, dt, nsub, steady_window)
+                  log_every=v.integer("decimate", decimate, 1), arithmetic=arithmetic)
+    return build_result(run, raw, 0, n + 1, dt, nsub, steady_window, arithmetic)
 
 
 def simulate_open_loop(

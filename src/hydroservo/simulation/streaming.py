@@ -39,7 +39,7 @@ def streamable(runs, specs, n: int, keep_series: bool) -> bool:
 
 
 def execute_streamed(runs, specs, n: int, dt: float, nsub: int, position_limit: float, steady_window: float,
-                      threads, progress) -> Raw:
+                      threads, progress, arithmetic: str = "exact") -> Raw:
     """:func:`~.execute.execute` for a metrics-only call of analytic inputs (:func:`streamable`), segment
     by segment: each segment's reference rows and input tables are evaluated, every run still
     going advances through them (the compiled loop resumes where the previous segment left,
@@ -69,14 +69,16 @@ def execute_streamed(runs, specs, n: int, dt: float, nsub: int, position_limit: 
             progress(m * samples / n)
 
     raw, spans = _stream(runs, specs, ref_objs, ref_index, first, provisional, n, dt, nsub, position_limit,
-                         steady_window, threads, need_range=not given.all(), on_segment=segment_done)
+                         steady_window, threads, need_range=not given.all(), on_segment=segment_done,
+                         arithmetic=arithmetic)
     bounds = np.array([provisional[i] if given[i] else
                        tracking_bound_of_span(spans[ref_index[i]][1] - spans[ref_index[i]][0], r.plant, start[i])
                        for i, r in enumerate(runs)])
     again = np.flatnonzero(~given & ~(raw.acc[:, _MAX_ABS_E] <= bounds))  # NaN: run again
     if again.size:
         redo, _ = _stream([runs[i] for i in again], [specs[i] for i in again], ref_objs, ref_index[again], first,
-                          bounds[again], n, dt, nsub, position_limit, steady_window, threads, need_range=False)
+                          bounds[again], n, dt, nsub, position_limit, steady_window, threads, need_range=False,
+                          arithmetic=arithmetic)
         raw.acc[again], raw.n_valid[again], raw.status[again] = redo.acc, redo.n_valid, redo.status
     raw.tracking_bounds = bounds
     if progress is not None and m - told > 0.0:  # what the segments left (runs that ended early)
@@ -89,7 +91,7 @@ _MAX_ABS_E = ACC_NAMES.index("max_abs_e")
 
 
 def _stream(runs, specs, ref_objs, ref_index, first, bounds, n, dt, nsub, position_limit, steady_window, threads,
-            need_range: bool, on_segment=None):
+            need_range: bool, on_segment=None, arithmetic: str = "exact"):
     """The segments of :func:`execute_streamed` for ``runs`` with the tracking ``bounds``
     (``first``: each reference's rows of the first segment); returns the raw outputs and
     (min x_d, max x_d) of each reference over the segments evaluated (``need_range``: over the
@@ -101,7 +103,7 @@ def _stream(runs, specs, ref_objs, ref_index, first, bounds, n, dt, nsub, positi
     groups: dict[tuple, list[int]] = {}
     for i, r in enumerate(runs):
         groups.setdefault((r.controller_entry.name, r.plant_entry.name), []).append(i)
-    members = {key: Group([runs[i] for i in idx], dt, nsub, position_limit, bounds[idx], steady_from)
+    members = {key: Group([runs[i] for i in idx], dt, nsub, position_limit, bounds[idx], steady_from, arithmetic)
                for key, idx in groups.items()}
     live = {key: np.arange(len(idx)) for key, idx in groups.items()}
     lo, hi = np.full(len(ref_objs), np.inf), np.full(len(ref_objs), -np.inf)
