@@ -198,3 +198,25 @@ def test_a_fast_compilation_leaves_every_exact_kernel_exact(monkeypatch):
     state, spare = noise.seeded(5)
     ours = [noise.standard_normal(state, spare) for _ in range(9)]
     assert ours == list(np.random.RandomState(5).standard_normal(9))
+
+
+_FRESH_OR_CACHED = """
+import hydroservo as hs
+r = hs.simulate(hs.PlantParams(), hs.FOFA(), "sine2", 4.0, arithmetic="fast")
+print(repr(float(r.metrics()["max_abs_error"])), repr(float(r.u.sum())))
+"""
+
+
+def test_a_fast_result_is_the_same_compiled_afresh_or_loaded_from_the_cache(tmp_path):
+    """Two processes on one empty numba cache: the first compiles the fast loop, the second loads
+    it. Before the fast run_one was inlined into run_many, the first ran run_one's own compilation
+    and the second the copy inside run_many's, and FOFA's u parted at sample 75."""
+    import os
+    import subprocess
+    import sys
+
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "numba")}
+    env.pop("HYDROSERVO_KEEP_KERNEL_CACHE", None)
+    outs = [subprocess.run([sys.executable, "-c", _FRESH_OR_CACHED], env=env, capture_output=True, text=True,
+                           timeout=600, check=True).stdout for _ in range(2)]
+    assert outs[0] and outs[0] == outs[1]

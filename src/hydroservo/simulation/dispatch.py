@@ -36,10 +36,11 @@ _INLINED: dict = {False: {}, True: {}}  # the clones, by arithmetic (fast or not
 _INLINE = {"forceinline": True, "no_cpython_wrapper": True, "no_cfunc_wrapper": True}
 
 
-#: LLVM's fast-math flags of ``arithmetic="fast"`` (:data:`~.settings.ARITHMETIC`): all of them but ``nnan``
-#: and ``ninf``, so that a NaN or an infinity is still one, and the loop's checks of them still stop
-#: a run that diverges (with those two, LLVM folds ``isfinite`` to true).
-FAST_MATH = frozenset(("contract", "arcp", "nsz", "reassoc", "afn"))
+#: LLVM's fast-math flags of ``arithmetic="fast"`` (:data:`~.settings.ARITHMETIC`): not ``nnan`` and
+#: ``ninf``, so that a NaN or an infinity is still one, and the loop's checks of them still stop a run
+#: that diverges (with those two, LLVM folds ``isfinite`` to true); not ``afn`` either, which measured
+#: no faster (docs/performance.md, "Fast arithmetic"). ``reassoc`` is where the speed is.
+FAST_MATH = frozenset(("contract", "arcp", "nsz", "reassoc"))
 
 
 def inlined(kernel, fast: bool = False):

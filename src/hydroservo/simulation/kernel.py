@@ -226,14 +226,19 @@ def _rebind(func, name=None, **names):
 def _loops(arithmetic: str, cached: bool) -> object:
     """:func:`run_many` for one arithmetic (:data:`~.settings.ARITHMETIC`), cached on disk or not:
     the same code, calling the dispatch functions of that arithmetic (:data:`~.dispatch.CALLS`),
-    and for "fast" compiled with :data:`~.dispatch.FAST_MATH` itself. Named apart, because
+    and for "fast" compiled with :data:`~.dispatch.FAST_MATH` itself, every kernel it reaches a fast
+    clone (:func:`~.dispatch.inlined_callees`). Named apart, because
     numba's on-disk cache names a function's files by its qualified name."""
     if arithmetic == "exact" and cached:
         return run_many
     suffix = ("_fast" if arithmetic == "fast" else "") + ("" if cached else "_uncached")
     options = {"fastmath": set(FAST_MATH)} if arithmetic == "fast" else {}
     names = {**inlined_callees(run_one.py_func, True), **CALLS[arithmetic]._asdict()} if options else {}
-    one = njit(cache=cached, **options)(_rebind(run_one.py_func, "run_one" + suffix, **names))
+    # The fast run_one is inlined into run_many: called out of line, the call goes to a weak symbol,
+    # which a process that compiled the loop resolves to run_one's own compilation and a process that
+    # loaded it from the cache to the copy in run_many's, and with reassoc those two gave other bits.
+    inline = {"forceinline": True} if options else {}
+    one = njit(cache=cached, **inline, **options)(_rebind(run_one.py_func, "run_one" + suffix, **names))
     return njit(cache=cached, nogil=True, **options)(_rebind(run_many.py_func, "run_many" + suffix, run_one=one))
 
 
