@@ -42,6 +42,8 @@ def _get(res: dict, *path):
 TARGETS = (
     ("fofa_metrics_ns", "FOFA sample, metrics-only, 1 thread", "<=", 100.0, "ns",
      ("per_sample", "controllers", "fofa", "metrics_ns")),
+    ("fofa_fast_metrics_ns", "FOFA sample, metrics-only, 1 thread, `arithmetic=\"fast\"`", "<=", 100.0, "ns",
+     ("per_sample", "controllers", "fofa", "fast_metrics_ns")),
     ("fofa_simulate_ns", "FOFA sample, whole `simulate` call with full logs, 1 thread", "<=", 150.0, "ns",
      ("per_sample", "controllers", "fofa", "simulate_ns")),
     ("fofa_vs_control", "FOFA: python-control loop time / ours", ">=", 1000.0, "x",
@@ -51,7 +53,11 @@ TARGETS = (
     ("batch_scaling", "batch speed-up, 1 → 2 threads", ">=", 1.8, "x", ("batch", "scaling", "speedup")),
     ("batch_thread_ns", "batch, per run-sample per thread (largest batch, 2 threads)", "<=", 100.0, "ns",
      ("batch", "scaling", "ns_per_sample_per_thread")),
+    ("batch_thread_fast_ns", "batch, per run-sample per thread, `arithmetic=\"fast\"`", "<=", 100.0, "ns",
+     ("batch", "scaling", "fast_ns_per_sample_per_thread")),
     ("big_case_s", "1,000 runs of a 20 s case, 2 threads", "<=", BIG_CASE_TARGET_S, "s", ("big_case", "wall_s")),
+    ("big_case_fast_s", "1,000 runs of a 20 s case, 2 threads, `arithmetic=\"fast\"`", "<=", BIG_CASE_TARGET_S, "s",
+     ("big_case", "fast_wall_s")),
     ("reproduce_cold_s", "`hydroservo reproduce`, cold (empty numba cache)", "<=", 35.0, "s",
      ("startup", "reproduce", "cold_s")),
     ("reproduce_warm_s", "`hydroservo reproduce`, warm", "<=", 15.0, "s", ("startup", "reproduce", "warm_s")),
@@ -145,14 +151,22 @@ def render(res: dict) -> str:
                   f"d = 2 sin t, 1 thread; metrics-only = `simulate_batch(..., keep=\"metrics\")` over "
                   f"{ps['runs_metrics']} runs; median wall time of {ps['repeats']}, in brackets the median process CPU "
                   "time: where it is well below the wall time, the run waited for a core)", "",
-                  "| controller | metrics-only [ns/sample] | target | whole `simulate` call, full logs "
-                  "[ns/sample] | target |", "|---|---|---|---|---|"]
+                  "| controller | metrics-only [ns/sample] | target | metrics-only, `arithmetic=\"fast\"` "
+                  "[ns/sample] | whole `simulate` call, full logs [ns/sample] | target |", "|---|---|---|---|---|---|"]
+        def fast_cell(c: dict) -> str:  # the fast loop's figure and its ratio to the exact one, where measured
+            f = c.get("fast_metrics_ns")
+            if f is None:
+                return "—"
+            cpu = f" (CPU {c['fast_metrics_cpu_ns']:,.0f})" if c.get("fast_metrics_cpu_ns") is not None else ""
+            return f"{f:,.0f}{cpu}, {f / c['metrics_ns']:.2f}× exact"
+
         for name, c in ps["controllers"].items():
             fofa = name == "fofa"
             cpu_m = f" (CPU {c['metrics_cpu_ns']:,.0f})" if c.get("metrics_cpu_ns") is not None else ""
             cpu_s = f" (CPU {c['simulate_cpu_ns']:,.0f})" if c.get("simulate_cpu_ns") is not None else ""
             lines.append(f"| {c.get('display', name)} | {c['metrics_ns']:,.0f}{cpu_m} | "
                          f"{'≤ 100, ' + _check(c['metrics_ns'], '<=', 100) if fofa else '—'} | "
+                         f"{fast_cell(c)} | "
                          f"{c['simulate_ns']:,.0f}{cpu_s} | "
                          f"{'≤ 150, ' + _check(c['simulate_ns'], '<=', 150) if fofa else '—'} |")
         lines.append("")
@@ -211,6 +225,11 @@ def render(res: dict) -> str:
                 row += f" {s:.2f}×{', ' + _check(s, '>=', 1.8) if runs == b['scaling']['runs'] else ''} |"
             lines.append(row)
         lines.append("")
+        sc = b.get("scaling") or {}
+        if sc.get("fast_t2_s") is not None:
+            lines += [f"With `arithmetic=\"fast\"`, the {sc['runs']:,} runs on 2 threads: {sc['fast_t2_s']:.3g} s, "
+                      f"{sc['fast_ns_per_sample_per_thread']:,.0f} ns per run-sample per thread (exact: "
+                      f"{sc['ns_per_sample_per_thread']:,.0f}).", ""]
     bc = res.get("big_case")
     if bc:
         lines += [f"**{bc['runs']:,} runs of a {bc['duration']:g} s case** (the issue's example: β_e over "
@@ -219,7 +238,10 @@ def render(res: dict) -> str:
                   f"{_check(bc['wall_s'], '<=', BIG_CASE_TARGET_S)}), {bc['ns_per_sample']:,.0f} ns/sample"
                   + (f", process CPU time {bc['cpu_s']:.1f} s ({bc['cpu_s'] / bc['wall_s']:.2f} cores busy)"
                      if bc.get("cpu_s") is not None else "") + "; "
-                  + f"{bc['ok']:,} of {bc['runs']:,} runs ok; median of {bc['repeats']}.", ""]
+                  + f"{bc['ok']:,} of {bc['runs']:,} runs ok; median of {bc['repeats']}."
+                  + (f" With `arithmetic=\"fast\"`: **{bc['fast_wall_s']:.2f} s** "
+                     f"({_check(bc['fast_wall_s'], '<=', BIG_CASE_TARGET_S)}), {bc['fast_ok']:,} runs ok."
+                     if bc.get("fast_wall_s") is not None else ""), ""]
 
     ds = res.get("duration_scaling")
     if ds:

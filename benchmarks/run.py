@@ -171,20 +171,27 @@ def per_sample(repeats: int, runs: int) -> dict:
         ctrl = controller(name)
         hs.simulate(plant, ctrl, REFERENCE, 0.01)  # compile, or load numba's cache
         hs.simulate_batch(plant, ctrl, REFERENCE, 0.01, threads=1)
+        hs.simulate_batch(plant, ctrl, REFERENCE, 0.01, threads=1, arithmetic="fast")
         m, m_all, batch = timed(lambda: hs.simulate_batch(plant, ctrl, REFERENCE, keep="metrics",
                                                           seeds=range(runs), threads=1), repeats)
         m_cpu = statistics.median(_CPU)
+        f, f_all, fast = timed(lambda: hs.simulate_batch(plant, ctrl, REFERENCE, keep="metrics", seeds=range(runs),
+                                                         threads=1, arithmetic="fast"), repeats)
+        f_cpu = statistics.median(_CPU)
         s, s_all, res = timed(lambda: hs.simulate(plant, ctrl, REFERENCE), repeats)
         s_cpu = statistics.median(_CPU)
-        assert bool(np.all(batch.ok)) and res.status == "ok", (name, batch.status, res.status)
+        assert bool(np.all(batch.ok)) and bool(np.all(fast.ok)) and res.status == "ok", (name, batch.status, res.status)
         out["controllers"][name] = {
             "display": registry.controllers()[name].display,
             "metrics_ns": 1e9 * m / (runs * n), "metrics_ns_all": [1e9 * t / (runs * n) for t in m_all],
             "simulate_ns": 1e9 * s / n, "simulate_ns_all": [1e9 * t / n for t in s_all],
             "metrics_cpu_ns": 1e9 * m_cpu / (runs * n), "simulate_cpu_ns": 1e9 * s_cpu / n,
+            "fast_metrics_ns": 1e9 * f / (runs * n), "fast_metrics_ns_all": [1e9 * t / (runs * n) for t in f_all],
+            "fast_metrics_cpu_ns": 1e9 * f_cpu / (runs * n),
         }
         log(f"  {name}: metrics-only {out['controllers'][name]['metrics_ns']:.0f} ns/sample, "
-            f"simulate {out['controllers'][name]['simulate_ns']:.0f} ns/sample")
+            f"simulate {out['controllers'][name]['simulate_ns']:.0f} ns/sample, "
+            f"metrics-only fast {out['controllers'][name]['fast_metrics_ns']:.0f} ns/sample")
     return out
 
 
@@ -247,8 +254,14 @@ def batch_throughput(run_counts: list[int]) -> dict:
         top = max(run_counts)
         t1 = next(r["wall_s"] for r in rows if r["runs"] == top and r["threads"] == 1)
         t2 = next(r["wall_s"] for r in rows if r["runs"] == top and r["threads"] == 2)
+        hs.simulate_batch(plant, ctrl, REFERENCE, 0.01, seeds=range(4), arithmetic="fast")
+        tf, tf_all, bf = timed(lambda: hs.simulate_batch(plant, ctrl, REFERENCE, SHORT, seeds=range(top), threads=2,
+                                                         arithmetic="fast"), 3)
+        assert bool(np.all(bf.ok))
+        log(f"  {top} runs, 2 threads, fast arithmetic: {tf:.3f} s, {1e9 * tf / (top * n):.0f} ns/sample")
         scaling = {"runs": top, "t1_s": t1, "t2_s": t2, "speedup": t1 / t2,
-                   "ns_per_sample_per_thread": 1e9 * t2 * 2 / (top * n)}
+                   "ns_per_sample_per_thread": 1e9 * t2 * 2 / (top * n),
+                   "fast_t2_s": tf, "fast_t2_all": tf_all, "fast_ns_per_sample_per_thread": 1e9 * tf * 2 / (top * n)}
     return {"case": {"controller": "fofa", "reference": REFERENCE, "duration": SHORT, "dt": DT, "noise_std": 0.0,
                      "samples_per_run": n},
             "threads": threads, "rows": rows, "scaling": scaling}
@@ -259,12 +272,20 @@ def big_case(repeats: int) -> dict:
     runs, duration = 1000, 20.0
     th = min(2, numba.config.NUMBA_NUM_THREADS)
     plants = [hs.PlantParams(beta_e=b) for b in np.linspace(1.4e8, 2.6e8, runs)]
-    t, t_all, b = timed(lambda: hs.simulate_batch(plants, hs.FOFA(), hs.reference(REFERENCE), duration=duration,
-                                                  dt=DT, seeds=range(runs), noise_std=1e-6, threads=th), repeats)
-    log(f"  1,000 runs of 20 s on {th} threads: {t:.2f} s ({int(np.sum(b.ok))} ok)")
+
+    def call(arithmetic):
+        return hs.simulate_batch(plants, hs.FOFA(), hs.reference(REFERENCE), duration=duration, dt=DT,
+                                 seeds=range(runs), noise_std=1e-6, threads=th, arithmetic=arithmetic)
+
+    hs.simulate_batch(plants[:2], hs.FOFA(), REFERENCE, 0.01, arithmetic="fast")  # compile, or load the cache
+    t, t_all, b = timed(lambda: call("exact"), repeats)
+    cpu = statistics.median(_CPU)
+    tf, tf_all, bf = timed(lambda: call("fast"), repeats)
+    log(f"  1,000 runs of 20 s on {th} threads: {t:.2f} s ({int(np.sum(b.ok))} ok); fast arithmetic {tf:.2f} s "
+        f"({int(np.sum(bf.ok))} ok)")
     return {"runs": runs, "duration": duration, "threads": th, "noise_std": 1e-6, "wall_s": t, "wall_all": t_all,
-            "cpu_s": statistics.median(_CPU),
-            "repeats": repeats, "ok": int(np.sum(b.ok)), "ns_per_sample": 1e9 * t / (runs * samples(duration))}
+            "cpu_s": cpu, "repeats": repeats, "ok": int(np.sum(b.ok)), "ns_per_sample": 1e9 * t / (runs * samples(duration)),
+            "fast_wall_s": tf, "fast_wall_all": tf_all, "fast_ok": int(np.sum(bf.ok))}
 
 
 def duration_scaling(durations: list[float], runs: int, repeats: int) -> dict:

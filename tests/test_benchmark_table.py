@@ -21,11 +21,11 @@ CPU = "Test CPU Model 9000 @ 1.00GHz"
 
 
 def synthetic(fofa_metrics=80.0, fofa_sim=160.0, control_ratio=1500.0, numpy_ratio=250.0, t1=2.0, t2=1.0,
-              big=2.5, cold=25.0, warm=5.0) -> dict:
+              big=2.5, cold=25.0, warm=5.0, fofa_fast=64.0, t2_fast=0.8, big_fast=2.0) -> dict:
     ctrl = {
-        "fofa": {"display": "FOFA", "metrics_ns": fofa_metrics, "simulate_ns": fofa_sim},
-        "lofc": {"display": "LOFC", "metrics_ns": 70.0, "simulate_ns": 120.0},
-        "pid": {"display": "PID", "metrics_ns": 50.0, "simulate_ns": 90.0},
+        "fofa": {"display": "FOFA", "metrics_ns": fofa_metrics, "simulate_ns": fofa_sim, "fast_metrics_ns": fofa_fast},
+        "lofc": {"display": "LOFC", "metrics_ns": 70.0, "simulate_ns": 120.0, "fast_metrics_ns": 56.0},
+        "pid": {"display": "PID", "metrics_ns": 50.0, "simulate_ns": 90.0, "fast_metrics_ns": 40.0},
     }
     loops = {name: {"numpy": {"duration": 2.0, "ns": 30000.0, "ours_ns": 30000.0 / numpy_ratio, "ratio": numpy_ratio,
                               "max_dy": 1e-17, "max_du": 2e-14},
@@ -49,9 +49,11 @@ def synthetic(fofa_metrics=80.0, fofa_sim=160.0, control_ratio=1500.0, numpy_rat
                             "ns_per_sample": 1e9 * w / (10_000 * 4000), "cpu_s": t1 * r / 10_000}
                            for r in (1, 10, 100, 1000, 10_000) for th, w in ((1, t1), (2, t2))],
                   "scaling": {"runs": 10_000, "t1_s": t1, "t2_s": t2, "speedup": t1 / t2,
-                              "ns_per_sample_per_thread": 1e9 * t2 * 2 / (10_000 * 4000)}},
+                              "ns_per_sample_per_thread": 1e9 * t2 * 2 / (10_000 * 4000), "fast_t2_s": t2_fast,
+                              "fast_ns_per_sample_per_thread": 1e9 * t2_fast * 2 / (10_000 * 4000)}},
         "big_case": {"runs": 1000, "duration": 20.0, "threads": 2, "noise_std": 1e-6, "wall_s": big,
-                     "repeats": 3, "ok": 1000, "ns_per_sample": 1e9 * big / (1000 * 40000)},
+                     "repeats": 3, "ok": 1000, "ns_per_sample": 1e9 * big / (1000 * 40000), "fast_wall_s": big_fast,
+                     "fast_ok": 1000},
         "duration_scaling": {"controller": "fofa", "reference": "sine2", "runs": 4, "threads": 1, "repeats": 5,
                              "rows": [{"duration": d, "samples_per_run": int(d / 5e-4), "wall_s": 4 * d * 1.6e-4,
                                        "ns_per_sample": ns} for d, ns in ((5.0, 82.0), (20.0, 80.0), (80.0, 81.0))],
@@ -105,6 +107,8 @@ def test_every_target_has_a_row_with_target_and_measured_figure():
     ("control_ratio", 1000.0, 999.0, "FOFA: python-control loop time / ours"),
     ("numpy_ratio", 301.0, 299.0, "FOFA: plain NumPy loop time / ours"),
     ("big", 2.5, 2.51, "1,000 runs of a 20 s case, 2 threads"),
+    ("fofa_fast", 100.0, 100.5, 'FOFA sample, metrics-only, 1 thread, `arithmetic="fast"`'),
+    ("big_fast", 2.5, 2.51, '1,000 runs of a 20 s case, 2 threads, `arithmetic="fast"`'),
     ("cold", 34.9, 35.1, "`hydroservo reproduce`, cold (empty numba cache)"),
     ("warm", 15.0, 15.5, "`hydroservo reproduce`, warm"),
 ])
@@ -128,10 +132,11 @@ def test_measured_figures_rendered_from_the_json():
     res["per_sample"]["controllers"]["lofc"].update(metrics_cpu_ns=65.2, simulate_cpu_ns=110.0)
     md = rt.render(res)
     per_sample = {r[0]: r for r in table_rows(md, "| controller | metrics-only")}
-    assert per_sample["FOFA"][1] == "87" and per_sample["FOFA"][3] == "143"
-    assert per_sample["FOFA"][2] == "≤ 100, met" and per_sample["FOFA"][4] == "≤ 150, met"
+    assert per_sample["FOFA"][1] == "87" and per_sample["FOFA"][4] == "143"
+    assert per_sample["FOFA"][2] == "≤ 100, met" and per_sample["FOFA"][5] == "≤ 150, met"
+    assert per_sample["FOFA"][3] == "64, 0.73× exact"  # the fast loop beside the exact one
     assert per_sample["PID"][2] == "—"  # the targets are FOFA's
-    assert per_sample["LOFC"][1] == "70 (CPU 65)" and per_sample["LOFC"][3] == "120 (CPU 110)"
+    assert per_sample["LOFC"][1] == "70 (CPU 65)" and per_sample["LOFC"][4] == "120 (CPU 110)"
     loops = {r[0]: r for r in table_rows(md, "| controller | ours [ns/sample] | NumPy")}
     assert set(loops) == {"FOFA", "LOFC", "PID"}
     assert loops["FOFA"][3] == "250×, **missed**" and loops["FOFA"][7] == "1,500×, met"
