@@ -220,3 +220,25 @@ def test_a_fast_result_is_the_same_compiled_afresh_or_loaded_from_the_cache(tmp_
     outs = [subprocess.run([sys.executable, "-c", _FRESH_OR_CACHED], env=env, capture_output=True, text=True,
                            timeout=600, check=True).stdout for _ in range(2)]
     assert outs[0] and outs[0] == outs[1]
+
+
+def test_a_sweep_runs_in_the_arithmetic_it_declares(tmp_path):
+    """``arithmetic`` is a key of [sweep]: every run's scenario carries it, it goes through the TOML
+    text (so a store is resumed with the arithmetic it began with), and a bad value is refused."""
+    from hydroservo.experiments.sweep import Sweep, parse_sweep
+
+    sw = Sweep(name="fast", cases=("sine2",), controllers=("pid", "lofc"), duration=0.5, steady_window=0.2,
+               seeds=1, arithmetic="fast")
+    back = parse_sweep(sw.to_toml(), "fast.toml")
+    assert back.arithmetic == "fast" and 'arithmetic = "fast"' in sw.to_toml()
+    assert 'arithmetic' not in Sweep(name="exact", cases=("sine2",), controllers=("pid",)).to_toml()
+    assert all(sw.scenario(sw.run(k)).settings.arithmetic == "fast" for k in range(sw.n_runs))
+    hs.run_sweep(sw, tmp_path / "fast.sqlite")
+    df = hs.load_sweep(tmp_path / "fast.sqlite").set_index("controller")
+    lofc = hs.simulate(hs.PlantParams(), hs.LOFC(), "sine2", 0.5, steady_window=0.2, arithmetic="fast")
+    assert df.loc["lofc", "max_abs_error"] == lofc.metrics()["max_abs_error"]
+    with pytest.raises(hs.ConfigError, match="arithmetic"):
+        parse_sweep(sw.to_toml().replace('"fast"', '"quick"'), "bad.toml")
+    exact = parse_sweep(sw.to_toml().replace('arithmetic = "fast"\n', ""), "exact.toml")
+    with pytest.raises(hs.ConfigError, match="text differs"):
+        hs.run_sweep(exact, tmp_path / "fast.sqlite", resume=True)

@@ -36,7 +36,7 @@ SIMULATION_FACTORS = {
 #: Factors that only lists (a grid, or ``{ values = [...] }``) may give.
 _DISCRETE = ("dt", "delay_samples", "disturbance", "substeps")
 _SWEEP_KEYS = ("name", "cases", "controllers", "duration", "dt", "seeds", "seed", "configuration", "plant_model", "chunk",
-               "steady_window", "size_to_plant")
+               "steady_window", "size_to_plant", "arithmetic")
 _TABLES = ("sweep", "grid", "random")
 _DIST_KEYS = ("uniform", "log_uniform", "normal", "scale", "values")
 
@@ -264,6 +264,10 @@ def check_sweep(s, err: SweepErrors) -> dict:
         out[key] = tuple(vals)
     if not isinstance(s.size_to_plant, bool):
         raise err("sweep", "size_to_plant", f"{s.size_to_plant!r} is not allowed", "true or false")
+    try:
+        out["arithmetic"] = check_run_value("arithmetic", s.arithmetic)
+    except (ParameterError, ParameterTypeError) as e:
+        raise err("sweep", "arithmetic", f"{s.arithmetic!r} is not allowed", e.allowed) from None
     out["csv_references"] = _csv_references(out["cases"], s.source, err)
     if s.configuration not in registry.CONFIGURATIONS:
         raise err("sweep", "configuration", f"{s.configuration!r} is not allowed", "'default' or 'paper'")

@@ -15,6 +15,7 @@ A sweep is a TOML file (or the same structure built in Python with :class:`Sweep
     plant_model = "ideal_valve"       # the registered plant model the plant.* keys belong to
     chunk = 64                        # optional: runs per unit of work
     size_to_plant = false             # optional: size the named cases for the base plant
+    arithmetic = "exact"              # optional: "fast" compiles the loop with fast-math flags
 
     [grid]                            # every combination of these values
     "simulation.noise_std" = [0.0, 1e-6, 1e-5]
@@ -129,6 +130,10 @@ class Sweep:
         paper's 0.5 m; CSV references are used as they are.
     steady_window : float
         Final window of the steady-error figures [s].
+    arithmetic : {"exact", "fast"}
+        The loop's arithmetic for every run (:class:`~hydroservo.RunSettings`): "fast" is about
+        15-20 % faster, its results not bit-identical to "exact" (docs/performance.md, "Fast
+        arithmetic"); part of the sweep's text, so a store is resumed with the arithmetic it began with.
     text : str
         The sweep file's text (provenance); generated from the fields if not given.
     source : str
@@ -158,6 +163,7 @@ class Sweep:
     source: str = "<python>"
     config: object = None
     size_to_plant: bool = False
+    arithmetic: str = "exact"
     #: Each CSV case read when the sweep is checked: case -> (SampledReference, SHA-256 of the file).
     csv_references: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
@@ -303,7 +309,7 @@ class Sweep:
         ctrl = self.base_controller(spec.controller)
         ctrl = ctrl.replace(**ctrl_changes) if ctrl_changes else ctrl
         settings = RunSettings(**{"dt": self.dt, "duration": self.case_duration(spec.case),
-                                  "steady_window": self.steady_window, **sim})
+                                  "steady_window": self.steady_window, "arithmetic": self.arithmetic, **sim})
         designed = self.config is not None and self.config.design.for_plant
         return Scenario(plant, ctrl, self.case_reference(spec.case), settings, spec.noise_seed,
                         nominal=self.config.nominal if designed else None, tags={"id": spec.id, "point": spec.point})
@@ -323,6 +329,8 @@ class Sweep:
             lines.append(f"chunk = {self.chunk}")
         if self.size_to_plant:
             lines.append("size_to_plant = true")
+        if self.arithmetic != "exact":
+            lines.append(f"arithmetic = {_toml_value(self.arithmetic)}")
         if self.grid:
             lines += ["", "[grid]"] + [f"{_toml_value(k)} = {_toml_value(list(vals))}" for k, vals in self.grid.items()]
         if self.random:
