@@ -5,7 +5,7 @@ Run: ``PYTHONPATH=src python3 benchmarks/arithmetic.py``
 
 It prints a Markdown table (docs/performance.md, "Fast arithmetic", quotes it): for each
 controller and reference, the status of both runs, max |e| and rms e of the exact run and the
-fast run's relative difference from them, and the largest difference of the position y over the
+fast run's relative difference from them (fast / exact − 1), and the largest difference of the position y over the
 run. The speed of the two is measured by ``benchmarks/run.py`` (its per-sample table).
 """
 
@@ -42,8 +42,8 @@ def rows() -> list[dict]:
 
 
 def table(rs: list[dict]) -> str:
-    lines = ["| controller | reference | status (exact, fast) | max \\|e\\| exact [m] | fast − exact | "
-             "rms e exact [m] | fast − exact | max \\|Δy\\| [m] |", "|---|---|---|---|---|---|---|---|"]
+    lines = ["| controller | reference | status (exact, fast) | max \\|e\\| exact [m] | fast / exact − 1 | "
+             "rms e exact [m] | fast / exact − 1 | max \\|Δy\\| [m] |", "|---|---|---|---|---|---|---|---|"]
     for r in rs:
         st = r["status"][0] if r["status"][0] == r["status"][1] else " / ".join(r["status"])
         lines.append(f"| {r['controller']} | {r['reference']} | {st} | {r['max_abs_error']:.3e} | {r['d_max']:+.2e} | "

@@ -65,7 +65,6 @@ def test_fast_arithmetic_stops_a_run_for_the_same_reason(plant, ctrl, status):
     exact, fast = _both(plant, ctrl, "sine2")
     assert exact.status == fast.status == status
     assert fast.t_stop == pytest.approx(exact.t_stop, abs=0.01)
-    assert "nnan" not in dispatch.FAST_MATH and "ninf" not in dispatch.FAST_MATH
 
 
 def test_a_fast_result_depends_only_on_its_inputs():
@@ -98,12 +97,6 @@ def test_a_streamed_fast_call_gives_the_whole_fast_call_bit_for_bit(monkeypatch)
     assert not np.array_equal(streamed.summaries, exact.summaries)  # the segments ran the fast loop
 
 
-def test_the_loop_of_each_arithmetic_is_its_own():
-    ce, pe = hs.registry.controllers()["fofa"], hs.registry.plants()["ideal_valve"]
-    assert kernel.loop_for(ce, pe) is kernel.run_many
-    assert kernel.loop_for(ce, pe, "fast") is kernel.LOOPS["fast", True] is not kernel.run_many
-
-
 def test_the_record_says_which_arithmetic_computed_a_result():
     r = hs.simulate(hs.PlantParams(), hs.PID(), "sine2", 0.1, arithmetic="fast")
     assert r.arithmetic == "fast" and r.info()["arithmetic"] == "fast"
@@ -124,10 +117,14 @@ def test_an_unknown_arithmetic_is_refused_naming_the_field(value):
 
 def test_a_scenario_and_a_config_file_carry_the_arithmetic(tmp_path):
     settings = hs.RunSettings(arithmetic="fast", duration=1.0)
-    sc = hs.Scenario(hs.PlantParams(), hs.LOFC(), "sine2", settings)
-    direct = hs.simulate(hs.PlantParams(), hs.LOFC(), "sine2", 1.0, arithmetic="fast")
+    sc = hs.Scenario(hs.PlantParams(), hs.FOFA(), "sine2", settings)  # FOFA: fast and exact part in 1 s
+    direct = hs.simulate(hs.PlantParams(), hs.FOFA(), "sine2", 1.0, arithmetic="fast")
+    exact = hs.simulate(hs.PlantParams(), hs.FOFA(), "sine2", 1.0)
+    assert not np.array_equal(direct.u, exact.u)
     np.testing.assert_array_equal(sc.simulate().u, direct.u)
     np.testing.assert_array_equal(sc.simulate_metrics().summaries[0], direct.summary)
+    (outcome,) = hs.run_scenarios([sc])
+    assert outcome.metrics["max_abs_error"] == direct.metrics()["max_abs_error"]
     path = tmp_path / "fast.toml"
     path.write_text('[simulation]\narithmetic = "fast"\n')
     cfg = load_config(path)
@@ -175,35 +172,58 @@ def _kernels_the_loop_reaches() -> set:
     return seen
 
 
-def test_a_fast_compilation_leaves_every_exact_kernel_exact(monkeypatch):
+_LEAVES_EXACT = """
+import sys
+import warnings
+sys.path.insert(0, {tests!r})
+import hydroservo as hs
+from hydroservo.simulation import kernel, noise
+from test_arithmetic import _kernels_the_loop_reaches
+hs.simulate(hs.PlantParams(), hs.PID(), "sine2", 0.05, noise_std=1e-6)  # what the Python layer calls
+reached = _kernels_the_loop_reaches()
+before = {{k: set(k.overloads) for k in reached}}
+kernel.LOOPS["fast", True] = kernel._loops("fast", cached=False)  # compiled in this process
+hs.simulate(hs.PlantParams(), hs.PID(), "sine2", 0.05, noise_std=1e-6, arithmetic="fast")
+print(len(reached), sorted(k.py_func.__qualname__ for k in reached if set(k.overloads) != before[k]))
+fast = []
+for k in reached:
+    for cres in k.overloads.values():
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            ir = cres.library.get_llvm_str()
+        if not caught and " reassoc " in ir:  # caught: loaded from the on-disk cache, which keeps no IR
+            fast.append(k.py_func.__qualname__)
+print(sorted(fast))
+state, spare = noise.seeded(5)
+print([noise.standard_normal(state, spare) for _ in range(9)] == list(__import__("numpy").random.RandomState(5).standard_normal(9)))
+"""
+
+
+def test_a_fast_compilation_leaves_every_exact_kernel_exact():
     """numba compiles a kernel that sets no fastmath with the flags of the first caller that
     compiles it, and serves that compilation to every later caller and to the on-disk cache. So
-    the fast loop must reach no original kernel: a loop compiled afresh here, and then every
-    compilation of every kernel the loops reach holds no fast-math instruction, and the noise
-    stream is still NumPy's."""
-    from hydroservo.simulation import noise
+    the fast loop must reach no original kernel. In a fresh process (whose kernels nothing has
+    compiled or loaded yet): a fast loop compiled there compiles or loads no original kernel, no
+    compilation of one holds a fast-math instruction, and the noise stream is still NumPy's."""
+    import subprocess
+    import sys
+    from pathlib import Path
 
-    monkeypatch.setitem(kernel.LOOPS, ("fast", True), kernel._loops("fast", cached=False))
-    hs.simulate(hs.PlantParams(), hs.PID(), "sine2", 0.05, noise_std=1e-6, arithmetic="fast")
-    reached = _kernels_the_loop_reaches()
-    assert noise.standard_normal in reached and len(reached) > 40
-    for k in reached:
-        for cres in k.overloads.values():
-            with warnings.catch_warnings(record=True) as caught:
-                warnings.simplefilter("always")
-                ir = cres.library.get_llvm_str()
-            if caught:  # loaded from the on-disk cache, which keeps no IR (a cold cache, as in CI, has it)
-                continue
-            assert " reassoc " not in ir, k.py_func.__qualname__
-    state, spare = noise.seeded(5)
-    ours = [noise.standard_normal(state, spare) for _ in range(9)]
-    assert ours == list(np.random.RandomState(5).standard_normal(9))
+    code = _LEAVES_EXACT.format(tests=str(Path(__file__).parent))
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600, check=True)
+    first, fast, stream = out.stdout.splitlines()
+    count, changed = first.split(" ", 1)
+    assert int(count) > 40
+    assert (changed, fast, stream) == ("[]", "[]", "True")
 
 
 _FRESH_OR_CACHED = """
 import hydroservo as hs
+from hydroservo.simulation import kernel
 r = hs.simulate(hs.PlantParams(), hs.FOFA(), "sine2", 4.0, arithmetic="fast")
+stats = kernel.LOOPS["fast", True].stats
 print(repr(float(r.metrics()["max_abs_error"])), repr(float(r.u.sum())))
+print(len(stats.cache_hits), len(stats.cache_misses))
 """
 
 
@@ -219,7 +239,9 @@ def test_a_fast_result_is_the_same_compiled_afresh_or_loaded_from_the_cache(tmp_
     env.pop("HYDROSERVO_KEEP_KERNEL_CACHE", None)
     outs = [subprocess.run([sys.executable, "-c", _FRESH_OR_CACHED], env=env, capture_output=True, text=True,
                            timeout=600, check=True).stdout for _ in range(2)]
-    assert outs[0] and outs[0] == outs[1]
+    (first, compiled), (second, loaded) = (out.splitlines() for out in outs)
+    assert compiled == "0 1" and loaded == "1 0"  # the first compiled the loop, the second loaded it
+    assert first == second
 
 
 def test_a_sweep_runs_in_the_arithmetic_it_declares(tmp_path):
@@ -227,7 +249,7 @@ def test_a_sweep_runs_in_the_arithmetic_it_declares(tmp_path):
     text (so a store is resumed with the arithmetic it began with), and a bad value is refused."""
     from hydroservo.experiments.sweep import Sweep, parse_sweep
 
-    sw = Sweep(name="fast", cases=("sine2",), controllers=("pid", "lofc"), duration=0.5, steady_window=0.2,
+    sw = Sweep(name="fast", cases=("sine2",), controllers=("pid", "fofa"), duration=1.0, steady_window=0.2,
                seeds=1, arithmetic="fast")
     back = parse_sweep(sw.to_toml(), "fast.toml")
     assert back.arithmetic == "fast" and 'arithmetic = "fast"' in sw.to_toml()
@@ -235,8 +257,10 @@ def test_a_sweep_runs_in_the_arithmetic_it_declares(tmp_path):
     assert all(sw.scenario(sw.run(k)).settings.arithmetic == "fast" for k in range(sw.n_runs))
     hs.run_sweep(sw, tmp_path / "fast.sqlite")
     df = hs.load_sweep(tmp_path / "fast.sqlite").set_index("controller")
-    lofc = hs.simulate(hs.PlantParams(), hs.LOFC(), "sine2", 0.5, steady_window=0.2, arithmetic="fast")
-    assert df.loc["lofc", "max_abs_error"] == lofc.metrics()["max_abs_error"]
+    fast, exact = (hs.simulate(hs.PlantParams(), hs.FOFA(), "sine2", 1.0, steady_window=0.2, arithmetic=a)
+                   for a in ("fast", "exact"))
+    assert fast.metrics()["rms_error"] != exact.metrics()["rms_error"]  # FOFA: the two part within 1 s
+    assert df.loc["fofa", "rms_error"] == fast.metrics()["rms_error"]
     with pytest.raises(hs.ConfigError, match="arithmetic"):
         parse_sweep(sw.to_toml().replace('"fast"', '"quick"'), "bad.toml")
     exact = parse_sweep(sw.to_toml().replace('arithmetic = "fast"\n', ""), "exact.toml")

@@ -310,8 +310,8 @@ def add_parsers(sub) -> None:
                    help="seed of the measurement noise (default: the file's value, else 0)")
     p.add_argument("--arithmetic", choices=ARITHMETIC, default=None,
                    help="'exact': the kernels' floating-point arithmetic as written, the same bits every "
-                        "time; 'fast': compiled with fast-math flags, about 15-20 %% faster, results not "
-                        "bit-identical (default: the file's value, else exact)")
+                        "time; 'fast': compiled with fast-math flags, faster, results not bit-identical "
+                        "(docs/performance.md, 'Fast arithmetic'; default: the file's value, else exact)")
     p.add_argument("--reference-csv", metavar="FILE", default=None,
                    help="track a reference read from a CSV with a header and columns t, x [m] (format "
                         "below), smoothed by a quintic spline; its times are shifted to start at 0; "

@@ -48,7 +48,8 @@ def default_out(case: str, controller: str, cfg, config_file, reference_csv=None
     for a named case sized to the plant (``--size-to-plant``); SETTINGS
     are the [simulation] values that differ from the defaults, from the file or the flags, in
     the order plant model, ``delayN``, ``dist-NAME``, ``subN``, ``dtS``, ``TS`` (duration),
-    ``noiseS``, ``pnoiseS``, ``fast`` (the arithmetic) and, with any noise, ``seedN``; ``everyN`` for ``--decimate N`` and
+    ``noiseS``, ``pnoiseS``, ``x0S``, ``limS``, ``winS``, ``fast`` (the arithmetic) and, with any
+    noise, ``seedN``; ``everyN`` for ``--decimate N`` and
     ``metrics`` for ``--metrics-only``: e.g.
     ``results/run-sine2-fofa-paper-noise1e-06-seed3``, ``results/run-csv-log-pid-default-my``.
     """

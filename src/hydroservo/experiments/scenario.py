@@ -212,7 +212,8 @@ def _run_group(scenarios, keep, on_error, threads=None):
 def run_scenarios(scenarios, *, keep: str = "metrics", backend=None, threads: int | None = None,
                   on_error: str = "raise", progress: bool = False) -> list[ScenarioOutcome]:
     """Run every scenario; one :func:`hydroservo.simulate_batch` call per group of scenarios
-    that share dt, duration, substeps, position limit and steady window.
+    that share dt, duration, substeps, position limit, steady window, tracking bound and arithmetic
+    (:func:`_group_key`).
 
     Parameters
     ----------

@@ -236,8 +236,8 @@ def simulate_batch(
         Show a progress bar (tqdm) on a terminal.
     arithmetic : {"exact", "fast"}
         How the loop's floating-point arithmetic is compiled, as in :func:`hydroservo.simulate`:
-        "fast" is about 15-20 % faster and not bit-identical to "exact" (docs/performance.md,
-        "Fast arithmetic").
+        "fast" is faster and not bit-identical to "exact" (docs/performance.md, "Fast
+        arithmetic").
 
     Returns
     -------

@@ -43,6 +43,11 @@ _INLINE = {"forceinline": True, "no_cpython_wrapper": True, "no_cfunc_wrapper": 
 FAST_MATH = frozenset(("contract", "arcp", "nsz", "reassoc"))
 
 
+def arithmetic_options(fast: bool) -> dict:
+    """numba's compile options of one arithmetic: :data:`FAST_MATH` for the fast one, none else."""
+    return {"fastmath": set(FAST_MATH)} if fast else {}
+
+
 def inlined(kernel, fast: bool = False):
     """``kernel`` compiled to be inlined into its caller (numba's ``forceinline``: LLVM's
     ``alwaysinline``), and so, recursively, every numba kernel it calls by a global name: the
@@ -62,7 +67,7 @@ def inlined(kernel, fast: bool = False):
         func = kernel.py_func
         clone = types.FunctionType(func.__code__, {**func.__globals__, **inlined_callees(func, fast)}, func.__name__,
                                    func.__defaults__, func.__closure__)
-        hit = clones[kernel] = njit(**_INLINE, **({"fastmath": set(FAST_MATH)} if fast else {}))(clone)
+        hit = clones[kernel] = njit(**_INLINE, **arithmetic_options(fast))(clone)
     return hit
 
 

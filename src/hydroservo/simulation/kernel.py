@@ -63,8 +63,8 @@ import numpy as np
 from numba import njit
 
 from .. import status as st
-from .dispatch import (CALLS, FAST_MATH, inlined_callees, controller_init, controller_n_logged, controller_step, controller_theta_slots,
-                       plant_check, plant_outputs, plant_sample)
+from .dispatch import (CALLS, arithmetic_options, controller_init, controller_n_logged, controller_step,
+                       controller_theta_slots, inlined_callees, plant_check, plant_outputs, plant_sample)
 from ..outcomes.summary import N_ACC, accumulate, reset
 from .noise import seeded, standard_normal
 from .stack import borrowed, local_params, local_state, local_zeros
@@ -232,7 +232,7 @@ def _loops(arithmetic: str, cached: bool) -> object:
     if arithmetic == "exact" and cached:
         return run_many
     suffix = ("_fast" if arithmetic == "fast" else "") + ("" if cached else "_uncached")
-    options = {"fastmath": set(FAST_MATH)} if arithmetic == "fast" else {}
+    options = arithmetic_options(arithmetic == "fast")
     names = {**inlined_callees(run_one.py_func, True), **CALLS[arithmetic]._asdict()} if options else {}
     # The fast run_one is inlined into run_many: called out of line, the call goes to a weak symbol,
     # which a process that compiled the loop resolves to run_one's own compilation and a process that

@@ -64,8 +64,8 @@ class RunSettings(ParamSet):
     arithmetic: str = param("exact", "choice", choices=ARITHMETIC,
                             doc="'exact': the kernels' floating-point arithmetic as written (reproducible "
                                 "bit for bit); 'fast': compiled with LLVM's fast-math flags (but NaN and inf "
-                                "still checked): about 15-20 % faster, results not bit-identical "
-                                "(docs/performance.md, 'Fast arithmetic').", packed=False)
+                                "still checked): faster, results not bit-identical (docs/performance.md, "
+                                "'Fast arithmetic').", packed=False)
 
     def _check(self) -> None:
         owner = type(self).__name__

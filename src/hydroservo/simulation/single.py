@@ -204,11 +204,11 @@ def simulate(
         is refused, naming the figures).
     arithmetic : {"exact", "fast"}
         "exact" (default): the kernels' arithmetic as written, the same bits on every call;
-        "fast": the loop compiled with LLVM's fast-math flags (NaN and inf still checked), about
-        15-20 % faster, with results that differ from the exact ones in the last bits, which a
-        sliding mode carries to the per-cent level of its error metrics, and that may differ
-        between a fresh compilation and a cached one (docs/performance.md, "Fast arithmetic").
-        Compiled on first use.
+        "fast": the loop compiled with LLVM's fast-math flags (NaN and inf still checked),
+        faster, with results that differ from the exact ones in the last bits, which a sliding
+        mode carries to the per-cent level of its error metrics; the same whether the loop was
+        compiled or loaded from the cache, not across numba versions or CPUs (docs/performance.md,
+        "Fast arithmetic"). Compiled on first use.
 
     Returns
     -------

@@ -131,9 +131,9 @@ class Sweep:
     steady_window : float
         Final window of the steady-error figures [s].
     arithmetic : {"exact", "fast"}
-        The loop's arithmetic for every run (:class:`~hydroservo.RunSettings`): "fast" is about
-        15-20 % faster, its results not bit-identical to "exact" (docs/performance.md, "Fast
-        arithmetic"); part of the sweep's text, so a store is resumed with the arithmetic it began with.
+        The loop's arithmetic for every run (:class:`~hydroservo.RunSettings`): "fast" is faster,
+        its results not bit-identical to "exact" (docs/performance.md, "Fast arithmetic"); part of
+        the sweep's text, so a store is resumed with the arithmetic it began with.
     text : str
         The sweep file's text (provenance); generated from the fields if not given.
     source : str
