@@ -172,11 +172,14 @@ def per_sample(repeats: int, runs: int) -> dict:
         hs.simulate(plant, ctrl, REFERENCE, 0.01)  # compile, or load numba's cache
         hs.simulate_batch(plant, ctrl, REFERENCE, 0.01, threads=1)
         hs.simulate_batch(plant, ctrl, REFERENCE, 0.01, threads=1, arithmetic="fast")
-        m, m_all, batch = timed(lambda: hs.simulate_batch(plant, ctrl, REFERENCE, keep="metrics",
-                                                          seeds=range(runs), threads=1), repeats)
+
+        def metrics_only(arithmetic):
+            return hs.simulate_batch(plant, ctrl, REFERENCE, keep="metrics", seeds=range(runs), threads=1,
+                                     arithmetic=arithmetic)
+
+        m, m_all, batch = timed(lambda: metrics_only("exact"), repeats)
         m_cpu = statistics.median(_CPU)
-        f, f_all, fast = timed(lambda: hs.simulate_batch(plant, ctrl, REFERENCE, keep="metrics", seeds=range(runs),
-                                                         threads=1, arithmetic="fast"), repeats)
+        f, f_all, fast = timed(lambda: metrics_only("fast"), repeats)
         f_cpu = statistics.median(_CPU)
         s, s_all, res = timed(lambda: hs.simulate(plant, ctrl, REFERENCE), repeats)
         s_cpu = statistics.median(_CPU)

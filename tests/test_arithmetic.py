@@ -2,7 +2,7 @@
 "fast" (the same loop compiled with LLVM's fast-math flags but nnan and ninf).
 
 What "fast" must keep: the same statuses where a run stops for a reason (non-finite values are
-still seen), metrics within the last bits of "exact" for the linear baselines and within the
+still seen), metrics within a millionth of "exact" for the linear baselines and within the
 sliding mode's own sensitivity for FOFA, results that depend on nothing but the inputs (not on
 the call, the threads or the segments), and a record that says how a result was computed."""
 
@@ -31,7 +31,7 @@ def _both(plant, ctrl, ref, duration=None, **kw):
     (hs.ServoValvePlantParams(), hs.LOFC()),
 ], ids=["lofc", "pid", "pidff", "lofc-servo-valve"])
 @pytest.mark.parametrize("ref", ["sine2", "p2p"])
-def test_the_linear_baselines_agree_with_exact_arithmetic_to_the_last_bits(plant, ctrl, ref):
+def test_the_linear_baselines_agree_with_exact_arithmetic_to_a_millionth(plant, ctrl, ref):
     exact, fast = _both(plant, ctrl, ref)
     assert exact.status == fast.status == hs.Status.OK
     for name in METRICS:
@@ -151,7 +151,7 @@ def test_the_command_line_runs_fast_arithmetic_into_its_own_folder(tmp_path, mon
 
 def _kernels_the_loop_reaches() -> set:
     """Every numba kernel the loop reaches from the registered kernels and its own direct callees,
-    by the global names that :func:`hydroservo.simulation.dispatch.inlined_callees` follows."""
+    by the global names that :func:`hydroservo.simulation.dispatch.kernel_callees` finds."""
     from numba.core.registry import CPUDispatcher
 
     seen: set = set()
@@ -159,16 +159,16 @@ def _kernels_the_loop_reaches() -> set:
     def walk(k):
         if isinstance(k, CPUDispatcher) and k not in seen:
             seen.add(k)
-            for name in dispatch.inlined_callees(k.py_func):  # the originals behind the clones
-                walk(k.py_func.__globals__[name])
+            for callee in dispatch.kernel_callees(k.py_func).values():
+                walk(callee)
 
     for e in hs.registry.controllers().values():
         walk(e.init), walk(e.step)
     for e in hs.registry.plants().values():
         for k in (e.sample_step, e.outputs, e.check):
             walk(k)
-    for name in dispatch.inlined_callees(kernel.run_one.py_func):
-        walk(kernel.run_one.py_func.__globals__[name])
+    for callee in dispatch.kernel_callees(kernel.run_one.py_func).values():
+        walk(callee)
     return seen
 
 

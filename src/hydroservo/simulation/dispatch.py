@@ -71,14 +71,19 @@ def inlined(kernel, fast: bool = False):
     return hit
 
 
-def inlined_callees(func, fast: bool = False) -> dict:
-    """The numba kernels ``func`` calls by a global name, each as :func:`inlined` (``fast`` or not): the
-    globals to rebind it with. For the fast loop every kernel it reaches must be a fast clone: numba
-    compiles a callee with the flags of the caller that first compiles it (its fastmath is inherited
-    where the callee sets none), and that compilation would then serve, and be cached for, every
-    exact caller too (the noise generator's stream changed so, before this rule)."""
-    return {name: inlined(value, fast) for name, value in func.__globals__.items()
+def kernel_callees(func) -> dict:
+    """The numba kernels the Python function ``func`` calls by a global name: {name: kernel}."""
+    return {name: value for name, value in func.__globals__.items()
             if isinstance(value, CPUDispatcher) and name in func.__code__.co_names}
+
+
+def inlined_callees(func, fast: bool = False) -> dict:
+    """:func:`kernel_callees` of ``func``, each as :func:`inlined` (``fast`` or not): the globals to
+    rebind it with. For the fast loop every kernel it reaches must be a fast clone: numba compiles a
+    callee with the flags of the caller that first compiles it (its fastmath is inherited where the
+    callee sets none), and that compilation would then serve, and be cached for, every exact caller
+    too (the noise generator's stream changed so, before this rule)."""
+    return {name: inlined(value, fast) for name, value in kernel_callees(func).items()}
 
 
 def _entry(tag_type, what: str):
