@@ -371,9 +371,8 @@ def test_the_pid_design_table_on_the_published_cylinders_is_what_the_evidence_sc
 
 
 def _pid_without_the_pi_shape(plant) -> hs.PID:
-    """PID.for_plant by the rule before the PI shape (pid_design.loop_design(..., pi_shape=False))."""
-    d = pid_design.loop_design(pid_design.design_plant(plant), hs.PID(), pi_shape=False)
-    return hs.PID().replace(**pid_design.shape_scaled(hs.PID(), d.a, d.b), u_max=plant.u_max)
+    """PID.for_plant by the rule before the PI shape (pid_design.feedback_design(..., pi_shape=False))."""
+    return hs.PID().replace(**pid_design.feedback_design(hs.PID(), plant, pi_shape=False))
 
 
 def test_the_pi_shape_was_judged_on_the_generated_cylinders_and_the_docs_quote_it():

@@ -249,12 +249,12 @@ def _smallest_loop(plant: PlantParams, base, b_last: float, r_q: float, reason: 
     return LoopDesign(a, b_last, DESIGN_G_MIN, design_violation(plant, base, a, b_last), reason)
 
 
-def feedback_design(base, plant) -> dict:
+def feedback_design(base, plant, *, pi_shape: bool = True) -> dict:
     """The PID rule of :meth:`PID.for_plant` on ``base``'s feedback gains (a PID or a PIDFF):
     kp, ki, kd, τ_d of :func:`shape_scaled` with the (a, b) of :func:`loop_design` on
     :func:`design_plant` of ``plant``, and the plant's u_max. Warns (:class:`DesignWarning`) when
-    the design does not meet the margin rule."""
-    design = loop_design(design_plant(plant), base)
+    the design does not meet the margin rule. ``pi_shape``: as in :func:`loop_design`."""
+    design = loop_design(design_plant(plant), base, pi_shape=pi_shape)
     if design.reason:
         warnings.warn(f"{type(base).__name__}.for_plant: {design.reason}; the design (g = {design.g:g}, "
                       f"b = {design.b:.4g}) has margin violation {design.violation:.3g} (6 dB / 30° not met)",
