@@ -8,7 +8,9 @@ several timed loops of 10^7 operations, minus the same loop's chain of adds alon
 add's own latency is then the add chain's time per step). The operations are those the sample's
 chain runs through (docs/performance.md, "How the loop is compiled, and where the time goes"):
 the square roots of the valve flow and of the observer's |e|^(3/4) and |s|^(1/2), the |x|^(2/3)
-of eq. (16), the control law's division, and the multiply-add steps between them.
+of eq. (16), the control law's division, and the multiply-add steps between them; and the
+|x|^(2/3) of ``arithmetic="fast"`` (:func:`hydroservo.fast_functions.two_thirds_power`), compiled
+with the fast loop's flags.
 """
 
 from __future__ import annotations
@@ -18,6 +20,9 @@ import statistics
 import time
 
 from numba import njit
+
+from hydroservo.fast_functions import two_thirds_power
+from hydroservo.simulation.dispatch import arithmetic_options
 
 N = 10_000_000
 
@@ -57,6 +62,16 @@ def _pows(x, n):
     return x
 
 
+_fast_power = njit(**arithmetic_options(True))(two_thirds_power.py_func)  # as the fast loop compiles it
+
+
+@njit(cache=False, **arithmetic_options(True))
+def _fast_pows(x, n):
+    for _ in range(n):
+        x = _fast_power(abs(x + 1e-9))
+    return x
+
+
 @njit(cache=False)
 def _exps(x, n):
     for _ in range(n):
@@ -78,7 +93,8 @@ def measure() -> dict[str, float]:
     """ns per step of each chain; the others minus the add chain (each step has one add)."""
     add = _ns_per_step(_adds)
     out = {"add": add, "mul": _ns_per_step(_muls)}
-    for name, fn in (("sqrt", _sqrts), ("div", _divs), ("pow(|x|, 2/3)", _pows), ("exp", _exps)):
+    for name, fn in (("sqrt", _sqrts), ("div", _divs), ("pow(|x|, 2/3)", _pows), ("exp", _exps),
+                     ("fast |x|^(2/3)", _fast_pows)):
         out[name] = _ns_per_step(fn) - add
     return out
 

@@ -1,5 +1,6 @@
 """The run setting ``arithmetic``: "exact" (the default, the kernels' arithmetic as written) or
-"fast" (the same loop compiled with LLVM's fast-math flags but nnan and ninf).
+"fast" (the same loop compiled with LLVM's fast-math flags but nnan and ninf, and the fast |x|^(2/3)
+of :mod:`hydroservo.fast_functions`).
 
 What "fast" must keep: the same statuses where a run stops for a reason (non-finite values are
 still seen), metrics within a millionth of "exact" for the linear baselines and within the

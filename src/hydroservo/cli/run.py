@@ -310,7 +310,7 @@ def add_parsers(sub) -> None:
                    help="seed of the measurement noise (default: the file's value, else 0)")
     p.add_argument("--arithmetic", choices=ARITHMETIC, default=None,
                    help="'exact': the kernels' floating-point arithmetic as written, the same bits every "
-                        "time; 'fast': compiled with fast-math flags, faster, results not bit-identical "
+                        "time; 'fast': compiled with fast-math flags and a faster |x|^(2/3), faster, results not bit-identical "
                         "(docs/performance.md, 'Fast arithmetic'; default: the file's value, else exact)")
     p.add_argument("--reference-csv", metavar="FILE", default=None,
                    help="track a reference read from a CSV with a header and columns t, x [m] (format "

@@ -18,6 +18,7 @@ from numba import njit
 
 from .. import _validate as val
 from ..errors import ParameterError
+from ..fast_functions import fast_variant, two_thirds_power
 from ..plants.cylinder import sign
 
 __all__ = ["levant_differentiator", "LEVANT_GAINS"]
@@ -29,6 +30,16 @@ LEVANT_GAINS = (3.0, 2.0, 1.5, 1.1)
 @njit(cache=True)
 def spow(x, a):
     """``|x|^a · sign(x)``."""
+    return math.pow(abs(x), a) * sign(x)
+
+
+@fast_variant(of=spow)
+@njit(cache=True)
+def spow_fast(x, a):
+    """:func:`spow` in the fast loop: ``|x|^(2/3)`` by :func:`~hydroservo.fast_functions.two_thirds_power`
+    (any other power by ``math.pow``; the test folds away where ``a`` is a constant)."""
+    if a == 2.0 / 3.0:
+        return two_thirds_power(abs(x)) * sign(x)
     return math.pow(abs(x), a) * sign(x)
 
 

@@ -25,6 +25,7 @@ from numba.core.registry import CPUDispatcher
 from numba.extending import overload
 
 from .. import registry
+from ..fast_functions import FAST_VARIANTS
 from .settings import ARITHMETIC
 
 _INLINED: dict = {False: {}, True: {}}  # the clones, by arithmetic (fast or not)
@@ -56,10 +57,13 @@ def inlined(kernel, fast: bool = False):
     in registers (:mod:`hydroservo.simulation.stack`); an out-of-line call would make it keep
     them in memory. (numba's own ``inline="always"`` does the same on numba's IR, at many times
     the compile time.) One clone per kernel and arithmetic (``fast``: compiled with
-    :data:`FAST_MATH`), made on first use and compiled, not cached, with the loop that uses it
+    :data:`FAST_MATH`, and the kernel's substitute in :data:`~hydroservo.fast_functions.FAST_VARIANTS`
+    where it has one), made on first use and compiled, not cached, with the loop that uses it
     (the loop itself is cached)."""
     if not isinstance(kernel, CPUDispatcher):
         return kernel
+    if fast:
+        kernel = FAST_VARIANTS.get(kernel, kernel)
     clones = _INLINED[fast]
     hit = clones.get(kernel)
     if hit is None:

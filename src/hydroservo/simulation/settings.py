@@ -27,7 +27,8 @@ DISTURBANCES = ("paper", "none")
 #: Values of ``arithmetic`` (docs/performance.md, "Fast arithmetic"): "exact", the kernels'
 #: floating-point arithmetic in the order written (IEEE, no contraction into multiply-adds: the same
 #: bits on every machine whose libm gives the same pow, sqrt and exp); "fast", the same kernels
-#: compiled with LLVM's fast-math flags (:data:`hydroservo.simulation.dispatch.FAST_MATH`).
+#: compiled with LLVM's fast-math flags (:data:`hydroservo.simulation.dispatch.FAST_MATH`) and with the
+#: substitutes of :data:`hydroservo.fast_functions.FAST_VARIANTS` (|x|^(2/3) without ``pow``).
 ARITHMETIC = ("exact", "fast")
 
 
@@ -64,7 +65,7 @@ class RunSettings(ParamSet):
     arithmetic: str = param("exact", "choice", choices=ARITHMETIC,
                             doc="'exact': the kernels' floating-point arithmetic as written (reproducible "
                                 "bit for bit); 'fast': compiled with LLVM's fast-math flags (but NaN and inf "
-                                "still checked): faster, results not bit-identical (docs/performance.md, "
+                                "still checked) and |x|^(2/3) without pow: faster, results not bit-identical (docs/performance.md, "
                                 "'Fast arithmetic').", packed=False)
 
     def _check(self) -> None:

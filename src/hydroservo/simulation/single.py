@@ -204,7 +204,8 @@ def simulate(
         is refused, naming the figures).
     arithmetic : {"exact", "fast"}
         "exact" (default): the kernels' arithmetic as written, the same bits on every call;
-        "fast": the loop compiled with LLVM's fast-math flags (NaN and inf still checked),
+        "fast": the loop compiled with LLVM's fast-math flags (NaN and inf still checked)
+        and the observer's |x|^(2/3) computed without ``pow`` (:mod:`hydroservo.fast_functions`),
         faster, with results that differ from the exact ones in the last bits, which a sliding
         mode carries to the per-cent level of its error metrics; the same whether the loop was
         compiled or loaded from the cache, not across numba versions or CPUs (docs/performance.md,

@@ -15,7 +15,7 @@ A sweep is a TOML file (or the same structure built in Python with :class:`Sweep
     plant_model = "ideal_valve"       # the registered plant model the plant.* keys belong to
     chunk = 64                        # optional: runs per unit of work
     size_to_plant = false             # optional: size the named cases for the base plant
-    arithmetic = "exact"              # optional: "fast" compiles the loop with fast-math flags
+    arithmetic = "exact"              # optional: "fast": the fast loop (fast-math flags)
 
     [grid]                            # every combination of these values
     "simulation.noise_std" = [0.0, 1e-6, 1e-5]
