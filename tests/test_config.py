@@ -63,6 +63,7 @@ seed = 7
     assert cfg.simulation.simulate_kwargs() == {
         "duration": 3.0, "dt": 1e-3, "noise_std": 1e-6, "pressure_noise_std": 0.0, "seed": 7, "delay_samples": 0,
         "substeps": None, "disturbance": "paper", "position_limit": 10.0, "steady_window": 5.0, "arithmetic": "exact",
+        "tracking_bound": None,
     }
     assert cfg.source == str(path)
 
@@ -129,6 +130,26 @@ def test_with_simulation_switches_base_and_keeps_overrides(tmp_path):
 def test_disturbance_none(tmp_path):
     cfg = load_config(write(tmp_path, '[simulation]\ndisturbance = "none"\n'))
     assert cfg.simulation.simulate_kwargs()["disturbance"] is None
+
+
+def test_simulate_kwargs_carry_every_run_setting_that_simulate_takes(tmp_path):
+    """Read from the declarations, not listed: a field added to RunSettings reaches simulate, and
+    the one simulate does not take (x0_offset) is refused where it would be lost."""
+    import inspect
+
+    from hydroservo import RunSettings, simulate
+    from hydroservo.fields import field_specs
+
+    cfg = load_config(write(tmp_path, "[simulation]\nduration = 0.01\ntracking_bound = 0.02\n"))
+    kwargs = cfg.simulation.simulate_kwargs()
+    assert set(kwargs) == (set(field_specs(RunSettings)) - {"x0_offset"}) | {"seed"}
+    assert set(kwargs) <= set(inspect.signature(simulate).parameters)
+    assert kwargs["tracking_bound"] == 0.02
+    assert simulate(cfg.plant, cfg.fofa, "sine2", **kwargs).status == "ok"
+    offset = load_config(write(tmp_path, "[simulation]\nx0_offset = 0.01\n"))
+    with pytest.raises(ConfigError, match=r"x0_offset = 0\.01 .*Scenario"):
+        offset.simulation.simulate_kwargs()
+    assert offset.simulation.run_settings().x0_offset == 0.01
 
 
 def error_of(tmp_path, text) -> str:

@@ -80,24 +80,31 @@ class SimulationSettings(RunSettings):
                                  f"one of {', '.join(repr(m) for m in models)}")
 
     def simulate_kwargs(self) -> dict:
-        """Keyword arguments for :func:`hydroservo.simulate` (and ``run_scenario``)."""
-        return {
-            "duration": self.duration,
-            "dt": self.dt,
-            "noise_std": self.noise_std,
-            "pressure_noise_std": self.pressure_noise_std,
-            "seed": self.seed,
-            "substeps": self.substeps,
-            "delay_samples": self.delay_samples,
-            "position_limit": self.position_limit,
-            "steady_window": self.steady_window,
-            "disturbance": self.disturbance_arg,
-            "arithmetic": self.arithmetic,
-        }
+        """Keyword arguments for :func:`hydroservo.simulate` (and ``run_scenario``): every field of
+        :class:`~hydroservo.RunSettings` that ``simulate`` takes, read from the two declarations,
+        and the seed. ``x0_offset`` is not one (``simulate`` takes the whole initial state ``x0``):
+        a table that sets it is refused here, since its offset would be lost; an
+        :class:`~hydroservo.Scenario` with :meth:`run_settings` applies it."""
+        if self.x0_offset != 0.0:
+            raise ConfigError(f"[simulation] x0_offset = {self.x0_offset!r} is not a keyword of hs.simulate, which "
+                              "takes the initial state x0: run hs.Scenario(..., settings=cfg.simulation.run_settings()), "
+                              "which starts the plant that far from the reference's start")
+        taken = _simulate_parameters()
+        kwargs = {name: getattr(self, name) for name in field_specs(RunSettings) if name in taken}
+        return {**kwargs, "disturbance": self.disturbance_arg, "seed": self.seed}
 
     def run_settings(self) -> RunSettings:
         """The :class:`~hydroservo.RunSettings` part of this table."""
         return RunSettings(**{name: getattr(self, name) for name in field_specs(RunSettings)})
+
+
+def _simulate_parameters() -> frozenset:
+    """The keyword parameters of :func:`hydroservo.simulate`."""
+    import inspect
+
+    from .simulation.single import simulate
+
+    return frozenset(inspect.signature(simulate).parameters)
 
 
 class _Tables(Mapping):
