@@ -118,3 +118,31 @@ def test_metrics_carry_the_runs_warnings(plant):
     assert [w["code"] for w in saturated["warnings"]] == ["u_saturated"]
     assert saturated["warnings"][0]["value"] == pytest.approx(saturated["u_saturated_fraction"])
     assert hs.metrics(hs.simulate(plant, hs.FOFA(), "sine2", duration=6.0))["warnings"] == []
+
+
+def test_a_batchs_metric_columns_are_each_runs_metrics_from_its_series(plant):
+    """simulate_batch computes its metrics as columns over every run at once
+    (``summary.metric_columns``); each entry must be that run's metric as NumPy computes it from
+    the run's own series, NaN where the run has no such figure: θ̂ for a PID, the steady window for
+    a run that stopped before it."""
+    ctrls = [hs.FOFA(), hs.PIDFF(), hs.FOFA.paper_literal(), hs.LOFC(), hs.PID()]
+    batch = hs.simulate_batch(plant, ctrls, "sine1", 6.0, keep="series")
+    m = batch.metrics
+    assert list(batch.status) == ["ok", "ok", "theta1_nonpositive", "ok", "lost_tracking"]
+    assert batch.t_stop[2] < 1.0 < batch.t_stop[4] < 6.0  # one stopped before its final 5 s, one inside them
+    for i in range(len(ctrls)):
+        r = batch[i]
+        e = r.error
+        assert m["max_abs_error"][i] == np.max(np.abs(e))
+        assert m["rms_error"][i] == pytest.approx(np.sqrt(np.mean(e**2)), rel=1e-12)
+        assert m["final_abs_error"][i] == abs(e[-1])
+        assert m["max_abs_u"][i] == np.max(np.abs(r.u))
+        steady = r.t >= 6.0 - 5.0 + 0.5 * r.dt  # the planned run's final 5 s
+        if steady.any():
+            assert m["steady_max_abs_error"][i] == np.max(np.abs(e[steady]))
+        else:
+            assert np.isnan(m["steady_max_abs_error"][i]) and np.isnan(m["chattering_amplitude"][i])
+        if r.theta_hat is None:
+            assert np.isnan(m["theta1_hat_min"][i]) and np.isnan(m["theta1_hat_floor_fraction"][i])
+        else:
+            assert m["theta1_hat_min"][i] == np.min(r.theta_hat[:, 0])

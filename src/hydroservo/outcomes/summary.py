@@ -106,31 +106,76 @@ def saturation_level(u_max: float) -> float:
     return u_max * (1.0 - 1e-12)
 
 
+#: The columns that exist only for a run that reached its final window, and only for a controller
+#: with estimates θ̂ (:func:`metric_columns` leaves them NaN, :func:`to_dict` None, otherwise).
+STEADY_METRICS = ("steady_max_abs_error", "chattering_amplitude")
+THETA_METRICS = ("theta1_hat_min", "theta1_hat_floor_fraction", "theta1_final", "theta2_final", "theta3_final",
+                 "n_theta1_floor")
+
+
+def metric_columns(acc: np.ndarray, dt: float, steady_window: float, has_theta, t0: float = 0.0) -> dict:
+    """The scalar metrics of :func:`hydroservo.metrics` for every row of an accumulator array
+    (runs × :data:`N_ACC`), each a column: one definition of each metric, for a batch at once
+    and (:func:`to_dict`) for one run. NaN where a run has no such figure: every one for a run
+    of no sample, :data:`STEADY_METRICS` for a run that stopped before its final window,
+    :data:`THETA_METRICS` (and the θ̂ columns) where ``has_theta`` (one bool, or one per row) is
+    false. ``steady_window`` is the window the steady figures were accumulated over."""
+    acc = np.atleast_2d(acc)
+    a = {name: acc[:, i] for i, name in enumerate(ACC_NAMES)}
+    n = a["n"]
+    ran = n > 0
+    steady = ran & (a["n_steady"] > 0)
+    theta = ran & np.broadcast_to(np.asarray(has_theta, dtype=bool), n.shape)
+    with np.errstate(divide="ignore", invalid="ignore"):  # a run of no sample: masked below
+        span = np.maximum((n - 1) * dt, dt)
+        values = {
+            "max_abs_error": a["max_abs_e"],
+            "steady_max_abs_error": a["steady_max_abs_e"],
+            "rms_error": np.sqrt(a["sum_e2"] / n),
+            "final_abs_error": np.abs(a["final_e"]),
+            "chattering_amplitude": 0.5 * (a["steady_max_e"] - a["steady_min_e"]),
+            "peak_error": a["peak_e"],
+            "t_peak": t0 + a["k_peak"] * dt,
+            "max_abs_u": a["max_abs_u"],
+            "u_saturated_fraction": a["n_sat"] / n,
+            "u_total_variation_per_s": a["tv"] / span,
+            "steady_u_total_variation_per_s": a["tv_steady"] / (np.maximum(a["n_du_steady"], 1.0) * dt),
+            "theta1_hat_min": a["theta1_min"],
+            "theta1_hat_floor_fraction": a["n_theta1_floor"] / n,
+            "theta1_final": a["theta1_final"], "theta2_final": a["theta2_final"], "theta3_final": a["theta3_final"],
+            "n_theta1_floor": a["n_theta1_floor"],
+        }
+    return {name: np.where(steady if name in STEADY_METRICS else theta if name in THETA_METRICS else ran, value, np.nan)
+            for name, value in values.items()}
+
+
 def to_dict(acc: np.ndarray, dt: float, steady_window: float, has_theta: bool, t0: float = 0.0) -> dict:
-    """The metrics of :func:`hydroservo.metrics` from an accumulator; the steady figures are
-    None when the run stopped before its final window."""
-    a = {name: float(acc[i]) for i, name in enumerate(ACC_NAMES)}
-    n = int(a["n"])
-    if n == 0:
+    """The metrics of :func:`hydroservo.metrics` from one run's accumulator (:func:`metric_columns`
+    of it); the steady figures are None when the run stopped before its final window, and θ̂'s
+    when the controller has none; empty for a run of no sample."""
+    if acc[A.n] == 0:
         return {}
-    span = max((n - 1) * dt, dt)
-    steady = a["n_steady"] > 0
-    out = {
-        "max_abs_error": a["max_abs_e"],
-        "steady_max_abs_error": a["steady_max_abs_e"] if steady else None,
-        "rms_error": float(np.sqrt(a["sum_e2"] / n)),
-        "final_abs_error": abs(a["final_e"]),
-        "chattering_amplitude": 0.5 * (a["steady_max_e"] - a["steady_min_e"]) if steady else None,
-        "peak_error": a["peak_e"],
-        "t_peak": t0 + a["k_peak"] * dt,
-        "max_abs_u": a["max_abs_u"],
-        "u_saturated_fraction": a["n_sat"] / n,
-        "u_total_variation_per_s": a["tv"] / span,
-        "steady_u_total_variation_per_s": a["tv_steady"] / (max(a["n_du_steady"], 1.0) * dt),
-        "theta_hat_final": [a["theta1_final"], a["theta2_final"], a["theta3_final"]] if has_theta else None,
-        "theta1_hat_min": a["theta1_min"] if has_theta else None,
-        "theta1_hat_at_floor": bool(a["n_theta1_floor"] > 0) if has_theta else None,
-        "theta1_hat_floor_fraction": a["n_theta1_floor"] / n if has_theta else None,
+    c = {name: float(col[0]) for name, col in metric_columns(acc, dt, steady_window, has_theta, t0).items()}
+    steady = acc[A.n_steady] > 0
+
+    def kept(name, present):
+        return c[name] if present else None
+
+    return {
+        "max_abs_error": c["max_abs_error"],
+        "steady_max_abs_error": kept("steady_max_abs_error", steady),
+        "rms_error": c["rms_error"],
+        "final_abs_error": c["final_abs_error"],
+        "chattering_amplitude": kept("chattering_amplitude", steady),
+        "peak_error": c["peak_error"],
+        "t_peak": c["t_peak"],
+        "max_abs_u": c["max_abs_u"],
+        "u_saturated_fraction": c["u_saturated_fraction"],
+        "u_total_variation_per_s": c["u_total_variation_per_s"],
+        "steady_u_total_variation_per_s": c["steady_u_total_variation_per_s"],
+        "theta_hat_final": [c["theta1_final"], c["theta2_final"], c["theta3_final"]] if has_theta else None,
+        "theta1_hat_min": kept("theta1_hat_min", has_theta),
+        "theta1_hat_at_floor": bool(c["n_theta1_floor"] > 0) if has_theta else None,
+        "theta1_hat_floor_fraction": kept("theta1_hat_floor_fraction", has_theta),
         "steady_window": float(steady_window),
     }
-    return out

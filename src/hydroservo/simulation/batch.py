@@ -19,7 +19,7 @@ from ..outcomes.results import SimulationResult, run_info
 from .settings import RunSettings, check_run_value
 from .single import build_result, check_delay, check_plant, run_options
 from ..status import Status
-from ..outcomes.summary import to_dict
+from ..outcomes.summary import metric_columns, to_dict
 
 __all__ = ["simulate_batch", "BatchResult"]
 
@@ -307,9 +307,8 @@ def simulate_batch(
             bar.close()
     status = np.array([Status.from_code(c).value for c in raw.status])
     t_stop = np.array([raw.t_stop(i, n + 1, dt) for i in range(n_runs)])
-    dicts = [to_dict(raw.acc[i], dt, steady_window, runs[i].controller_entry.has_estimates) for i in range(n_runs)]
-    metrics = {name: np.array([np.nan if d.get(name) is None else d[name] for d in dicts], dtype=float)
-               for name in SCALAR_METRICS}
+    columns = metric_columns(raw.acc, dt, steady_window, [r.controller_entry.has_estimates for r in runs])
+    metrics = {name: columns[name] for name in SCALAR_METRICS}
     return BatchResult(tuple(runs), metrics, status, t_stop.astype(float), raw.acc, float(dt), float(n * dt), nsub,
                        steady_window, raw, keep, arithmetic)
 

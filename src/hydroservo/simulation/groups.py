@@ -145,7 +145,9 @@ class Group:
         self.x = stacked([r.x0 for r in runs])  # the plant state: x(0), then where a segment left it
         self.noise_y = np.array([r.noise_std for r in runs])
         self.noise_p = np.array([r.pressure_noise_std for r in runs])
-        self.seeds = np.array([kernel_seed(r.seed) for r in runs], dtype=np.int64)
+        # a noise-free run draws nothing, so its seed is not derived (a SeedSequence is some 5 µs a seed)
+        self.seeds = np.array([kernel_seed(r.seed) if r.noise_std > 0.0 or r.pressure_noise_std > 0.0 else 0
+                               for r in runs], dtype=np.int64)
         self.delays = np.array([r.delay_samples for r in runs], dtype=np.int64)
         self.sat = np.array([saturation_level(r.plant.u_max) for r in runs])
         self.floors = np.array([theta1_floor(r.controller, r.controller_entry) for r in runs])
