@@ -1,4 +1,4 @@
-"""The package's FOFA loop against the same loop written in C (``benchmarks/c_loop/fofa_loop.c``).
+"""The package's FOFA loop against the same loop written in C (``benchmarks/c/fofa_loop.c``).
 
 ``PYTHONPATH=src python3 benchmarks/c_loop.py [--time] [--opt O2|O3] [--rounds 5]``
 
@@ -36,7 +36,7 @@ import hydroservo as hs
 from hydroservo.outcomes.summary import ACC_NAMES
 from hydroservo.simulation import groups, kernel
 
-SOURCE = Path(__file__).with_name("c_loop") / "fofa_loop.c"
+SOURCE = Path(__file__).with_name("c") / "fofa_loop.c"
 CASE = dict(reference="sine2", duration=20.0)
 #: The scalars the C program reads from meta.bin, in its order.
 META = ("n", "dt", "nsub", "delay", "position_limit", "tracking_bound", "steady_from", "sat_level", "th1_floor",

@@ -1,4 +1,4 @@
-"""The FOFA loop against an independent implementation in C (``benchmarks/c_loop/fofa_loop.c``),
+"""The FOFA loop against an independent implementation in C (``benchmarks/c/fofa_loop.c``),
 where a C compiler is installed: one run of FOFA on sine2 (20 s, the default plant and
 controller), the same inputs, the whole accumulator compared bit for bit. The C loop is written
 from the equations in the package's order of operations, so any change of the exact loop's
