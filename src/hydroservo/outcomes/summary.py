@@ -113,13 +113,14 @@ THETA_METRICS = ("theta1_hat_min", "theta1_hat_floor_fraction", "theta1_final", 
                  "n_theta1_floor")
 
 
-def metric_columns(acc: np.ndarray, dt: float, steady_window: float, has_theta, t0: float = 0.0) -> dict:
+def metric_columns(acc: np.ndarray, dt: float, has_theta, t0: float = 0.0) -> dict:
     """The scalar metrics of :func:`hydroservo.metrics` for every row of an accumulator array
     (runs × :data:`N_ACC`), each a column: one definition of each metric, for a batch at once
     and (:func:`to_dict`) for one run. NaN where a run has no such figure: every one for a run
     of no sample, :data:`STEADY_METRICS` for a run that stopped before its final window,
-    :data:`THETA_METRICS` (and the θ̂ columns) where ``has_theta`` (one bool, or one per row) is
-    false. ``steady_window`` is the window the steady figures were accumulated over."""
+    :data:`THETA_METRICS` where ``has_theta`` (one bool, or one per row) is false. Beside the
+    metrics, the θ̂ entries of the accumulator that :func:`to_dict` reports (θ̂'s final values,
+    the count of samples at the floor) are columns too."""
     acc = np.atleast_2d(acc)
     a = {name: acc[:, i] for i, name in enumerate(ACC_NAMES)}
     n = a["n"]
@@ -155,7 +156,7 @@ def to_dict(acc: np.ndarray, dt: float, steady_window: float, has_theta: bool, t
     when the controller has none; empty for a run of no sample."""
     if acc[A.n] == 0:
         return {}
-    c = {name: float(col[0]) for name, col in metric_columns(acc, dt, steady_window, has_theta, t0).items()}
+    c = {name: float(col[0]) for name, col in metric_columns(acc, dt, has_theta, t0).items()}
     steady = acc[A.n_steady] > 0
 
     def kept(name, present):

@@ -307,7 +307,7 @@ def simulate_batch(
             bar.close()
     status = np.array([Status.from_code(c).value for c in raw.status])
     t_stop = np.array([raw.t_stop(i, n + 1, dt) for i in range(n_runs)])
-    columns = metric_columns(raw.acc, dt, steady_window, [r.controller_entry.has_estimates for r in runs])
+    columns = metric_columns(raw.acc, dt, [r.controller_entry.has_estimates for r in runs])
     metrics = {name: columns[name] for name in SCALAR_METRICS}
     return BatchResult(tuple(runs), metrics, status, t_stop.astype(float), raw.acc, float(dt), float(n * dt), nsub,
                        steady_window, raw, keep, arithmetic)
