@@ -106,57 +106,78 @@ def saturation_level(u_max: float) -> float:
     return u_max * (1.0 - 1e-12)
 
 
+#: The columns of :func:`metric_columns`, in order: the scalar metrics, then the θ̂ entries of the
+#: accumulator that :func:`to_dict` reports.
+COLUMNS = ("max_abs_error", "steady_max_abs_error", "rms_error", "final_abs_error", "chattering_amplitude",
+           "peak_error", "t_peak", "max_abs_u", "u_saturated_fraction", "u_total_variation_per_s",
+           "steady_u_total_variation_per_s", "theta1_hat_min", "theta1_hat_floor_fraction",
+           "theta1_final", "theta2_final", "theta3_final", "n_theta1_floor")
+M = namedtuple("MetricSlots", COLUMNS)(*range(len(COLUMNS)))
 #: The columns that exist only for a run that reached its final window, and only for a controller
-#: with estimates θ̂ (:func:`metric_columns` leaves them NaN, :func:`to_dict` None, otherwise).
+#: with estimates θ̂ (NaN in :func:`metric_columns`, None in :func:`to_dict`, otherwise).
 STEADY_METRICS = ("steady_max_abs_error", "chattering_amplitude")
 THETA_METRICS = ("theta1_hat_min", "theta1_hat_floor_fraction", "theta1_final", "theta2_final", "theta3_final",
                  "n_theta1_floor")
 
 
+@njit(cache=True)
+def metric_rows(acc, dt, has_theta, t0, out):
+    """``out[j, i]``: column j of :data:`COLUMNS` for run i of the accumulators ``acc`` (runs ×
+    :data:`N_ACC`); NaN where the run has no such figure. The one definition of each metric."""
+    for i in range(acc.shape[0]):
+        for j in range(out.shape[0]):
+            out[j, i] = np.nan
+        n = acc[i, A.n]
+        if n == 0.0:  # a run of no sample has no metric
+            continue
+        span = max((n - 1.0) * dt, dt)
+        out[M.max_abs_error, i] = acc[i, A.max_abs_e]
+        out[M.rms_error, i] = math.sqrt(acc[i, A.sum_e2] / n)
+        out[M.final_abs_error, i] = abs(acc[i, A.final_e])
+        out[M.peak_error, i] = acc[i, A.peak_e]
+        out[M.t_peak, i] = t0 + acc[i, A.k_peak] * dt
+        out[M.max_abs_u, i] = acc[i, A.max_abs_u]
+        out[M.u_saturated_fraction, i] = acc[i, A.n_sat] / n
+        out[M.u_total_variation_per_s, i] = acc[i, A.tv] / span
+        out[M.steady_u_total_variation_per_s, i] = acc[i, A.tv_steady] / (max(acc[i, A.n_du_steady], 1.0) * dt)
+        if acc[i, A.n_steady] > 0.0:  # the run reached its final window
+            out[M.steady_max_abs_error, i] = acc[i, A.steady_max_abs_e]
+            out[M.chattering_amplitude, i] = 0.5 * (acc[i, A.steady_max_e] - acc[i, A.steady_min_e])
+        if has_theta[i]:
+            out[M.theta1_hat_min, i] = acc[i, A.theta1_min]
+            out[M.theta1_hat_floor_fraction, i] = acc[i, A.n_theta1_floor] / n
+            out[M.theta1_final, i] = acc[i, A.theta1_final]
+            out[M.theta2_final, i] = acc[i, A.theta2_final]
+            out[M.theta3_final, i] = acc[i, A.theta3_final]
+            out[M.n_theta1_floor, i] = acc[i, A.n_theta1_floor]
+
+
+_HAS_THETA = {True: np.ones(1, dtype=np.bool_), False: np.zeros(1, dtype=np.bool_)}  # one run's flag, as metric_rows reads it
+
+
 def metric_columns(acc: np.ndarray, dt: float, has_theta, t0: float = 0.0) -> dict:
     """The scalar metrics of :func:`hydroservo.metrics` for every row of an accumulator array
-    (runs × :data:`N_ACC`), each a column: one definition of each metric, for a batch at once
-    and (:func:`to_dict`) for one run. NaN where a run has no such figure: every one for a run
-    of no sample, :data:`STEADY_METRICS` for a run that stopped before its final window,
-    :data:`THETA_METRICS` where ``has_theta`` (one bool, or one per row) is false. Beside the
-    metrics, the θ̂ entries of the accumulator that :func:`to_dict` reports (θ̂'s final values,
-    the count of samples at the floor) are columns too."""
-    acc = np.atleast_2d(acc)
-    a = {name: acc[:, i] for i, name in enumerate(ACC_NAMES)}
-    n = a["n"]
-    ran = n > 0
-    steady = ran & (a["n_steady"] > 0)
-    theta = ran & np.broadcast_to(np.asarray(has_theta, dtype=bool), n.shape)
-    with np.errstate(divide="ignore", invalid="ignore"):  # a run of no sample: masked below
-        span = np.maximum((n - 1) * dt, dt)
-        values = {
-            "max_abs_error": a["max_abs_e"],
-            "steady_max_abs_error": a["steady_max_abs_e"],
-            "rms_error": np.sqrt(a["sum_e2"] / n),
-            "final_abs_error": np.abs(a["final_e"]),
-            "chattering_amplitude": 0.5 * (a["steady_max_e"] - a["steady_min_e"]),
-            "peak_error": a["peak_e"],
-            "t_peak": t0 + a["k_peak"] * dt,
-            "max_abs_u": a["max_abs_u"],
-            "u_saturated_fraction": a["n_sat"] / n,
-            "u_total_variation_per_s": a["tv"] / span,
-            "steady_u_total_variation_per_s": a["tv_steady"] / (np.maximum(a["n_du_steady"], 1.0) * dt),
-            "theta1_hat_min": a["theta1_min"],
-            "theta1_hat_floor_fraction": a["n_theta1_floor"] / n,
-            "theta1_final": a["theta1_final"], "theta2_final": a["theta2_final"], "theta3_final": a["theta3_final"],
-            "n_theta1_floor": a["n_theta1_floor"],
-        }
-    return {name: np.where(steady if name in STEADY_METRICS else theta if name in THETA_METRICS else ran, value, np.nan)
-            for name, value in values.items()}
+    (runs × :data:`N_ACC`), each a column (:func:`metric_rows`): for a batch at once and
+    (:func:`to_dict`) for one run. NaN where a run has no such figure: every one for a run of no
+    sample, :data:`STEADY_METRICS` for a run that stopped before its final window,
+    :data:`THETA_METRICS` where ``has_theta`` (one bool, or one per row) is false."""
+    acc = np.ascontiguousarray(np.atleast_2d(acc), dtype=np.float64)
+    theta = np.broadcast_to(np.asarray(has_theta, dtype=np.bool_), acc.shape[:1])
+    out = np.empty((len(COLUMNS), acc.shape[0]))
+    metric_rows(acc, float(dt), np.ascontiguousarray(theta), float(t0), out)
+    return dict(zip(COLUMNS, out))
 
 
 def to_dict(acc: np.ndarray, dt: float, steady_window: float, has_theta: bool, t0: float = 0.0) -> dict:
-    """The metrics of :func:`hydroservo.metrics` from one run's accumulator (:func:`metric_columns`
+    """The metrics of :func:`hydroservo.metrics` from one run's accumulator (:func:`metric_rows`
     of it); the steady figures are None when the run stopped before its final window, and θ̂'s
     when the controller has none; empty for a run of no sample."""
     if acc[A.n] == 0:
         return {}
-    c = {name: float(col[0]) for name, col in metric_columns(acc, dt, has_theta, t0).items()}
+    out = np.empty((len(COLUMNS), 1))
+    metric_rows(np.ascontiguousarray(acc, dtype=np.float64).reshape(1, N_ACC), float(dt), _HAS_THETA[bool(has_theta)],
+                float(t0), out)
+    c = dict(zip(COLUMNS, out[:, 0].tolist()))
     steady = acc[A.n_steady] > 0
 
     def kept(name, present):
