@@ -115,6 +115,22 @@ def _e(x: float | None) -> str:
     return "—" if x is None else f"{x:.1e}"
 
 
+def _c_loop_paragraph(c: dict | None) -> list[str]:
+    """The paragraph of the C comparison (``run.c_loop_part``); none for a JSON without it."""
+    if c is None:
+        return []
+    head = "**The same FOFA loop in C** (`benchmarks/c_loop.py`, `benchmarks/c/fofa_loop.c`"
+    if c.get("skipped"):
+        return [f"{head}): not measured ({c['skipped']}).", ""]
+    same = " and ".join(f"-{opt} {'yes' if ok else '**no**'}" for opt, ok in c["same_bits"].items())
+    q = c["ratio_quartiles"]
+    return [f"{head}; {c['compiler']}, `{c['flags']}`; its accumulator the package's bit for bit: {same}; "
+            f"{c['rounds']} alternating rounds, paired): C {c['c_ns']['O3']:,.0f} ns per sample at -O3 and "
+            f"{c['c_ns']['O2']:,.0f} at -O2, the package's exact loop {c['package_ns']:,.0f}. The package's time over "
+            f"C's: {c['ratio']['O3']:.2f} at -O3 (quartiles {q['O3'][0]:.2f}-{q['O3'][1]:.2f}), "
+            f"{c['ratio']['O2']:.2f} at -O2 ({q['O2'][0]:.2f}-{q['O2'][1]:.2f}).", ""]
+
+
 def render(res: dict) -> str:
     """The Markdown of the performance section (without the markers)."""
     m = res.get("machine", {})
@@ -144,6 +160,7 @@ def render(res: dict) -> str:
         lines.append(f"| {t['what']} | {t['target']} | {t['measured']} | {_verdict(t['met'])} |")
     lines.append("")
 
+    c_part = _c_loop_paragraph(res.get("c_loop"))
     # per sample
     ps = res.get("per_sample")
     if ps:
@@ -170,6 +187,7 @@ def render(res: dict) -> str:
                          f"{c['simulate_ns']:,.0f}{cpu_s} | "
                          f"{'≤ 150, ' + _check(c['simulate_ns'], '<=', 150) if fofa else '—'} |")
         lines.append("")
+    lines += c_part
 
     # reference loops
     rlp = res.get("reference_loops")

@@ -12,6 +12,8 @@ machine this project runs on is shared and noisy, so medians and ratios are what
    *metrics-only* = ``hs.simulate_batch(plant, ctrl, "sine2", keep="metrics", seeds=range(R),
    threads=1)`` over R runs, the whole call divided by R × duration/Ts; *full logs* = the whole
    ``hs.simulate(plant, ctrl, "sine2")`` call divided by duration/Ts.
+   Then the same FOFA loop written in C (``c_loop.py``): its accumulator compared with the
+   package's bit for bit, and the two timed in alternating rounds, paired.
 2. **The same closed loops as a user writes them** (``reference_loops.py``): a plain NumPy
    per-sample loop and python-control (discrete ``nlsys`` + ``interconnect`` +
    ``input_output_response``), on the same inputs and durations as a ``hs.simulate`` call timed
@@ -195,6 +197,41 @@ def per_sample(repeats: int, runs: int) -> dict:
         log(f"  {name}: metrics-only {out['controllers'][name]['metrics_ns']:.0f} ns/sample, "
             f"simulate {out['controllers'][name]['simulate_ns']:.0f} ns/sample, "
             f"metrics-only fast {out['controllers'][name]['fast_metrics_ns']:.0f} ns/sample")
+    return out
+
+
+# --------------------------------------------------------------------------- 1b. the same loop in C
+
+
+def c_loop_part(rounds: int) -> dict:
+    """FOFA's exact loop against the same loop in C (``c_loop.py``, ``c/fofa_loop.c``): the two
+    accumulators compared bit for bit at -O3 and -O2, then ``rounds`` rounds of C -O3, C -O2 and
+    the package, each round's ratios paired (the host's speed drifts between rounds)."""
+    import c_loop
+
+    cc = c_loop.compiler()
+    if cc is None:
+        return {"skipped": "no C compiler on the PATH"}
+    with tempfile.TemporaryDirectory() as tmp:
+        d = Path(tmp)
+        args, acc = c_loop.loop_arguments()
+        c_loop.write_inputs(d, args)
+        exes = {opt: c_loop.build(d, opt) for opt in ("O3", "O2")}
+        same = {opt: not c_loop.differences(acc, c_loop.run_c(exe, d)["acc"]) for opt, exe in exes.items()}
+        rows = []
+        for _ in range(rounds):
+            row = {opt: c_loop.run_c(exe, d, 11)["median_ns"] for opt, exe in exes.items()}
+            row["package"] = c_loop.package_ns_per_sample()
+            rows.append(row)
+    ratios = {opt: sorted(r["package"] / r[opt] for r in rows) for opt in exes}
+    version = subprocess.run([cc, "--version"], capture_output=True, text=True).stdout.splitlines()[0]
+    out = {"compiler": version, "flags": "-march=native -ffp-contract=off", "rounds": rounds, "same_bits": same,
+           "rows": rows, "package_ns": statistics.median(r["package"] for r in rows),
+           "c_ns": {opt: statistics.median(r[opt] for r in rows) for opt in exes},
+           "ratio": {opt: statistics.median(v) for opt, v in ratios.items()},
+           "ratio_quartiles": {opt: [v[len(v) // 4], v[(3 * len(v)) // 4]] for opt, v in ratios.items()}}
+    log(f"  C loop ({version}): bit for bit {same}; package / C: -O3 {out['ratio']['O3']:.2f}, "
+        f"-O2 {out['ratio']['O2']:.2f}")
     return out
 
 
@@ -472,6 +509,7 @@ def main(argv=None) -> int:
     log("1. ns per closed-loop sample (1 thread)")
     res["load"]["per_sample"] = load_average()
     res["per_sample"] = per_sample(repeats=5 if q else 9, runs=4)
+    res["c_loop"] = c_loop_part(rounds=5 if q else 15)
     log("2. python-control and plain NumPy loops (1 thread)")
     res["load"]["reference_loops"] = load_average()
     res["reference_loops"] = reference_loops(numpy_duration=1.0 if q else 2.0, control_duration=0.25 if q else 1.0,

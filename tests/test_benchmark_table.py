@@ -209,3 +209,25 @@ def test_performance_page_has_one_block_rendered_from_the_stored_json():
     # the block is the stored JSON's, untouched by hand
     assert rt.update_block(page, rt.render(res)) == page, \
         f"re-render it: python3 benchmarks/readme_table.py --page {rt.PAGE}"
+
+
+C_LOOP = {"compiler": "cc (Test) 1.0", "flags": "-march=native -ffp-contract=off", "rounds": 15,
+          "same_bits": {"O3": True, "O2": True}, "package_ns": 121.0, "c_ns": {"O3": 107.0, "O2": 120.0},
+          "ratio": {"O3": 1.13, "O2": 1.01}, "ratio_quartiles": {"O3": [1.06, 1.21], "O2": [0.95, 1.04]}}
+
+
+@pytest.mark.parametrize("part, says", [
+    (C_LOOP, ["C 107 ns per sample at -O3 and 120 at -O2", "exact loop 121", "1.13 at -O3 (quartiles 1.06-1.21)",
+              "1.01 at -O2 (0.95-1.04)", "bit for bit: -O3 yes and -O2 yes", "cc (Test) 1.0"]),
+    ({**C_LOOP, "same_bits": {"O3": False, "O2": True}}, ["-O3 **no** and -O2 yes"]),
+    ({"skipped": "no C compiler on the PATH"}, ["not measured (no C compiler on the PATH)"]),
+], ids=["measured", "bits-differ", "no-compiler"])
+def test_the_c_loop_comparison_is_rendered_as_measured(part, says):
+    md = rt.render({**synthetic(), "c_loop": part})
+    (line,) = [x for x in md.splitlines() if x.startswith("**The same FOFA loop in C**")]
+    for text in says:
+        assert text in line
+
+
+def test_a_json_without_the_c_loop_part_renders_no_such_paragraph():
+    assert "The same FOFA loop in C" not in rt.render(synthetic())
