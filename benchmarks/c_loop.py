@@ -144,6 +144,24 @@ def package_ns_per_sample(reps: int = 11, runs: int = 4) -> float:
     return statistics.median(times)
 
 
+def paired_rounds(exes: dict, directory: Path, rounds: int, repeats: int) -> list[dict]:
+    """``rounds`` rounds, alternating: each C build's own median over ``repeats`` runs, then the
+    package's (:func:`package_ns_per_sample`); one dict a round, {build: ns, "package": ns}."""
+    rows = []
+    for _ in range(rounds):
+        row = {opt: run_c(exe, directory, repeats)["median_ns"] for opt, exe in exes.items()}
+        row["package"] = package_ns_per_sample()
+        rows.append(row)
+    return rows
+
+
+def paired_ratio(rows: list[dict], opt: str) -> tuple[float, tuple[float, float]]:
+    """The package's time over the C build ``opt``'s, paired by round: the median and the quartiles
+    (the host's speed drifts between rounds, so a round's two figures are compared with each other)."""
+    ratios = sorted(r["package"] / r[opt] for r in rows)
+    return statistics.median(ratios), (ratios[len(ratios) // 4], ratios[(3 * len(ratios)) // 4])
+
+
 #: What gcc 12's -O3 enables over -O2 (gcc's manual, "Optimize Options").
 O3_OPTIONS = ("-fgcse-after-reload", "-fipa-cp-clone", "-floop-interchange", "-floop-unroll-and-jam", "-fpeel-loops",
               "-fpredictive-commoning", "-fsplit-loops", "-fsplit-paths", "-ftree-loop-distribution",
@@ -188,16 +206,14 @@ def main() -> None:
         if a.each_o3_option:
             each_o3_option(directory, a.rounds, a.c_repeats)
         if a.time:
-            c_ns, p_ns = [], []
-            for r in range(a.rounds):
-                c_ns.append(run_c(exe, directory, a.c_repeats)["median_ns"])
-                p_ns.append(package_ns_per_sample())
-                print(f"round {r + 1}: C {c_ns[-1]:.1f} ns/sample, package {p_ns[-1]:.1f} ns/sample, "
-                      f"package / C {p_ns[-1] / c_ns[-1]:.2f}", flush=True)
-            ratios = sorted(p / c for p, c in zip(p_ns, c_ns))
-            print(f"median of the rounds: C {statistics.median(c_ns):.1f}, package {statistics.median(p_ns):.1f} "
-                  f"ns/sample; package / C, paired by round: median {statistics.median(ratios):.2f}, "
-                  f"quartiles {ratios[len(ratios) // 4]:.2f}-{ratios[(3 * len(ratios)) // 4]:.2f}")
+            rows = paired_rounds({a.opt: exe}, directory, a.rounds, a.c_repeats)
+            for r, row in enumerate(rows):
+                print(f"round {r + 1}: C {row[a.opt]:.1f} ns/sample, package {row['package']:.1f} ns/sample, "
+                      f"package / C {row['package'] / row[a.opt]:.2f}")
+            median, (q1, q3) = paired_ratio(rows, a.opt)
+            print(f"median of the rounds: C {statistics.median(r[a.opt] for r in rows):.1f}, package "
+                  f"{statistics.median(r['package'] for r in rows):.1f} ns/sample; package / C, paired by round: "
+                  f"median {median:.2f}, quartiles {q1:.2f}-{q3:.2f}")
 
 
 if __name__ == "__main__":

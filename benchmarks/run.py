@@ -218,18 +218,14 @@ def c_loop_part(rounds: int) -> dict:
         c_loop.write_inputs(d, args)
         exes = {opt: c_loop.build(d, opt) for opt in ("O3", "O2")}
         same = {opt: not c_loop.differences(acc, c_loop.run_c(exe, d)["acc"]) for opt, exe in exes.items()}
-        rows = []
-        for _ in range(rounds):
-            row = {opt: c_loop.run_c(exe, d, 11)["median_ns"] for opt, exe in exes.items()}
-            row["package"] = c_loop.package_ns_per_sample()
-            rows.append(row)
-    ratios = {opt: sorted(r["package"] / r[opt] for r in rows) for opt in exes}
+        rows = c_loop.paired_rounds(exes, d, rounds, 11)
+    paired = {opt: c_loop.paired_ratio(rows, opt) for opt in exes}
     version = subprocess.run([cc, "--version"], capture_output=True, text=True).stdout.splitlines()[0]
     out = {"compiler": version, "flags": "-march=native -ffp-contract=off", "rounds": rounds, "same_bits": same,
            "rows": rows, "package_ns": statistics.median(r["package"] for r in rows),
            "c_ns": {opt: statistics.median(r[opt] for r in rows) for opt in exes},
-           "ratio": {opt: statistics.median(v) for opt, v in ratios.items()},
-           "ratio_quartiles": {opt: [v[len(v) // 4], v[(3 * len(v)) // 4]] for opt, v in ratios.items()}}
+           "ratio": {opt: median for opt, (median, _) in paired.items()},
+           "ratio_quartiles": {opt: list(quartiles) for opt, (_, quartiles) in paired.items()}}
     log(f"  C loop ({version}): bit for bit {same}; package / C: -O3 {out['ratio']['O3']:.2f}, "
         f"-O2 {out['ratio']['O2']:.2f}")
     return out

@@ -35,6 +35,7 @@ for it in the default configuration (``[design] for_plant = false`` keeps the cl
 from __future__ import annotations
 
 import difflib
+import inspect
 import sys
 from dataclasses import dataclass, field, fields, replace
 from typing import Any, Mapping
@@ -44,6 +45,7 @@ from . import registry
 from .fields import field_specs, param, paramset
 from .registry import CONFIGURATIONS, DEFAULT_CONFIGURATION
 from .simulation.settings import DISTURBANCES, RunSettings
+from .simulation.single import simulate
 from .errors import ConfigError, ParameterError, ParameterTypeError
 from .plants.cylinder import PlantParams
 from .design import DesignSettings, build_controllers, design_by_plant, implied_for_plant
@@ -89,22 +91,13 @@ class SimulationSettings(RunSettings):
             raise ConfigError(f"[simulation] x0_offset = {self.x0_offset!r} is not a keyword of hs.simulate, which "
                               "takes the initial state x0: run hs.Scenario(..., settings=cfg.simulation.run_settings()), "
                               "which starts the plant that far from the reference's start")
-        taken = _simulate_parameters()
+        taken = inspect.signature(simulate).parameters
         kwargs = {name: getattr(self, name) for name in field_specs(RunSettings) if name in taken}
         return {**kwargs, "disturbance": self.disturbance_arg, "seed": self.seed}
 
     def run_settings(self) -> RunSettings:
         """The :class:`~hydroservo.RunSettings` part of this table."""
         return RunSettings(**{name: getattr(self, name) for name in field_specs(RunSettings)})
-
-
-def _simulate_parameters() -> frozenset:
-    """The keyword parameters of :func:`hydroservo.simulate`."""
-    import inspect
-
-    from .simulation.single import simulate
-
-    return frozenset(inspect.signature(simulate).parameters)
 
 
 class _Tables(Mapping):

@@ -106,12 +106,13 @@ def saturation_level(u_max: float) -> float:
     return u_max * (1.0 - 1e-12)
 
 
+#: The scalar metrics of a run, one number each (a batch's columns, a sweep store's columns).
+SCALAR_METRICS = ("max_abs_error", "steady_max_abs_error", "rms_error", "final_abs_error", "chattering_amplitude",
+                  "peak_error", "t_peak", "max_abs_u", "u_saturated_fraction", "u_total_variation_per_s",
+                  "steady_u_total_variation_per_s", "theta1_hat_min", "theta1_hat_floor_fraction")
 #: The columns of :func:`metric_columns`, in order: the scalar metrics, then the θ̂ entries of the
 #: accumulator that :func:`to_dict` reports.
-COLUMNS = ("max_abs_error", "steady_max_abs_error", "rms_error", "final_abs_error", "chattering_amplitude",
-           "peak_error", "t_peak", "max_abs_u", "u_saturated_fraction", "u_total_variation_per_s",
-           "steady_u_total_variation_per_s", "theta1_hat_min", "theta1_hat_floor_fraction",
-           "theta1_final", "theta2_final", "theta3_final", "n_theta1_floor")
+COLUMNS = SCALAR_METRICS + ("theta1_final", "theta2_final", "theta3_final", "n_theta1_floor")
 M = namedtuple("MetricSlots", COLUMNS)(*range(len(COLUMNS)))
 #: The columns that exist only for a run that reached its final window, and only for a controller
 #: with estimates θ̂ (NaN in :func:`metric_columns`, None in :func:`to_dict`, otherwise).

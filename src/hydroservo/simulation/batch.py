@@ -19,15 +19,9 @@ from ..outcomes.results import SimulationResult, run_info
 from .settings import RunSettings, check_run_value
 from .single import build_result, check_delay, check_plant, run_options
 from ..status import Status
-from ..outcomes.summary import metric_columns, to_dict
+from ..outcomes.summary import SCALAR_METRICS, metric_columns, to_dict  # SCALAR_METRICS: a batch's metrics
 
 __all__ = ["simulate_batch", "BatchResult"]
-
-#: Metrics of a batch, one array entry per run (see :func:`hydroservo.metrics` for meanings).
-SCALAR_METRICS = ("max_abs_error", "steady_max_abs_error", "rms_error", "final_abs_error", "chattering_amplitude",
-                  "peak_error", "t_peak", "max_abs_u", "u_saturated_fraction", "u_total_variation_per_s",
-                  "steady_u_total_variation_per_s", "theta1_hat_min", "theta1_hat_floor_fraction")
-
 
 def _per_run(name: str, value) -> list | None:
     """``value`` as a list if it is given per run (a list, tuple, range or array), else None.
